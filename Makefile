@@ -1,0 +1,42 @@
+# The two commands a newcomer needs: `make run` and `make test` (README). `make bench` prints figures.
+PYTHON ?= python3
+VENV   := .venv
+PY     := $(VENV)/bin/python
+ARGS   ?=
+
+.PHONY: run test bench system-deps firmware clean
+
+# --- Python environment (a venv in .venv, exact versions from the lock files) --------------
+$(VENV)/.stamp-run: requirements.lock pyproject.toml
+	@$(PYTHON) -c 'import sys; sys.exit(0 if sys.version_info >= (3, 11) else "imuscope needs Python >= 3.11")'
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install -q --disable-pip-version-check -r requirements.lock
+	$(PY) -m pip install -q --disable-pip-version-check --no-deps --no-build-isolation -e . 2>/dev/null || \
+	  $(PY) -m pip install -q --disable-pip-version-check --no-deps -e .
+	touch $@
+
+$(VENV)/.stamp-test: $(VENV)/.stamp-run requirements-dev.lock
+	$(PY) -m pip install -q --disable-pip-version-check -r requirements-dev.lock
+	touch $@
+
+# --- dashboard packages (three.js, uPlot) from web/package-lock.json -----------------------
+web/node_modules/.package-lock.json: web/package-lock.json
+	npm ci --prefix web --no-audit --no-fund --loglevel=error
+
+# --- the two commands ---------------------------------------------------------------------
+run: $(VENV)/.stamp-run web/node_modules/.package-lock.json
+	$(PY) -m gateway $(ARGS)
+
+system-deps:
+	bash scripts/install-system-deps.sh
+
+test: system-deps $(VENV)/.stamp-test web/node_modules/.package-lock.json
+	$(MAKE) -C firmware
+	$(MAKE) -C firmware test
+	$(PY) -m pytest $(ARGS)
+
+bench: $(VENV)/.stamp-test web/node_modules/.package-lock.json
+	$(PY) -m benchmarks
+
+clean:
+	rm -rf $(VENV) web/node_modules .pytest_cache

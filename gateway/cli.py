@@ -1,0 +1,158 @@
+"""Command line: `python -m gateway [options]` runs the gateway; `python -m gateway filter ...`
+runs a filter over a recording. Bad arguments give one line on stderr and exit status 2."""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import os
+import signal
+import sys
+from pathlib import Path
+
+from . import __version__
+from .filters import DEFAULT_FILTER, FILTERS, make_filter
+from .recording import QUAT_COLUMNS, CsvRecorder, RecordingError, read_recording
+
+EXIT_USAGE = 2
+EXIT_RUNTIME = 1
+
+
+class Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # one line, no usage dump
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see --help)\n")
+
+
+def _port(text: str) -> int:
+    try:
+        port = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a port number: {text!r}") from None
+    if not 0 <= port <= 65535:
+        raise argparse.ArgumentTypeError(f"port must be 0..65535, got {port}")
+    return port
+
+
+def gateway_parser() -> Parser:
+    from .sources import SPEC_HELP
+    p = Parser(
+        prog="python -m gateway",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="imuscope gateway: reads an IMU, fuses its orientation, serves the live dashboard "
+                    "(http://HOST:PORT/), the WebSocket (/ws) and a health check (/healthz).",
+        epilog="sources (--source SPEC):\n" + SPEC_HELP.split("\n", 1)[1] +
+               "\nsubcommands:\n  python -m gateway filter IN.csv -o OUT.csv [--filter NAME]\n"
+               "                                runs a filter over a recording (see `filter --help`)\n",
+    )
+    p.add_argument("--version", action="version", version=f"imuscope {__version__}")
+    p.add_argument("--source", default="auto", metavar="SPEC", help="where samples come from (default: auto)")
+    p.add_argument("--host", default="127.0.0.1", help="address to listen on (default: 127.0.0.1, this machine only)")
+    p.add_argument("--port", type=_port, default=8080, help="port to listen on; 0 picks a free one (default: 8080)")
+    p.add_argument("--filter", default=DEFAULT_FILTER, choices=sorted(FILTERS),
+                   help=f"orientation filter for raw sensor sources (default: {DEFAULT_FILTER})")
+    p.add_argument("--record", metavar="FILE", type=Path,
+                   help="write every sample to FILE (recording CSV v1; see README)")
+    p.add_argument("--force", action="store_true", help="let --record overwrite an existing file")
+    return p
+
+
+def filter_parser() -> Parser:
+    p = Parser(prog="python -m gateway filter",
+               description="Runs an orientation filter over a recording CSV and writes t,qw,qx,qy,qz, "
+                           "one row per input row.")
+    p.add_argument("input", type=Path, metavar="IN.csv", help="a recording (CSV v1) with sensor columns")
+    p.add_argument("-o", "--output", type=Path, required=True, metavar="OUT.csv", help="where to write")
+    p.add_argument("--filter", default=DEFAULT_FILTER, choices=sorted(FILTERS),
+                   help=f"filter to run (default: {DEFAULT_FILTER})")
+    p.add_argument("--force", action="store_true", help="overwrite OUT.csv if it exists")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv and argv[0] == "filter":
+        return run_filter(argv[1:])
+    return run_gateway(argv)
+
+
+def run_gateway(argv: list[str]) -> int:
+    from .pipeline import Pipeline
+    from .server import WEB_ROOT, Gateway
+    from .sources import SourceError, open_source
+
+    parser = gateway_parser()
+    args = parser.parse_args(argv)
+    try:
+        source, choice = open_source(args.source)
+    except SourceError as exc:
+        parser.error(str(exc))
+    recorder = None
+    if args.record is not None:
+        try:
+            recorder = CsvRecorder(args.record, overwrite=args.force)
+        except RecordingError as exc:
+            parser.error(f"--record: {exc}")
+    print(f"imuscope: {choice}", flush=True)
+    if not (WEB_ROOT / "node_modules" / "three").is_dir():
+        print(f"imuscope: warning: the dashboard's packages are missing: run `npm ci --prefix {WEB_ROOT}` "
+              "(make run does it)", flush=True)
+    gateway = Gateway(source, Pipeline(make_filter(args.filter), recorder))
+
+    def ready(port: int) -> None:
+        host = f"[{args.host}]" if ":" in args.host else args.host
+        print(f"imuscope: dashboard at http://{host}:{port}/  (WebSocket /ws, health /healthz)", flush=True)
+        if recorder is not None:
+            print(f"imuscope: recording to {recorder.path}", flush=True)
+
+    async def run() -> None:
+        task = asyncio.current_task()
+        loop = asyncio.get_running_loop()
+        for sig in (signal.SIGTERM, signal.SIGINT):
+            loop.add_signal_handler(sig, task.cancel)
+        await gateway.run(args.host, args.port, on_ready=ready)
+
+    try:
+        asyncio.run(run())
+    except asyncio.CancelledError:
+        pass
+    except OSError as exc:
+        print(f"imuscope: error: cannot listen on {args.host}:{args.port}: {exc.strerror or exc}", file=sys.stderr)
+        return EXIT_RUNTIME
+    finally:
+        if recorder is not None:
+            recorder.close()
+    print(f"imuscope: stopped after {gateway.pipeline.samples} samples", flush=True)
+    return 0
+
+
+def run_filter(argv: list[str]) -> int:
+    parser = filter_parser()
+    args = parser.parse_args(argv)
+    if args.output.exists() and not args.force:
+        parser.error(f"{args.output} already exists; not overwriting it (pass --force)")
+    if args.output.resolve() == args.input.resolve():
+        parser.error("the output would overwrite the input")
+    orientation_filter = make_filter(args.filter)
+    partial = args.output.with_name(args.output.name + ".partial")
+    rows = 0
+    try:
+        with open(partial, "w", encoding="ascii", newline="") as out:
+            out.write("t," + ",".join(QUAT_COLUMNS) + "\n")
+            for sample, _ in read_recording(args.input):
+                if not sample.has_raw:
+                    raise RecordingError(f"{args.input}: row {rows + 2}: no accelerometer/gyro values to filter")
+                w, x, y, z = orientation_filter.update(sample.t_s, sample.gyro_radps, sample.accel_mps2,
+                                                       sample.mag_uT)
+                out.write(f"{sample.t_s!r},{w!r},{x!r},{y!r},{z!r}\n")
+                rows += 1
+        os.replace(partial, args.output)
+    except RecordingError as exc:
+        partial.unlink(missing_ok=True)
+        print(f"python -m gateway filter: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except OSError as exc:
+        partial.unlink(missing_ok=True)
+        print(f"python -m gateway filter: error: {exc}", file=sys.stderr)
+        return EXIT_RUNTIME
+    print(f"{rows} rows filtered with {args.filter} -> {args.output}", file=sys.stderr)
+    return 0

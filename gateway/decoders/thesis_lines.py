@@ -1,0 +1,68 @@
+"""The thesis firmware's text lines: one quaternion a line, `w x y z`, space separated, CRLF.
+
+e.g. `0.94 0.17 -0.26 -0.15`. The lines carry no checksum, so the decoder rejects what cannot be a
+quaternion from that firmware: not four finite numbers, or a norm far from 1 (two lines merged by
+a dropped byte, a digit lost). With 2 decimals the norm of a good line is within about 0.02 of 1.
+"""
+
+from __future__ import annotations
+
+import math
+
+from ..quaternion import normalize
+from ..sample import Quaternion
+
+MAX_LINE_BYTES = 128
+NORM_TOLERANCE = 0.1
+
+
+class ThesisLineDecoder:
+    def __init__(self) -> None:
+        self._buffer = bytearray()
+        self.lines_ok = 0
+        self.lines_rejected = 0
+
+    def feed(self, data: bytes) -> list[Quaternion]:
+        """Add received bytes; return the quaternions of the lines they completed (normalized)."""
+        self._buffer += data
+        out: list[Quaternion] = []
+        while True:
+            end = self._buffer.find(b"\n")
+            if end < 0:
+                if len(self._buffer) > MAX_LINE_BYTES:  # no line end in sight: garbage
+                    self._buffer.clear()
+                    self.lines_rejected += 1
+                break
+            line = bytes(self._buffer[:end])
+            del self._buffer[:end + 1]
+            q = parse_line(line)
+            if q is None:
+                if line.strip():
+                    self.lines_rejected += 1
+            else:
+                self.lines_ok += 1
+                out.append(q)
+        return out
+
+
+def parse_line(line: bytes) -> Quaternion | None:
+    """One `w x y z` line -> normalized quaternion, or None if it is not a valid one."""
+    try:
+        parts = line.decode("ascii").split()
+    except UnicodeDecodeError:
+        return None
+    if len(parts) != 4:
+        return None
+    try:
+        w, x, y, z = (float(p) for p in parts)
+    except ValueError:
+        return None
+    n = math.sqrt(w * w + x * x + y * y + z * z)
+    if not math.isfinite(n) or abs(n - 1.0) > NORM_TOLERANCE:
+        return None
+    return normalize((w, x, y, z))
+
+
+def looks_like_thesis_lines(data: bytes) -> bool:
+    """True when a chunk of the stream contains at least one valid `w x y z` line."""
+    return any(parse_line(line) is not None for line in data.split(b"\n")[:-1])

@@ -1,0 +1,26 @@
+"""`gyro`: integrates the gyro only, nothing corrects it (the thesis's comparison: it drifts)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ..quaternion import integrate_body_rate
+from ..sample import Quaternion, Vector3
+from .base import OrientationFilter
+
+
+@dataclass(frozen=True)
+class GyroIntegrationParams:
+    """No parameters: the start orientation is the first accelerometer reading's tilt."""
+
+
+class GyroIntegrationFilter(OrientationFilter):
+    name = "gyro"
+    Params = GyroIntegrationParams
+
+    def update(self, t_s: float, gyro_radps: Vector3, accel_mps2: Vector3,
+               mag_uT: Vector3 | None = None) -> Quaternion:
+        dt = self._step(t_s, accel_mps2)
+        if dt is not None:
+            self.q = integrate_body_rate(self.q, gyro_radps, dt)
+        return self.q

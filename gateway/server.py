@@ -1,0 +1,214 @@
+"""One port: the dashboard at `/`, the WebSocket at `/ws`, a health check at `/healthz`.
+
+Data flows one way: source -> pipeline (filter, tare, record) -> hub -> viewers. Viewers may send
+small control messages (`tare`, `untare`); every one is validated and answered.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import http
+import json
+import mimetypes
+import time
+from collections import deque
+from pathlib import Path
+from typing import Any
+
+from websockets.asyncio.server import ServerConnection, serve
+from websockets.datastructures import Headers
+from websockets.exceptions import ConnectionClosed
+from websockets.http11 import Request, Response
+
+from . import __version__
+from .hub import Hub
+from .pipeline import Pipeline
+from .sample import ImuSample
+from .sources import Source, SourceStatus
+
+PROTOCOL_VERSION = 1
+WEB_ROOT = Path(__file__).resolve().parent.parent / "web"
+VENDOR = {"/vendor/three/": "node_modules/three/", "/vendor/uplot/": "node_modules/uplot/"}
+MAX_CLIENT_MESSAGE_BYTES = 4096
+UNITS = {"t": "s", "rx": "s (unix time)", "accel_mps2": "m/s^2", "gyro_radps": "rad/s",
+         "mag_uT": "uT", "euler_deg": "deg"}
+mimetypes.add_type("text/javascript", ".js")
+mimetypes.add_type("text/javascript", ".mjs")
+
+
+class RateMeter:
+    """Samples per second over the last `window_s` seconds of arrivals."""
+
+    def __init__(self, window_s: float = 2.0) -> None:
+        self.window_s = window_s
+        self._times: deque[float] = deque()
+
+    def tick(self, now: float) -> None:
+        self._times.append(now)
+        while self._times and now - self._times[0] > self.window_s:
+            self._times.popleft()
+
+    def rate_hz(self, now: float) -> float:
+        while self._times and now - self._times[0] > self.window_s:
+            self._times.popleft()
+        return len(self._times) / self.window_s
+
+
+class Gateway:
+    def __init__(self, source: Source, pipeline: Pipeline, hub: Hub | None = None,
+                 web_root: Path = WEB_ROOT) -> None:
+        self.source = source
+        self.pipeline = pipeline
+        self.hub = hub or Hub()
+        self.web_root = web_root
+        self.source_state = "connecting"
+        self.source_detail = ""
+        self.started = time.monotonic()
+        self.rate = RateMeter()
+        self.recording_error: str | None = None
+
+    # -- the source side -------------------------------------------------------------------
+    async def pump(self) -> None:
+        async for event in self.source.events():
+            if isinstance(event, SourceStatus):
+                self._on_status(event)
+            else:
+                self._on_sample(event)
+
+    def _on_status(self, status: SourceStatus) -> None:
+        self.source_state, self.source_detail = status.state, status.detail
+        self.hub.publish({"type": "status", "state": status.state, "detail": status.detail,
+                          "rx": round(time.time(), 6)})
+
+    def _on_sample(self, sample: ImuSample) -> None:
+        try:
+            message = self.pipeline.process(sample, time.time())
+        except OSError as exc:  # the recording failed (disk full...): keep streaming, keep the file
+            self._stop_recording(exc)
+            message = self.pipeline.process(sample, time.time())
+        self.rate.tick(time.monotonic())
+        self.hub.publish_sample(message)
+
+    def _stop_recording(self, exc: OSError) -> None:
+        recorder, self.pipeline.recorder = self.pipeline.recorder, None
+        self.recording_error = f"recording to {recorder.path} stopped: {exc}"
+        print(f"imuscope: {self.recording_error}; the rows written so far are kept", flush=True)
+        try:
+            recorder.close()
+        except OSError:
+            pass
+        self.hub.publish({"type": "status", "state": self.source_state, "detail": self.recording_error,
+                          "rx": round(time.time(), 6)})
+
+    # -- the viewer side -------------------------------------------------------------------
+    def hello(self) -> dict[str, Any]:
+        return {
+            "type": "hello",
+            "protocol": PROTOCOL_VERSION,
+            "gateway": f"imuscope {__version__}",
+            "source": self.source.describe(),
+            "state": self.source_state,
+            "filter": None if self.source.sends_fused_quaternions else self.pipeline.filter.describe(),
+            "sample_rate_hz": self.source.rate_hz,
+            "frame": "ENU",
+            "quaternion": "w,x,y,z; rotates sensor-frame vectors into the world frame",
+            "units": UNITS,
+            "tare_yaw_deg": round(self.pipeline.tare_yaw_deg, 3),
+        }
+
+    async def handle_viewer(self, connection: ServerConnection) -> None:
+        await connection.send(json.dumps(self.hello(), separators=(",", ":")))
+        self.hub.add(connection)
+        try:
+            async for message in connection:
+                reply = self.handle_client_message(message)
+                await connection.send(json.dumps(reply, separators=(",", ":")))
+        except ConnectionClosed:
+            pass
+        finally:
+            self.hub.remove(connection)
+
+    def handle_client_message(self, message: str | bytes) -> dict[str, Any]:
+        """Validates one client message and answers it (`ack` or `error`); never raises."""
+        if isinstance(message, bytes):
+            return _error("bad-message", "send JSON text messages, not binary")
+        try:
+            request = json.loads(message)
+        except ValueError:
+            return _error("bad-json", "the message is not valid JSON")
+        if not isinstance(request, dict) or not isinstance(request.get("type"), str):
+            return _error("bad-message", 'expected an object with a "type" string')
+        kind = request["type"]
+        if kind == "tare":
+            return {"type": "ack", "request": "tare", "tare_yaw_deg": round(self.pipeline.tare(), 3)}
+        if kind == "untare":
+            self.pipeline.untare()
+            return {"type": "ack", "request": "untare", "tare_yaw_deg": 0.0}
+        return _error("unknown-type", f"unknown message type {kind[:40]!r}; known: tare, untare")
+
+    # -- plain HTTP on the same port -------------------------------------------------------
+    def process_request(self, connection: ServerConnection, request: Request) -> Response | None:
+        path = request.path.split("?", 1)[0]
+        if path == "/ws":
+            return None  # continue with the WebSocket handshake
+        if path == "/healthz":
+            return _response(http.HTTPStatus.OK, "application/json", json.dumps(self.health()).encode())
+        return self._static(path)
+
+    def health(self) -> dict[str, Any]:
+        now = time.monotonic()
+        return {
+            "status": "ok",
+            "gateway": f"imuscope {__version__}",
+            "source": {**self.source.describe(), "state": self.source_state, "detail": self.source_detail},
+            "filter": self.pipeline.filter.name,
+            "samples": self.pipeline.samples,
+            "rate_hz": round(self.rate.rate_hz(now), 2),
+            "viewers": len(self.hub.viewers),
+            "hub": vars(self.hub.stats),
+            "recording": None if self.pipeline.recorder is None else str(self.pipeline.recorder.path),
+            "recording_error": self.recording_error,
+            "uptime_s": round(now - self.started, 3),
+        }
+
+    def _static(self, path: str) -> Response:
+        if path == "/":
+            path = "/index.html"
+        for prefix, folder in VENDOR.items():
+            if path.startswith(prefix):
+                base = (self.web_root / folder).resolve()
+                relative = path[len(prefix):]
+                break
+        else:
+            base, relative = self.web_root.resolve(), path.lstrip("/")
+            if relative.startswith("node_modules"):
+                return _not_found(path)
+        target = (base / relative).resolve()
+        if not target.is_relative_to(base) or not target.is_file():
+            return _not_found(path)
+        content_type = mimetypes.guess_type(target.name)[0] or "application/octet-stream"
+        return _response(http.HTTPStatus.OK, content_type, target.read_bytes())
+
+    async def run(self, host: str, port: int, on_ready=None) -> None:
+        async with serve(self.handle_viewer, host, port, process_request=self.process_request,
+                         compression=None, max_size=MAX_CLIENT_MESSAGE_BYTES) as server:
+            bound_port = server.sockets[0].getsockname()[1]
+            if on_ready is not None:
+                on_ready(bound_port)
+            async with asyncio.TaskGroup() as tasks:
+                tasks.create_task(self.hub.run())
+                tasks.create_task(self.pump())
+
+
+def _error(code: str, detail: str) -> dict[str, Any]:
+    return {"type": "error", "error": code, "detail": detail}
+
+
+def _response(status: http.HTTPStatus, content_type: str, body: bytes) -> Response:
+    headers = Headers([("Content-Type", content_type), ("Content-Length", str(len(body))),
+                       ("Cache-Control", "no-cache"), ("X-Content-Type-Options", "nosniff")])
+    return Response(status.value, status.phrase, headers, body)
+
+
+def _not_found(path: str) -> Response:
+    return _response(http.HTTPStatus.NOT_FOUND, "text/plain; charset=utf-8", f"not found: {path}\n".encode())

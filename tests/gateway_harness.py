@@ -1,0 +1,53 @@
+"""Runs a Gateway in-process on a free loopback port, for async tests with a real client."""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import json
+
+from websockets.asyncio.client import connect
+
+from gateway.filters import make_filter
+from gateway.hub import Hub
+from gateway.pipeline import Pipeline
+from gateway.server import Gateway
+
+
+@contextlib.asynccontextmanager
+async def running_gateway(source, filter_name="complementary", recorder=None, hub=None):
+    gateway = Gateway(source, Pipeline(make_filter(filter_name), recorder), hub=hub)
+    ready: asyncio.Future[int] = asyncio.get_running_loop().create_future()
+    task = asyncio.create_task(gateway.run("127.0.0.1", 0, on_ready=ready.set_result))
+    try:
+        port = await asyncio.wait_for(ready, 10)
+        gateway.url = f"ws://127.0.0.1:{port}/ws"
+        gateway.http_url = f"http://127.0.0.1:{port}"
+        yield gateway
+    finally:
+        task.cancel()
+        with contextlib.suppress(asyncio.CancelledError):
+            await task
+
+
+def samples_of(message: dict) -> list[dict]:
+    if message["type"] == "sample":
+        return [message]
+    if message["type"] == "samples":
+        return message["samples"]
+    return []
+
+
+async def collect_samples(url: str, count: int, timeout: float = 10.0) -> tuple[dict, list[dict], list[dict]]:
+    """(hello, samples, other messages) from a fresh client until `count` samples arrived."""
+    samples, others = [], []
+    async with connect(url) as ws:
+        hello = json.loads(await asyncio.wait_for(ws.recv(), timeout))
+        async with asyncio.timeout(timeout):
+            while len(samples) < count:
+                message = json.loads(await ws.recv())
+                got = samples_of(message)
+                samples += got
+                if not got:
+                    others.append(message)
+    return hello, samples, others

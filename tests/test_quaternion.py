@@ -1,0 +1,87 @@
+"""Quaternion and frame helpers against scipy's Rotation on random rotations."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from gateway import quaternion as Q
+
+RNG = np.random.default_rng(7)
+RANDOM = [Q.from_xyzw(r) for r in Rotation.random(200, random_state=11).as_quat()]
+
+
+def scipy_rot(q):
+    return Rotation.from_quat(Q.to_xyzw(q))
+
+
+def close(a, b, tol=1e-9):
+    return np.allclose(a, b, atol=tol)
+
+
+def same_rotation(a, b, tol=1e-9):
+    return close(a, b, tol) or close(a, [-x for x in b], tol)
+
+
+@pytest.mark.parametrize("q", RANDOM[:50])
+def test_rotate_matches_scipy(q):
+    v = tuple(RNG.normal(size=3))
+    assert close(Q.rotate(q, v), scipy_rot(q).apply(v))
+    assert close(Q.rotate_inverse(q, v), scipy_rot(q).inv().apply(v))
+
+
+def test_multiply_matches_scipy_composition():
+    for a, b in zip(RANDOM[::2], RANDOM[1::2]):
+        expected = Q.from_xyzw((scipy_rot(a) * scipy_rot(b)).as_quat())
+        assert same_rotation(Q.multiply(a, b), expected)
+
+
+@pytest.mark.parametrize("q", RANDOM)
+def test_euler_matches_scipy_intrinsic_zyx(q):
+    yaw, pitch, roll = scipy_rot(q).as_euler("ZYX", degrees=True)
+    assert close(Q.to_euler_deg(q), (roll, pitch, yaw), 1e-6)
+    assert same_rotation(Q.from_euler_deg(roll, pitch, yaw), q, 1e-9)
+
+
+def test_integrate_body_rate_matches_rotvec():
+    for q in RANDOM[:50]:
+        omega = RNG.normal(size=3) * 3.0
+        dt = 0.01
+        expected = scipy_rot(q) * Rotation.from_rotvec(omega * dt)
+        assert same_rotation(Q.integrate_body_rate(q, tuple(omega), dt), Q.from_xyzw(expected.as_quat()))
+
+
+def test_angle_and_error_metrics():
+    for a, b in zip(RANDOM[::2], RANDOM[1::2]):
+        expected = math.degrees((scipy_rot(a) * scipy_rot(b).inv()).magnitude())
+        assert Q.angle_between_deg(a, b) == pytest.approx(expected, abs=1e-6)
+    # a pure heading change is all heading, no inclination
+    q = RANDOM[0]
+    turned = Q.multiply(Q.yaw_rotation(math.radians(30)), q)
+    assert Q.heading_error_deg(turned, q) == pytest.approx(30, abs=1e-6)
+    assert Q.inclination_error_deg(turned, q) == pytest.approx(0, abs=1e-5)
+    tilted = Q.multiply(Q.from_axis_angle((1, 0, 0), math.radians(10)), q)
+    assert Q.inclination_error_deg(tilted, q) == pytest.approx(10, abs=1e-6)
+
+
+@pytest.mark.parametrize("q", RANDOM[:50])
+def test_from_accel_levels_the_measured_up(q):
+    up_in_sensor = Q.rotate_inverse(q, (0.0, 0.0, 9.81))
+    est = Q.from_accel(up_in_sensor)
+    assert close(Q.rotate(est, up_in_sensor), (0, 0, 9.81), 1e-9)
+    assert Q.yaw_rad(est) == pytest.approx(0.0, abs=1e-9)
+    assert Q.inclination_error_deg(est, q) == pytest.approx(0.0, abs=1e-5)
+
+
+def test_xyzw_reordering_is_the_one_place():
+    q = (0.5, 0.1, 0.2, 0.3)
+    assert Q.to_xyzw(q) == (0.1, 0.2, 0.3, 0.5)
+    assert Q.from_xyzw(Q.to_xyzw(q)) == q
+
+
+def test_normalize_rejects_zero():
+    with pytest.raises(ValueError):
+        Q.normalize((0.0, 0.0, 0.0, 0.0))
+    with pytest.raises(ValueError):
+        Q.from_accel((0.0, 0.0, 0.0))

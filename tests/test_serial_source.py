@@ -1,0 +1,94 @@
+"""A pty stands in for the USB serial port: thesis-format lines in, the same quaternions out of
+the WebSocket; closing the pty (an unplug) gives a `lost` status while the viewer stays connected."""
+
+import asyncio
+import json
+import os
+import tty
+
+import pytest
+from websockets.asyncio.client import connect
+
+from gateway.decoders.thesis_lines import parse_line
+from gateway.sources import SourceError, open_source
+from gateway.sources.serial_port import SerialSource
+
+from gateway_harness import running_gateway, samples_of
+
+LINES = [f"{w:.2f} {x:.2f} {y:.2f} {z:.2f}\r\n".encode() for w, x, y, z in [
+    (1.0, 0.0, 0.0, 0.0), (0.94, 0.17, -0.26, -0.15), (0.71, 0.71, 0.0, 0.0), (0.5, 0.5, 0.5, 0.5),
+    (0.0, 0.0, 0.0, 1.0), (0.71, 0.0, 0.0, -0.71)]]
+
+
+@pytest.fixture
+def pty_pair():
+    master, slave = os.openpty()
+    tty.setraw(slave)
+    path = os.ttyname(slave)
+    yield master, path
+    for fd in (master, slave):
+        try:
+            os.close(fd)
+        except OSError:
+            pass
+
+
+async def test_thesis_lines_reach_a_websocket_client_unchanged(pty_pair):
+    master, path = pty_pair
+    source = SerialSource(path, 115200)
+    async with running_gateway(source) as gw:
+        async with connect(gw.url) as ws:
+            hello = json.loads(await ws.recv())
+            assert hello["source"]["kind"] == "serial" and hello["filter"] is None
+            os.write(master, b"boot noise\r\n" + b"".join(LINES))
+            got = []
+            async with asyncio.timeout(5):
+                while len(got) < len(LINES):
+                    got += samples_of(json.loads(await ws.recv()))
+    expected = [parse_line(line.strip()) for line in LINES]
+    for sample, q in zip(got, expected):
+        assert [sample["q"][k] for k in "wxyz"] == pytest.approx(q, abs=1e-6)
+        assert sample["accel_mps2"] is None and sample["gyro_radps"] is None
+    assert [s["seq"] for s in got] == list(range(len(LINES)))
+
+
+async def test_unplug_reports_lost_and_the_viewer_stays(pty_pair):
+    master, path = pty_pair
+    async with running_gateway(SerialSource(path, 115200)) as gw:
+        async with connect(gw.url) as ws:
+            await ws.recv()
+            os.write(master, LINES[0])
+            states = []
+            async with asyncio.timeout(5):
+                while not samples_of(json.loads(await ws.recv())):
+                    pass
+                os.close(master)  # the master side going away is what an unplug looks like
+                while "lost" not in states:
+                    m = json.loads(await ws.recv())
+                    if m["type"] == "status":
+                        states.append(m["state"])
+            await ws.ping()  # still connected
+        assert gw.source_state == "lost"
+
+
+def test_the_port_is_opened_exclusively(pty_pair):
+    _, path = pty_pair
+    first = SerialSource(path, 115200)
+    with pytest.raises(SourceError, match="cannot open"):
+        SerialSource(path, 115200)
+    first._port.close()
+
+
+def test_spec_parsing_errors_are_one_liners():
+    for spec, message in [("serial:", "give a port"), ("serial:/dev/null@fast", "BAUD must be a number"),
+                          ("serial:/dev/nonexistent-imuscope@9600", "cannot open"),
+                          ("sim@-5", "must be > 0"), ("sim:spin", "unknown scenario"), ("bluetooth:x", "unknown source"),
+                          ("replay:/nonexistent.csv", "no such file")]:
+        with pytest.raises(SourceError, match=message) as info:
+            open_source(spec)
+        assert "\n" not in str(info.value)
+
+
+def test_pyserial_urls_work_too():
+    source, _ = open_source("serial:loop://@9600")
+    assert source.url == "loop://" and source.baud == 9600

@@ -1,0 +1,44 @@
+"""The thesis firmware's `w x y z` lines: decoder unit tests."""
+
+import math
+
+from gateway.decoders.thesis_lines import ThesisLineDecoder, looks_like_thesis_lines, parse_line
+
+
+def test_lines_decode_normalized_in_any_chunking():
+    stream = b"0.94 0.17 -0.26 -0.15\r\n1.00 0.00 0.00 0.00\r\n0.71 0.71 0.00 0.00\r\n"
+    whole = ThesisLineDecoder().feed(stream)
+    d = ThesisLineDecoder()
+    bytewise = [q for i in range(len(stream)) for q in d.feed(stream[i:i + 1])]
+    assert whole == bytewise and len(whole) == 3
+    for q in whole:
+        assert math.sqrt(sum(c * c for c in q)) == 1.0 or abs(math.sqrt(sum(c * c for c in q)) - 1) < 1e-12
+    w, x, y, z = whole[0]
+    n = math.sqrt(0.94 ** 2 + 0.17 ** 2 + 0.26 ** 2 + 0.15 ** 2)
+    assert (w, x, y, z) == (0.94 / n, 0.17 / n, -0.26 / n, -0.15 / n)
+
+
+def test_damaged_lines_are_rejected_and_counted():
+    d = ThesisLineDecoder()
+    # a dropped line end merges two lines; a lost digit breaks the norm; garbage; a boot banner
+    out = d.feed(b"0.94 0.17 -0.26 -0.150.94 0.17 -0.26 -0.15\r\n"
+                 b"0.4 0.17 -0.26 -0.15\r\n\xff\xfe\x00garbage\r\nIMU ready\r\n1.00 0.00 0.00 0.00\r\n")
+    assert out == [(1.0, 0.0, 0.0, 0.0)]
+    assert d.lines_rejected == 4 and d.lines_ok == 1
+
+
+def test_endless_garbage_without_newline_does_not_grow_the_buffer():
+    d = ThesisLineDecoder()
+    for _ in range(1000):
+        d.feed(b"x" * 100)
+    assert len(d._buffer) <= 228
+    assert d.feed(b"\n1 0 0 0\n") == [(1.0, 0.0, 0.0, 0.0)]
+
+
+def test_non_finite_and_wrong_counts():
+    assert parse_line(b"nan 0 0 0") is None
+    assert parse_line(b"inf 0 0 0") is None
+    assert parse_line(b"1 0 0") is None
+    assert parse_line(b"1 0 0 0 0") is None
+    assert looks_like_thesis_lines(b"noise\n0.94 0.17 -0.26 -0.15\r\n")
+    assert not looks_like_thesis_lines(b"\x00\x13\x55\x00")
