@@ -1,0 +1,65 @@
+"""The command line: help, one-line errors with status 2, a clean start and stop."""
+
+import json
+import subprocess
+import sys
+import urllib.request
+
+import pytest
+
+from conftest import ROOT
+
+
+def gateway(*args, timeout=30):
+    return subprocess.run([sys.executable, "-m", "gateway", *args], cwd=ROOT, capture_output=True, text=True,
+                          timeout=timeout)
+
+
+def test_help_documents_every_option_and_source():
+    out = gateway("--help").stdout
+    for word in ("--source", "--host", "--port", "--filter", "--record", "sim[:SCENARIO][@RATE_HZ]",
+                 "serial:PATH_OR_URL[@BAUD]", "replay:FILE[@SPEED]", "auto", "filter IN.csv -o OUT.csv"):
+        assert word in out
+    assert "--filter" in gateway("filter", "--help").stdout
+
+
+@pytest.mark.parametrize("args", [
+    ["--port", "99999"], ["--port", "http"], ["--filter", "kalman"], ["--source", "sim:spin"],
+    ["--source", "sim@0"], ["--source", "serial:/dev/does-not-exist"], ["--source", "replay:missing.csv"],
+    ["--source", "tcp:1.2.3.4"], ["--bogus"], ["filter"], ["filter", "missing.csv", "-o", "/tmp/x.csv"],
+])
+def test_bad_arguments_give_one_line_and_status_2(args):
+    result = gateway(*args)
+    assert result.returncode == 2, result
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and "error" in lines[0]
+    assert "Traceback" not in result.stderr
+
+
+def test_record_refuses_to_overwrite(tmp_path):
+    existing = tmp_path / "old.csv"
+    existing.write_text("keep me\n")
+    result = gateway("--source", "sim", "--record", str(existing), "--port", "0")
+    assert result.returncode == 2 and "already exists" in result.stderr
+    assert existing.read_text() == "keep me\n"
+
+
+def test_starts_says_what_it_chose_serves_and_stops_cleanly(gateway_process, tmp_path):
+    rec = tmp_path / "rec.csv"
+    g = gateway_process("--source", "auto", "--record", str(rec))
+    assert any("source auto:" in line for line in g.lines)  # no board here: the simulator
+    with urllib.request.urlopen(g.http_url + "/healthz", timeout=5) as r:
+        health = json.loads(r.read())
+    assert health["source"]["kind"] in ("sim", "serial") and health["recording"] == str(rec)
+    output = g.stop()
+    assert g.proc.returncode == 0, output
+    assert "stopped after" in output and "Traceback" not in output
+    assert rec.read_text().startswith("t,ax,ay,az,gx,gy,gz,mx,my,mz,qw,qx,qy,qz\n")
+
+
+def test_port_in_use_is_a_clear_error(gateway_process):
+    g = gateway_process("--source", "sim")
+    port = g.http_url.rsplit(":", 1)[1]
+    result = gateway("--source", "sim", "--port", port)
+    assert result.returncode == 1
+    assert "cannot listen" in result.stderr and "Traceback" not in result.stderr

@@ -1,0 +1,50 @@
+"""docker-compose.yml, validated offline with Docker Compose v2 itself (no engine needed)."""
+
+import json
+import os
+import subprocess
+from pathlib import Path
+
+import compose  # the compose-go package ships the real binary
+
+from conftest import ROOT
+
+COMPOSE = Path(compose.__file__).parent / "docker-compose"
+
+
+def compose_config(*args, cwd=ROOT, compose_file="docker-compose.yml"):
+    return subprocess.run([str(COMPOSE), "-f", str(compose_file), *args, "config", "--format", "json"],
+                          cwd=cwd, capture_output=True, text=True, timeout=60,
+                          env={**os.environ, "DOCKER_CONFIG": str(ROOT / ".no-docker-config")})
+
+
+def test_the_default_service_runs_the_simulator_on_8080():
+    result = compose_config()
+    assert result.returncode == 0, result.stderr
+    config = json.loads(result.stdout)
+    assert set(config["services"]) == {"gateway"}  # the board service is behind its profile
+    gw = config["services"]["gateway"]
+    assert gw["build"]["dockerfile"] == "Dockerfile" and (ROOT / "Dockerfile").is_file()
+    assert gw["command"] == ["--source", "sim"]
+    assert gw["ports"][0]["published"] == "8080" and gw["ports"][0]["target"] == 8080
+    assert gw["ports"][0]["host_ip"] == "127.0.0.1"
+
+
+def test_the_board_profile_maps_a_serial_device():
+    result = compose_config("--profile", "board")
+    assert result.returncode == 0, result.stderr
+    board = json.loads(result.stdout)["services"]["board"]
+    assert board["devices"][0]["source"] == "/dev/ttyACM0" and board["devices"][0]["target"] == "/dev/ttyACM0"
+    assert board["command"] == ["--source", "serial:/dev/ttyACM0@115200"]
+
+
+def test_the_validator_rejects_a_broken_file(tmp_path):
+    broken = tmp_path / "docker-compose.yml"
+    broken.write_text("services:\n  gateway:\n    ports: 8080\n    bogus_key: 1\n")
+    assert compose_config(cwd=tmp_path, compose_file=broken).returncode != 0
+
+
+def test_the_dockerfile_runs_the_gateway_on_all_interfaces_inside_the_container():
+    text = (ROOT / "Dockerfile").read_text()
+    assert 'ENTRYPOINT ["python", "-m", "gateway", "--host", "0.0.0.0", "--port", "8080"]' in text
+    assert "npm ci" in text and "requirements.lock" in text
