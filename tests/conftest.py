@@ -23,10 +23,10 @@ def timeout_s(seconds: float) -> float:
 class GatewayProcess:
     """`python -m gateway ARGS --port 0` in a subprocess; knows its URL once it is listening."""
 
-    def __init__(self, *args: str, cwd: Path = ROOT) -> None:
+    def __init__(self, *args: str, port: int = 0, cwd: Path = ROOT) -> None:
         self.args = list(args)
         self.proc = subprocess.Popen(
-            [sys.executable, "-m", "gateway", *self.args, "--port", "0"],
+            [sys.executable, "-m", "gateway", *self.args, "--port", str(port)],
             cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
             env={**os.environ, "PYTHONUNBUFFERED": "1"},
         )
@@ -62,8 +62,8 @@ class GatewayProcess:
 def gateway_process():
     started: list[GatewayProcess] = []
 
-    def start(*args: str) -> GatewayProcess:
-        g = GatewayProcess(*args)
+    def start(*args: str, port: int = 0) -> GatewayProcess:
+        g = GatewayProcess(*args, port=port)
         started.append(g)
         return g
 

@@ -1,0 +1,46 @@
+"""`make bench` / `python -m benchmarks`: prints every benchmark's figures.
+
+    python -m benchmarks [gateway|fanout|dashboard|simulator|gain] ...   (default: all but gain)
+The gain sweep (`gain`) runs the complementary filter over BROAD and the simulator for several
+gains; it takes several minutes.
+"""
+
+from __future__ import annotations
+
+import sys
+
+
+def _print_table(title: str, rows) -> None:
+    print(f"\n== {title}")
+    if isinstance(rows, dict):
+        for k, v in rows.items():
+            print(f"  {k:48s} {v:14,.1f}" if isinstance(v, float) else f"  {k:48s} {v:>14}")
+    else:
+        for row in rows:
+            print("  " + "  ".join(f"{k}={v:.3g}" if isinstance(v, float) else f"{k}={v}" for k, v in row.items()))
+
+
+def main(names: list[str]) -> None:
+    names = names or ["gateway", "simulator", "fanout", "dashboard"]
+    for name in names:
+        if name == "gateway":
+            from benchmarks import bench_gateway
+            _print_table("gateway throughput (400 Hz bumps scenario, one core)", bench_gateway.run())
+        elif name == "simulator":
+            from benchmarks import bench_simulator
+            _print_table("simulator speed (1 h at 400 Hz)", bench_simulator.run())
+        elif name == "fanout":
+            from benchmarks import bench_fanout
+            _print_table("fan-out (viewers in 4 client processes, 10 s, latency from rx)", bench_fanout.run())
+        elif name == "dashboard":
+            from benchmarks import bench_dashboard
+            _print_table("dashboard fps in headless Chromium", bench_dashboard.run())
+        elif name == "gain":
+            from benchmarks import gain_sweep
+            _print_table("complementary gain sweep (inclination RMSE, deg)", gain_sweep.run())
+        else:
+            sys.exit(f"python -m benchmarks: unknown benchmark {name!r}")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])

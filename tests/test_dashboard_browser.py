@@ -1,0 +1,111 @@
+"""The dashboard in a real browser (Debian's chromium via Playwright) against a real gateway."""
+
+import base64
+import math
+import os
+import socket
+import tty
+
+import pytest
+from playwright.sync_api import Page, expect
+
+from conftest import timeout_s
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def readout_quaternion(page: Page) -> list[float]:
+    return [float(v) for v in page.get_by_test_id("quaternion").inner_text().split()]
+
+
+def canvas_shot(page: Page) -> bytes:
+    return page.locator("canvas").first.screenshot()
+
+
+def distinct_colours(page: Page, png: bytes) -> int:
+    """Colours in a screenshot, decoded by the browser's own PNG decoder (a 2D canvas)."""
+    return page.evaluate("""async (b64) => {
+        const img = new Image(); img.src = 'data:image/png;base64,' + b64; await img.decode();
+        const c = document.createElement('canvas'); c.width = img.width; c.height = img.height;
+        const ctx = c.getContext('2d'); ctx.drawImage(img, 0, 0);
+        const d = ctx.getImageData(0, 0, c.width, c.height).data; const seen = new Set();
+        for (let i = 0; i < d.length; i += 4) seen.add((d[i] << 16) | (d[i + 1] << 8) | d[i + 2]);
+        return seen.size; }""", base64.b64encode(png).decode())
+
+
+@pytest.fixture
+def pty_line_source():
+    master, slave = os.openpty()
+    tty.setraw(slave)
+    yield master, os.ttyname(slave)
+    for fd in (master, slave):
+        try:
+            os.close(fd)
+        except OSError:
+            pass
+
+
+def test_page_connects_renders_and_follows_the_stream(page: Page, gateway_process):
+    g = gateway_process("--source", "sim:motion@100")
+    errors = []
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    page.goto(g.http_url + "/")
+    expect(page.get_by_test_id("connection")).to_have_text("connected", timeout=timeout_s(15) * 1000)
+    page.wait_for_function("window.imuscope && window.imuscope.samplesReceived() > 150", timeout=timeout_s(15) * 1000)
+    # the 3D canvas is not blank: a board, a grid and axes give many colours
+    assert distinct_colours(page, canvas_shot(page)) > 50
+    # the readout follows the stream: a unit quaternion that changes while the board moves
+    first = readout_quaternion(page)
+    page.wait_for_timeout(1500)
+    second = readout_quaternion(page)
+    assert math.sqrt(sum(v * v for v in first)) == pytest.approx(1.0, abs=2e-3)
+    assert first != second
+    rate = float(page.get_by_test_id("rate").inner_text())
+    assert rate == pytest.approx(100.0, rel=0.2)
+    assert page.evaluate("window.imuscope.fps()") > 0
+    assert "sim" in page.get_by_test_id("source").inner_text()
+    assert not errors
+
+
+def test_a_sent_quaternion_turns_the_rendered_board(page: Page, gateway_process, pty_line_source):
+    master, path = pty_line_source
+    g = gateway_process("--source", f"serial:{path}")
+    page.goto(g.http_url + "/")
+    expect(page.get_by_test_id("connection")).to_have_text("connected", timeout=timeout_s(15) * 1000)
+
+    def show(line: bytes, expected):
+        os.write(master, line)
+        page.wait_for_function(
+            "e => { const q = window.imuscope.boardQuaternion();"
+            " return q.every((v, i) => Math.abs(v - e[i]) < 1e-3); }", arg=expected, timeout=timeout_s(10) * 1000)
+        page.wait_for_timeout(200)  # a few frames
+        return canvas_shot(page)
+
+    flat = show(b"1.00 0.00 0.00 0.00\r\n", [1.0, 0.0, 0.0, 0.0])
+    expect(page.get_by_test_id("quaternion")).to_have_text("1.0000 0.0000 0.0000 0.0000")
+    s = math.sqrt(0.5)
+    turned = show(b"0.71 0.00 0.00 0.71\r\n", [s, 0.0, 0.0, s])  # 90 deg about Up
+    expect(page.get_by_test_id("quaternion")).to_have_text(f"{s:.4f} 0.0000 0.0000 {s:.4f}")
+    euler = page.get_by_test_id("euler").inner_text()
+    assert "90" in euler
+    assert flat != turned  # the rendered pixels changed
+    back = show(b"1.00 0.00 0.00 0.00\r\n", [1.0, 0.0, 0.0, 0.0])
+    assert back == flat  # and the same orientation renders the same picture
+
+
+def test_it_reconnects_by_itself_when_the_gateway_restarts(page: Page, gateway_process):
+    port = free_port()
+    g = gateway_process("--source", "sim", port=port)
+    page.goto(g.http_url + "/")
+    connection = page.get_by_test_id("connection")
+    expect(connection).to_have_text("connected", timeout=timeout_s(15) * 1000)
+    g.stop()
+    expect(connection).not_to_have_text("connected", timeout=timeout_s(10) * 1000)
+    before = page.evaluate("window.imuscope.samplesReceived()")
+    gateway_process("--source", "sim", port=port)
+    expect(connection).to_have_text("connected", timeout=timeout_s(20) * 1000)
+    page.wait_for_function(f"window.imuscope.samplesReceived() > {before} + 50", timeout=timeout_s(10) * 1000)
