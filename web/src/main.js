@@ -1,0 +1,98 @@
+// Wiring and the frame loop. The WebSocket handler only writes DashboardState; everything visible is
+// updated here, once per animation frame (renderer.setAnimationLoop).
+
+import { DashboardState } from './state.js';
+import { Connection } from './connection.js';
+import { Scene3D } from './scene.js';
+import { createBoardModel } from './board-model.js';
+import { Charts } from './charts.js';
+import { Readouts } from './readouts.js';
+import { setThreeQuaternionFromWire, wireArrayFromThreeQuaternion } from './frames.js';
+
+const params = new URLSearchParams(window.location.search);
+// 3D render resolution relative to CSS pixels (never above 1: hi-dpi screens don't multiply the cost).
+// ?scale=0.5..1 forces it; by default it is 1, or 0.5 when WebGL runs in software (SwiftShader, e.g.
+// headless Chromium), where every frame's pixels are also read back for software compositing.
+const scaleParam = Number(params.get('scale'));
+const renderScale = Number.isFinite(scaleParam) && scaleParam > 0 ? Math.min(1, Math.max(0.25, scaleParam)) : 'auto';
+
+const state = new DashboardState();
+const view = new Scene3D(document.getElementById('view3d'), { renderScale });
+const board = createBoardModel({ anisotropy: view.softwareRenderer ? 1 : 4 });
+view.addBoard(board);
+const charts = new Charts(document.getElementById('charts'), state);
+const readouts = new Readouts(document.body, state);
+const connection = new Connection(state);
+
+// fps over the last second: timestamps of recent frames in a small ring.
+const FRAME_SLOTS = 256;
+const frameTimes = new Float64Array(FRAME_SLOTS);
+let frameHead = 0;
+let frameCount = 0;
+function measuredFps(nowMs = performance.now()) {
+  let n = 0;
+  for (let i = 1; i <= Math.min(frameCount, FRAME_SLOTS); i++) {
+    const t = frameTimes[(frameHead - i + FRAME_SLOTS) % FRAME_SLOTS];
+    if (nowMs - t > 1000) break;
+    n++;
+  }
+  return n;
+}
+
+const wireQ = { w: 1, x: 0, y: 0, z: 0 };
+let shownSampleVersion = -1;
+let shownSeq = null;
+function frame(nowMs) {
+  frameTimes[frameHead] = nowMs;
+  frameHead = (frameHead + 1) % FRAME_SLOTS;
+  frameCount++;
+
+  if (state.sampleVersion !== shownSampleVersion && state.hasSample) {
+    const q = state.q;
+    wireQ.w = q[0]; wireQ.x = q[1]; wireQ.y = q[2]; wireQ.z = q[3];
+    setThreeQuaternionFromWire(board.quaternion, wireQ);
+    shownSampleVersion = state.sampleVersion;
+    shownSeq = state.seq;
+  }
+  state.updateRate(nowMs);
+  view.render();
+  charts.update();
+  readouts.update(nowMs);
+}
+view.renderer.setAnimationLoop(frame);
+
+// Controls
+document.querySelector('[data-testid="reset-view"]').addEventListener('click', () => view.resetView());
+document.querySelector('[data-testid="tare"]').addEventListener('click', () => connection.send({ type: 'tare' }));
+document.querySelector('[data-testid="untare"]').addEventListener('click', () => connection.send({ type: 'untare' }));
+
+connection.start();
+
+// Test hooks.
+window.imuscope = {
+  /** [w, x, y, z] of the rendered board object now (its quaternion inside the ENU root). */
+  boardQuaternion: () => wireArrayFromThreeQuaternion(board.quaternion),
+  /** Frames rendered in the last second. */
+  fps: () => measuredFps(),
+  samplesReceived: () => state.samplesReceived,
+  lastSeq: () => state.lastSeq,
+  /** seq of the sample currently shown by the 3D view. */
+  shownSeq: () => shownSeq,
+  droppedSamples: () => state.dropped,
+  connectionState: () => state.connection,
+  sampleRate: () => state.rateHz,
+  /** Copy of the newest sample's decoded fields. */
+  latest: () => ({
+    seq: state.seq, t: state.t, rx: state.rx, q: [...state.q], euler_deg: { ...state.euler },
+    accel_mps2: [...state.accel], gyro_radps: [...state.gyro], mag_uT: [...state.mag],
+  }),
+  hello: () => state.hello,
+  chartSetDataCalls: () => charts.setDataCalls,
+  tare: () => connection.send({ type: 'tare' }),
+  untare: () => connection.send({ type: 'untare' }),
+  resetView: () => view.resetView(),
+  disconnect: () => connection.stop(),
+  connect: () => { if (connection.stopped) connection.start(); },
+  // for debugging in the console
+  _internals: { state, view, board, charts, connection },
+};

@@ -1,0 +1,84 @@
+// Text readouts (the test hooks live here). Called once per animation frame; writes the DOM only when
+// a string changed.
+
+const MESSAGE_SHOW_MS = 6000;
+
+function fmt(v, digits) {
+  if (!Number.isFinite(v)) return '—';
+  const s = v.toFixed(digits);
+  return s === `-${(0).toFixed(digits)}` ? s.slice(1) : s; // no "-0.0000"
+}
+
+export class Readouts {
+  /** @param {import('./state.js').DashboardState} state */
+  constructor(root, state) {
+    this.state = state;
+    const el = (id) => root.querySelector(`[data-testid="${id}"]`);
+    this.el = {
+      connection: el('connection'),
+      source: el('source'),
+      filter: el('filter'),
+      rate: el('rate'),
+      dropped: el('dropped'),
+      received: el('received'),
+      quaternion: el('quaternion'),
+      euler: el('euler'),
+      tare: el('tare-yaw'),
+      sourceState: el('source-state'),
+      messages: el('messages'),
+    };
+    this.last = new Map();
+    this.lastUiVersion = -1;
+    this.lastRateMs = 0;
+    this.shownMessages = 0;
+  }
+
+  _set(key, text) {
+    if (this.last.get(key) === text) return;
+    this.last.set(key, text);
+    const e = this.el[key];
+    if (e) e.textContent = text;
+  }
+
+  update(nowMs) {
+    const st = this.state;
+    const q = st.q;
+    this._set('quaternion', `${fmt(q[0], 4)} ${fmt(q[1], 4)} ${fmt(q[2], 4)} ${fmt(q[3], 4)}`);
+    const e = st.euler;
+    this._set('euler', `${fmt(e.roll, 1)} ${fmt(e.pitch, 1)} ${fmt(e.yaw, 1)}`);
+    this._set('dropped', String(st.dropped));
+    this._set('received', String(st.samplesReceived));
+    if (nowMs - this.lastRateMs > 250) {
+      // a steadier number than per-frame, still fresh
+      this.lastRateMs = nowMs;
+      this._set('rate', fmt(st.rateHz, 1));
+    }
+
+    if (st.uiVersion !== this.lastUiVersion) {
+      this.lastUiVersion = st.uiVersion;
+      this._set('connection', st.connection);
+      if (this.el.connection) this.el.connection.dataset.state = st.connection;
+      this._set('source', st.sourceDescription || '—');
+      this._set('filter', st.filterName || '—');
+      this._set('tare', `${fmt(st.tareYawDeg, 1)}°`);
+      this._set('sourceState', st.sourceState ? `${st.sourceState}${st.sourceDetail ? ` (${st.sourceDetail})` : ''}` : '—');
+      this._renderMessages(nowMs);
+    } else if (this.shownMessages > 0 && nowMs - this._newestShownMs > MESSAGE_SHOW_MS) {
+      this._renderMessages(nowMs);
+    }
+  }
+
+  _renderMessages(nowMs) {
+    const box = this.el.messages;
+    if (!box) return;
+    const recent = this.state.messages.filter((m) => nowMs - m.atMs < MESSAGE_SHOW_MS).slice(-3);
+    box.replaceChildren(...recent.map((m) => {
+      const d = document.createElement('div');
+      d.className = `msg msg-${m.kind}`;
+      d.textContent = m.text;
+      return d;
+    }));
+    this.shownMessages = recent.length;
+    this._newestShownMs = recent.length ? recent[recent.length - 1].atMs : 0;
+  }
+}

@@ -1,0 +1,129 @@
+// Renderer, camera, lights, ground grid and world axes (E, N, Up). Units: millimetres.
+
+import * as THREE from 'three';
+import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
+import { createEnuRoot, enuToThree } from './frames.js';
+import { makeArrow, makeTextSprite } from './primitives.js';
+
+const GROUND_UP_MM = -45; // the grid sits below the board, which rotates about the sensor
+const GRID_SIZE_MM = 400;
+
+// Default camera: south-east of the board, above it, looking at the sensor (ENU coordinates).
+const DEFAULT_CAMERA_ENU = [95, -150, 105];
+const DEFAULT_TARGET_ENU = [0, 0, -10];
+
+/** True when WebGL is software-rendered (SwiftShader, llvmpipe, ...), where pixels are expensive. */
+function isSoftwareRenderer(renderer) {
+  const gl = renderer.getContext();
+  const ext = gl.getExtension('WEBGL_debug_renderer_info');
+  const name = String(gl.getParameter(ext ? ext.UNMASKED_RENDERER_WEBGL : gl.RENDERER));
+  return /swiftshader|llvmpipe|softpipe|software|basic render/i.test(name);
+}
+
+export class Scene3D {
+  /**
+   * @param {HTMLElement} container  element the canvas fills
+   * @param {{renderScale?: number}} opts  renderScale 1 = one render pixel per CSS pixel
+   */
+  constructor(container, { renderScale = 'auto' } = {}) {
+    this.container = container;
+
+    const renderer = new THREE.WebGLRenderer({ antialias: false, powerPreference: 'high-performance' });
+    this.softwareRenderer = isSoftwareRenderer(renderer);
+    this.renderScale = renderScale === 'auto' ? (this.softwareRenderer ? 0.5 : 1) : renderScale;
+    renderer.setPixelRatio(Math.min(window.devicePixelRatio || 1, 1) * this.renderScale);
+    renderer.setClearColor(0x0d1117, 1);
+    renderer.outputColorSpace = THREE.SRGBColorSpace;
+    container.appendChild(renderer.domElement);
+    renderer.domElement.setAttribute('data-testid', 'view3d');
+    this.renderer = renderer;
+
+    const scene = new THREE.Scene();
+    this.scene = scene;
+
+    const camera = new THREE.PerspectiveCamera(40, 1, 5, 5000);
+    this.camera = camera;
+
+    scene.add(new THREE.HemisphereLight(0xdde6ff, 0x202020, 1.6));
+    const sun = new THREE.DirectionalLight(0xffffff, 2.0);
+    sun.position.copy(enuToThree(-120, -160, 300));
+    scene.add(sun);
+
+    this.enu = createEnuRoot();
+    scene.add(this.enu);
+    this._buildWorld();
+
+    this.controls = new OrbitControls(camera, renderer.domElement);
+    this.controls.enableDamping = true;
+    this.controls.dampingFactor = 0.12;
+    this.controls.minDistance = 60;
+    this.controls.maxDistance = 1500;
+    this.resetView();
+
+    this._resize = this._resize.bind(this);
+    new ResizeObserver(this._resize).observe(container);
+    this._resize();
+  }
+
+  _buildWorld() {
+    const world = new THREE.Group();
+    world.name = 'world';
+    world.position.z = GROUND_UP_MM;
+    this.enu.add(world);
+
+    // Ground grid: GridHelper lies in its XZ plane; rotate it into the ENU root's x-y (ground) plane.
+    const grid = new THREE.GridHelper(GRID_SIZE_MM, 20, 0x3a4659, 0x222b38);
+    grid.rotation.x = Math.PI / 2;
+    world.add(grid);
+
+    // World axes (E, N, Up) on the ground west of the board, clear of it, and compass letters at the
+    // grid edges.
+    const origin = new THREE.Vector3(-170, 50, 0.5);
+    const len = 40;
+    const axes = [
+      { dir: [1, 0, 0], color: 0xff5c5c, label: 'E' },
+      { dir: [0, 1, 0], color: 0x5cd65c, label: 'N' },
+      { dir: [0, 0, 1], color: 0x5c9dff, label: 'Up' },
+    ];
+    for (const a of axes) {
+      const dir = new THREE.Vector3(...a.dir);
+      const arrow = makeArrow(dir, len, a.color, 2.2);
+      arrow.position.copy(origin);
+      world.add(arrow);
+      const s = makeTextSprite(a.label, { color: a.color, size: a.label.length > 1 ? 20 : 16, onTop: false });
+      s.position.copy(origin).addScaledVector(dir, len + 11);
+      world.add(s);
+    }
+    const edge = GRID_SIZE_MM / 2 + 16;
+    for (const [txt, e, n] of [['N', 0, edge], ['E', edge, 0], ['S', 0, -edge], ['W', -edge, 0]]) {
+      const s = makeTextSprite(txt, { color: txt === 'N' ? 0x5cd65c : txt === 'E' ? 0xff5c5c : 0x8b96a8, size: 20, background: false, onTop: false });
+      s.position.set(e, n, 1);
+      world.add(s);
+    }
+  }
+
+  /** Put the board object (built in sensor coordinates) into the ENU root. */
+  addBoard(obj) {
+    this.enu.add(obj);
+  }
+
+  resetView() {
+    enuToThree(...DEFAULT_CAMERA_ENU, this.camera.position);
+    enuToThree(...DEFAULT_TARGET_ENU, this.controls.target);
+    this.camera.up.set(0, 1, 0);
+    this.controls.update();
+  }
+
+  _resize() {
+    const w = Math.max(1, this.container.clientWidth);
+    const h = Math.max(1, this.container.clientHeight);
+    this.renderer.setSize(w, h, true);
+    this.camera.aspect = w / h;
+    this.camera.updateProjectionMatrix();
+  }
+
+  render() {
+    this.controls.update();
+    this.renderer.render(this.scene, this.camera);
+  }
+}
