@@ -52,7 +52,9 @@ def gateway_parser() -> Parser:
                    help=f"orientation filter for raw sensor sources (default: {DEFAULT_FILTER})")
     p.add_argument("--record", metavar="FILE", type=Path,
                    help="write every sample to FILE (recording CSV v1; see README)")
-    p.add_argument("--force", action="store_true", help="let --record overwrite an existing file")
+    p.add_argument("--record-raw", metavar="FILE", type=Path,
+                   help="keep every byte read from a serial port, exactly as it came (replay: raw:FILE)")
+    p.add_argument("--force", action="store_true", help="let --record / --record-raw overwrite an existing file")
     return p
 
 
@@ -82,10 +84,22 @@ def run_gateway(argv: list[str]) -> int:
 
     parser = gateway_parser()
     args = parser.parse_args(argv)
+    raw_capture = None
+    if args.record_raw is not None:
+        try:
+            raw_capture = open(args.record_raw, "wb" if args.force else "xb")
+        except FileExistsError:
+            parser.error(f"--record-raw: {args.record_raw}: already exists; not overwriting it (pass --force)")
+        except OSError as exc:
+            parser.error(f"--record-raw: {args.record_raw}: {exc.strerror}")
     try:
-        source, choice = open_source(args.source)
+        source, choice = open_source(args.source, raw_capture=raw_capture)
     except SourceError as exc:
+        _discard_empty(raw_capture)
         parser.error(str(exc))
+    if raw_capture is not None and source.kind != "serial":
+        _discard_empty(raw_capture)
+        parser.error(f"--record-raw needs a serial source; {args.source!r} gave {source.kind!r}")
     recorder = None
     if args.record is not None:
         try:
@@ -121,8 +135,19 @@ def run_gateway(argv: list[str]) -> int:
     finally:
         if recorder is not None:
             recorder.close()
+        if raw_capture is not None:
+            raw_capture.close()
     print(f"imuscope: stopped after {gateway.pipeline.samples} samples", flush=True)
     return 0
+
+
+def _discard_empty(capture) -> None:
+    """Removes a raw capture file this run created and never wrote to."""
+    if capture is not None:
+        capture.close()
+        path = Path(capture.name)
+        if path.stat().st_size == 0:
+            path.unlink()
 
 
 def run_filter(argv: list[str]) -> int:

@@ -23,7 +23,7 @@ class Pipeline:
         self.tare_yaw_rad = 0.0
         self.q: Quaternion = IDENTITY  # the latest orientation, before tare
         self.samples = 0
-        self._next_seq = 0
+        self.next_seq = 0  # the seq of the next sample (a tare applies from there on)
         self.fused_upstream = False  # the last sample came already fused (no filter ran)
 
     def process(self, sample: ImuSample, rx: float) -> dict[str, Any]:
@@ -39,8 +39,8 @@ class Pipeline:
         self.q = q
         if self.recorder is not None:
             self.recorder.write(sample, q)
-        seq = sample.seq if sample.seq is not None else self._next_seq
-        self._next_seq = seq + 1
+        seq = sample.seq if sample.seq is not None else self.next_seq
+        self.next_seq = seq + 1
         self.samples += 1
         if self.tare_yaw_rad:
             q = normalize(multiply(yaw_rotation(-self.tare_yaw_rad), q))

@@ -30,6 +30,7 @@ PROTOCOL_VERSION = 1
 WEB_ROOT = Path(__file__).resolve().parent.parent / "web"
 VENDOR = {"/vendor/three/": "node_modules/three/", "/vendor/uplot/": "node_modules/uplot/"}
 MAX_CLIENT_MESSAGE_BYTES = 4096
+STATS_INTERVAL_S = 1.0
 UNITS = {"t": "s", "rx": "s (unix time)", "accel_mps2": "m/s^2", "gyro_radps": "rad/s",
          "mag_uT": "uT", "euler_deg": "deg"}
 mimetypes.add_type("text/javascript", ".js")
@@ -66,6 +67,7 @@ class Gateway:
         self.started = time.monotonic()
         self.rate = RateMeter()
         self.recording_error: str | None = None
+        self._announced_fused = source.sends_fused_quaternions
 
     # -- the source side -------------------------------------------------------------------
     async def pump(self) -> None:
@@ -81,6 +83,10 @@ class Gateway:
                           "rx": round(time.time(), 6)})
 
     def _on_sample(self, sample: ImuSample) -> None:
+        if self.source.sends_fused_quaternions != self._announced_fused:
+            # the serial format became known with the first bytes: tell viewers what the stream is now
+            self._announced_fused = self.source.sends_fused_quaternions
+            self.hub.publish(self.hello())
         try:
             message = self.pipeline.process(sample, time.time())
         except OSError as exc:  # the recording failed (disk full...): keep streaming, keep the file
@@ -108,7 +114,7 @@ class Gateway:
             "gateway": f"imuscope {__version__}",
             "source": self.source.describe(),
             "state": self.source_state,
-            "filter": None if self.source.sends_fused_quaternions else self.pipeline.filter.describe(),
+            "filter": None if self.source.sends_fused_quaternions is True else self.pipeline.filter.describe(),
             "sample_rate_hz": self.source.rate_hz,
             "frame": "ENU",
             "quaternion": "w,x,y,z; rotates sensor-frame vectors into the world frame",
@@ -140,10 +146,11 @@ class Gateway:
             return _error("bad-message", 'expected an object with a "type" string')
         kind = request["type"]
         if kind == "tare":
-            return {"type": "ack", "request": "tare", "tare_yaw_deg": round(self.pipeline.tare(), 3)}
+            return {"type": "ack", "request": "tare", "tare_yaw_deg": round(self.pipeline.tare(), 3),
+                    "from_seq": self.pipeline.next_seq}
         if kind == "untare":
             self.pipeline.untare()
-            return {"type": "ack", "request": "untare", "tare_yaw_deg": 0.0}
+            return {"type": "ack", "request": "untare", "tare_yaw_deg": 0.0, "from_seq": self.pipeline.next_seq}
         return _error("unknown-type", f"unknown message type {kind[:40]!r}; known: tare, untare")
 
     # -- plain HTTP on the same port -------------------------------------------------------
@@ -164,6 +171,7 @@ class Gateway:
             "filter": self.pipeline.filter.name,
             "samples": self.pipeline.samples,
             "rate_hz": round(self.rate.rate_hz(now), 2),
+            "link": self.source.stats(),
             "viewers": len(self.hub.viewers),
             "hub": vars(self.hub.stats),
             "recording": None if self.pipeline.recorder is None else str(self.pipeline.recorder.path),
@@ -189,6 +197,16 @@ class Gateway:
         content_type = mimetypes.guess_type(target.name)[0] or "application/octet-stream"
         return _response(http.HTTPStatus.OK, content_type, target.read_bytes())
 
+    def stats_message(self) -> dict[str, Any]:
+        return {"type": "stats", "rate_hz": round(self.rate.rate_hz(time.monotonic()), 2),
+                "samples": self.pipeline.samples, "viewers": len(self.hub.viewers), "link": self.source.stats()}
+
+    async def publish_stats(self) -> None:
+        """Once a second: the measured rate and the link counters, for every viewer."""
+        while True:
+            await asyncio.sleep(STATS_INTERVAL_S)
+            self.hub.publish(self.stats_message())
+
     async def run(self, host: str, port: int, on_ready=None) -> None:
         async with serve(self.handle_viewer, host, port, process_request=self.process_request,
                          compression=None, max_size=MAX_CLIENT_MESSAGE_BYTES) as server:
@@ -198,6 +216,7 @@ class Gateway:
             async with asyncio.TaskGroup() as tasks:
                 tasks.create_task(self.hub.run())
                 tasks.create_task(self.pump())
+                tasks.create_task(self.publish_stats())
 
 
 def _error(code: str, detail: str) -> dict[str, Any]:

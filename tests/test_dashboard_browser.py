@@ -11,6 +11,8 @@ from playwright.sync_api import Page, expect
 
 from conftest import timeout_s
 
+pytestmark = pytest.mark.browser
+
 
 def free_port() -> int:
     with socket.socket() as s:

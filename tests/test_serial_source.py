@@ -39,12 +39,17 @@ async def test_thesis_lines_reach_a_websocket_client_unchanged(pty_pair):
     async with running_gateway(source) as gw:
         async with connect(gw.url) as ws:
             hello = json.loads(await ws.recv())
-            assert hello["source"]["kind"] == "serial" and hello["filter"] is None
+            assert hello["source"]["kind"] == "serial"
             os.write(master, b"boot noise\r\n" + b"".join(LINES))
-            got = []
+            got, hellos = [], []
             async with asyncio.timeout(5):
                 while len(got) < len(LINES):
-                    got += samples_of(json.loads(await ws.recv()))
+                    message = json.loads(await ws.recv())
+                    if message["type"] == "hello":
+                        hellos.append(message)
+                    got += samples_of(message)
+    # once the format is known, a new hello says no filter runs: the quaternions come fused
+    assert len(hellos) == 1 and hellos[0]["filter"] is None
     expected = [parse_line(line.strip()) for line in LINES]
     for sample, q in zip(got, expected):
         assert [sample["q"][k] for k in "wxyz"] == pytest.approx(q, abs=1e-6)

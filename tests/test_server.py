@@ -122,9 +122,9 @@ async def test_control_messages_are_validated_and_answered():
             async with asyncio.timeout(5):
                 while True:
                     m = json.loads(await ws.recv())
-                    if m["type"] == "sample":
+                    if m["type"] == "sample" and m["seq"] >= ack["from_seq"]:
                         break
-            assert abs(m["euler_deg"]["yaw"]) < 1.0  # heading zeroed after tare
+            assert abs(m["euler_deg"]["yaw"]) < 0.2  # heading zeroed from the acknowledged seq on
             assert (await ask('{"type": "untare"}'))["tare_yaw_deg"] == 0.0
 
 

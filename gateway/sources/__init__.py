@@ -4,6 +4,7 @@
     sim[:SCENARIO][@RATE_HZ]      the built-in simulator (scenarios: see gateway.simulator.SCENARIOS)
     serial:PATH_OR_URL[@BAUD]     a serial port or pyserial URL (default 115200 baud)
     replay:FILE[@SPEED]           a recording CSV, at SPEED times its recorded pace (default 1)
+    raw:FILE[@SPEED]              a raw serial capture (--record-raw) through the decoder
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ def _number(text: str, what: str, spec: str, kind=float):
     return value
 
 
-def open_source(spec: str) -> tuple[Source, str]:
+def open_source(spec: str, raw_capture=None) -> tuple[Source, str]:
     """The source for a SPEC, and a sentence saying what was chosen (for the console).
 
     Raises SourceError with a one-line message for a spec that is malformed or cannot be opened.
@@ -37,7 +38,7 @@ def open_source(spec: str) -> tuple[Source, str]:
     kind = spec.split(":", 1)[0].split("@", 1)[0]
     rest = spec[len(kind):].removeprefix(":")
     if kind == "auto" and not rest:
-        return _auto()
+        return _auto(raw_capture)
     if kind == "sim":
         from ..simulator import SCENARIOS
         from .simulated import SimulatorSource
@@ -57,7 +58,7 @@ def open_source(spec: str) -> tuple[Source, str]:
         if not path:
             raise SourceError(f"--source {spec!r}: give a port, e.g. serial:/dev/ttyACM0@115200")
         baud_rate = _number(baud, "BAUD", spec, int) if baud is not None else DEFAULT_BAUD
-        src = SerialSource(path, baud_rate, spec=spec)
+        src = SerialSource(path, baud_rate, spec=spec, raw_capture=raw_capture)
         return src, f"source {spec}: {src.description}"
     if kind == "replay":
         from .replay import ReplaySource
@@ -66,11 +67,18 @@ def open_source(spec: str) -> tuple[Source, str]:
             raise SourceError(f"--source {spec!r}: give a file, e.g. replay:session.csv@2")
         src = ReplaySource(path, _number(speed, "SPEED", spec) if speed is not None else 1.0, spec=spec)
         return src, f"source {spec}: {src.description}"
+    if kind == "raw":
+        from .raw_replay import RawReplaySource
+        path, speed = _split_at(rest)
+        if not path:
+            raise SourceError(f"--source {spec!r}: give a file, e.g. raw:capture.bin")
+        src = RawReplaySource(path, _number(speed, "SPEED", spec) if speed is not None else 1.0, spec=spec)
+        return src, f"source {spec}: {src.description}"
     raise SourceError(f"--source {spec!r}: unknown source; use auto, sim[:SCENARIO][@RATE_HZ], "
-                      "serial:PATH[@BAUD] or replay:FILE[@SPEED]")
+                      "serial:PATH[@BAUD], replay:FILE[@SPEED] or raw:FILE[@SPEED]")
 
 
-def _auto() -> tuple[Source, str]:
+def _auto(raw_capture=None) -> tuple[Source, str]:
     from .autodetect import find_boards
     from .serial_port import SerialSource
     from .simulated import SimulatorSource
@@ -78,7 +86,7 @@ def _auto() -> tuple[Source, str]:
     for path, label in boards:
         try:
             src = SerialSource(path, DEFAULT_BAUD, spec=f"serial:{path}@{DEFAULT_BAUD}",
-                               description=f"{label} at {DEFAULT_BAUD} baud")
+                               description=f"{label} at {DEFAULT_BAUD} baud", raw_capture=raw_capture)
         except SourceError as exc:
             print(f"imuscope: found {label} but could not open it: {exc}")
             continue

@@ -30,7 +30,7 @@ class Source(abc.ABC):
     spec: str = ""  # the --source text that made it
     description: str = ""  # for people: what it is
     rate_hz: float | None = None  # nominal sample rate, if known
-    sends_fused_quaternions: bool = False  # True: samples carry `quat`, no filter runs on them
+    sends_fused_quaternions: bool | None = False  # True: samples carry `quat` (no filter); None: not known yet
 
     @abc.abstractmethod
     def events(self) -> AsyncIterator[SourceEvent]:
@@ -38,6 +38,10 @@ class Source(abc.ABC):
 
         The first event is SourceStatus("connected") once the source delivers.
         """
+
+    def stats(self) -> dict:
+        """Link counters (frames ok, CRC errors, sequence gaps...) for /healthz and viewers."""
+        return {}
 
     def describe(self) -> dict:
         return {"kind": self.kind, "spec": self.spec, "description": self.description}

@@ -1,0 +1,63 @@
+"""`raw:FILE[@SPEED]`: plays a raw serial capture (`--record-raw`) back through the same decoder.
+
+Pacing follows the samples' device time (protocol v1, CSV text) times SPEED. The thesis's text
+lines carry no time: they play at 50 lines a second (that firmware's rate) times SPEED.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import dataclasses
+from collections.abc import AsyncIterator
+from pathlib import Path
+
+from ..decoders.detect import AutoDecoder
+from .base import Source, SourceError, SourceEvent, SourceStatus
+
+CHUNK_BYTES = 64
+THESIS_LINES_HZ = 50.0
+
+
+class RawReplaySource(Source):
+    kind = "raw"
+
+    def __init__(self, path: str, speed: float = 1.0, spec: str = "") -> None:
+        self.path = Path(path)
+        if not self.path.is_file():
+            raise SourceError(f"raw: no such file: {self.path}")
+        if not speed > 0:
+            raise SourceError(f"raw: speed must be > 0, got {speed:g}")
+        self.speed = speed
+        self.spec = spec or f"raw:{path}@{speed:g}"
+        self.description = f"raw capture {self.path.name} at {speed:g}x"
+        self.decoder = AutoDecoder(clock=lambda: 0.0)
+        probe = AutoDecoder(clock=lambda: 0.0)
+        with open(self.path, "rb") as f:
+            probe.feed(f.read(8192))
+        if probe.format is None:
+            raise SourceError(f"raw: {self.path}: no protocol v1 frame, `w x y z` line or CSV sample "
+                              "in its first 8 KiB: not a capture imuscope can read")
+        self.sends_fused_quaternions = probe.sends_fused_quaternions
+
+    def stats(self) -> dict:
+        return {"format": self.decoder.format, **self.decoder.stats()}
+
+    async def events(self) -> AsyncIterator[SourceEvent]:
+        loop = asyncio.get_running_loop()
+        yield SourceStatus("connected", self.description)
+        start_wall = loop.time()
+        start_t: float | None = None
+        lines = 0
+        with open(self.path, "rb") as f:
+            while chunk := f.read(CHUNK_BYTES):
+                for sample in self.decoder.feed(chunk):
+                    if sample.quat is not None and not sample.has_raw:
+                        sample = dataclasses.replace(sample, t_s=lines / THESIS_LINES_HZ)
+                        lines += 1
+                    if start_t is None:
+                        start_t = sample.t_s
+                    delay = start_wall + (sample.t_s - start_t) / self.speed - loop.time()
+                    if delay > 0:
+                        await asyncio.sleep(delay)
+                    yield sample
+        yield SourceStatus("ended", f"end of {self.path.name}")
