@@ -53,7 +53,7 @@ class Pipeline:
             "q": {"w": round(q[0], 6), "x": round(q[1], 6), "y": round(q[2], 6), "z": round(q[3], 6)},
             "euler_deg": {"roll": round(roll, 3), "pitch": round(pitch, 3), "yaw": round(yaw, 3)},
             "accel_mps2": _vec(sample.accel_mps2, 4),
-            "gyro_radps": _vec(sample.gyro_radps, 5),
+            "gyro_radps": _vec(sample.gyro_radps, 6),
             "mag_uT": _vec(sample.mag_uT, 3),
         }
 

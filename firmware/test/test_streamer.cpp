@@ -34,6 +34,7 @@ static std::vector<Frame> frames(FakeLink& link) {
       block.push_back(b);
       continue;
     }
+    if (block.empty()) continue;  // idle line (the lone delimiter sent at boot)
     std::vector<uint8_t> raw(block.size());
     int n = imu::cobs_decode(block.data(), block.size(), raw.data(), raw.size());
     EXPECT_GE(n, 3);
@@ -388,4 +389,14 @@ TEST(Streamer, UnknownBadLengthAndCorruptCommands) {
   for (const char* name : {"invalid_bad_crc", "invalid_cobs_code_past_end", "invalid_too_short"})
     for (uint8_t b : golden_wire(name)) st.on_byte(b, 0);
   EXPECT_TRUE(r.link.bytes.empty());  // nothing trustworthy to answer
+}
+
+// The boot output starts with a lone delimiter, so a receiver drops whatever it held before the reset.
+TEST(Streamer, BootStartsWithADelimiter) {
+  Rig r;
+  imu::Streamer st(r.bus, r.link, r.settings);
+  st.begin(0);
+  ASSERT_GE(r.link.bytes.size(), 2u);
+  EXPECT_EQ(r.link.bytes[0], 0);
+  EXPECT_NE(r.link.bytes[1], 0);
 }

@@ -34,6 +34,10 @@ void Streamer::begin(uint32_t now_us) {
   mag_.begin(settings_.mag_odr_chz, settings_.mag_fs_mgauss);
   streaming_ = settings_.autostart;
   sched_.start(now_us, settings_.sample_rate_hz);
+  // A lone delimiter first: it ends whatever the receiver collected before (the bootloader's
+  // bytes, a half frame from before the reset), so the boot INFO is the first frame it decodes.
+  static const uint8_t kDelimiter = 0x00;
+  link_.write(&kDelimiter, 1);
   send_info();
 }
 
