@@ -111,3 +111,17 @@ def test_it_reconnects_by_itself_when_the_gateway_restarts(page: Page, gateway_p
     gateway_process("--source", "sim", port=port)
     expect(connection).to_have_text("connected", timeout=timeout_s(20) * 1000)
     page.wait_for_function(f"window.imuscope.samplesReceived() > {before} + 50", timeout=timeout_s(10) * 1000)
+
+
+def test_link_counters_show_on_the_dashboard(page: Page, gateway_process, pty_line_source):
+    from gateway.decoders import protocol_v1 as p
+    from test_serial_link import BOOT, INFO_WIRE, sample_frame
+    master, path = pty_line_source
+    g = gateway_process("--source", f"serial:{path}")
+    page.goto(g.http_url + "/")
+    expect(page.get_by_test_id("connection")).to_have_text("connected", timeout=timeout_s(15) * 1000)
+    frames = [p.encode(sample_frame(i, 5000 * i)) for i in range(100) if i != 50]  # frame 50 lost
+    os.write(master, b"noise" + BOOT + INFO_WIRE + b"".join(frames))
+    expect(page.get_by_test_id("link")).to_have_text(
+        "protocol_v1: frames 100 · crc errors 0 · resyncs 1 · gaps 1 (1 lost)", timeout=timeout_s(10) * 1000)
+    expect(page.get_by_test_id("dropped")).to_have_text("1")

@@ -124,6 +124,9 @@ export class Connection {
         st.applySourceState(msg.state, msg.detail);
         if (msg.state !== 'connected') st.note('info', `source ${msg.state}${msg.detail ? `: ${msg.detail}` : ''}`);
         break;
+      case 'stats':
+        st.applyStats(msg);
+        break;
       case 'ack':
         st.applyTare(msg.tare_yaw_deg);
         st.note('info', `${msg.request} ok${Number.isFinite(msg.tare_yaw_deg) ? ` (tare yaw ${msg.tare_yaw_deg.toFixed(1)}°)` : ''}`);

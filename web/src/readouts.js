@@ -9,6 +9,17 @@ function fmt(v, digits) {
   return s === `-${(0).toFixed(digits)}` ? s.slice(1) : s; // no "-0.0000"
 }
 
+/** Serial link health in a few words: frames decoded, CRC errors, resyncs, sequence gaps. */
+function linkText(link) {
+  if (!link) return '—';
+  if ('frames_ok' in link) {
+    return `${link.format || '?'}: frames ${link.frames_ok} · crc errors ${link.crc_errors} · `
+      + `resyncs ${link.bad_blocks} · gaps ${link.seq_gaps} (${link.frames_lost} lost)`;
+  }
+  if ('lines_ok' in link) return `${link.format}: lines ${link.lines_ok} · rejected ${link.lines_rejected}`;
+  return link.format ? `${link.format}` : `waiting for data (${link.bytes_read ?? 0} bytes)`;
+}
+
 export class Readouts {
   /** @param {import('./state.js').DashboardState} state */
   constructor(root, state) {
@@ -25,6 +36,7 @@ export class Readouts {
       euler: el('euler'),
       tare: el('tare-yaw'),
       sourceState: el('source-state'),
+      link: el('link'),
       messages: el('messages'),
     };
     this.last = new Map();
@@ -62,6 +74,7 @@ export class Readouts {
       this._set('filter', st.filterName || '—');
       this._set('tare', `${fmt(st.tareYawDeg, 1)}°`);
       this._set('sourceState', st.sourceState ? `${st.sourceState}${st.sourceDetail ? ` (${st.sourceDetail})` : ''}` : '—');
+      this._set('link', linkText(st.link));
       this._renderMessages(nowMs);
     } else if (this.shownMessages > 0 && nowMs - this._newestShownMs > MESSAGE_SHOW_MS) {
       this._renderMessages(nowMs);

@@ -82,6 +82,7 @@ export class DashboardState {
     this.wsOpen = false;
     this.sourceState = null; // connected | lost | reconnected | ended (from hello / status)
     this.sourceDetail = '';
+    this.link = null; // serial link counters from the gateway's `stats` messages
     this.hello = null;
     this.sourceDescription = '';
     this.filterName = '';
@@ -142,6 +143,12 @@ export class DashboardState {
     this.lastSeq = null;
     this.applySourceState(h.state || 'connected', '');
     if (h.protocol !== 1) this.note('error', `gateway speaks protocol ${h.protocol}, dashboard expects 1`);
+    this.uiVersion++;
+  }
+
+  /** The gateway's once-a-second `stats`: link counters of a serial source (null for others). */
+  applyStats(msg) {
+    this.link = msg.link && typeof msg.link === 'object' && Object.keys(msg.link).length ? msg.link : null;
     this.uiVersion++;
   }
 
