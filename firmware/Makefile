@@ -120,3 +120,21 @@ ide-check:
 	  -tools /usr/bin -fqbn arduino:avr:uno -build-path $(abspath $(BUILD)/ide) \
 	  -prefs=compiler.cpp.extra_flags=-DDECIMAL_DIG=__DECIMAL_DIG__ -prefs=compiler.path=/usr/bin/ \
 	  $(abspath $(SKETCH)/$(SKETCH).ino)
+
+# --- simavr harness (sim/): build/imuscope_sim + a fast-baud firmware variant for it ---
+#   make sim          build/imuscope_sim, build/imuscope.elf, build/imuscope_$(SIM_FAST_BAUD).elf
+#   make sim-check    run sim/check_sim.py (decodes the frames, checks determinism)
+HOST_CC ?= gcc
+SIM_FAST_BAUD ?= 1000000
+SIM_SRC := $(wildcard sim/*.c)
+SIM_HDR := $(wildcard sim/*.h)
+.PHONY: sim sim-check
+sim: $(BUILD)/imuscope_sim $(BUILD)/imuscope.elf $(BUILD)/imuscope_$(SIM_FAST_BAUD).elf
+$(BUILD)/imuscope_sim: $(SIM_SRC) $(SIM_HDR)
+	mkdir -p $(BUILD)
+	$(HOST_CC) -std=gnu11 -O2 -g -Wall -Wextra -o $@ $(SIM_SRC) -lsimavr -lelf -lutil -lm
+$(BUILD)/imuscope_$(SIM_FAST_BAUD).elf: $(SKETCH_SRC) $(SKETCH_HDR) $(SKETCH)/$(SKETCH).ino
+	$(MAKE) --no-print-directory BUILD=$(BUILD)/baud$(SIM_FAST_BAUD) BAUD=$(SIM_FAST_BAUD) $(BUILD)/baud$(SIM_FAST_BAUD)/imuscope.elf
+	cp $(BUILD)/baud$(SIM_FAST_BAUD)/imuscope.elf $@
+sim-check: sim
+	python3 sim/check_sim.py --sim $(BUILD)/imuscope_sim

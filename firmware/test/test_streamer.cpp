@@ -248,10 +248,28 @@ TEST(Streamer, SaturatedLinkDropsFramesWithoutBlocking) {
   r.link.room_ = 64;
   st.poll(10000);
   auto f = frames(r.link);
-  ASSERT_EQ(f.size(), 1u);
-  S s = sample_of(f[0]);
-  EXPECT_EQ(s.seq, 2);  // the gap shows the two lost samples
+  ASSERT_EQ(f.size(), 2u);
+  EXPECT_EQ(sample_of(f[0]).seq, 0);  // the one frame that waited for room
+  S s = sample_of(f[1]);
+  EXPECT_EQ(s.seq, 2);  // the gap shows the lost sample
   EXPECT_EQ(s.flags, F_TX_DROPPED);
+}
+
+// An INFO (or ACK) burst leaves too little room for the next SAMPLE: it waits, it is not dropped.
+TEST(Streamer, ASampleWaitsForRoomAfterABurst) {
+  Rig r;
+  imu::Streamer st(r.bus, r.link, r.settings);
+  st.begin(0);
+  frames(r.link);
+  r.link.room_ = 14;  // the UART buffer still holds most of the INFO
+  st.poll(0);
+  EXPECT_TRUE(r.link.bytes.empty());
+  r.link.room_ = 64;  // drained before the next slot
+  st.poll(1000);
+  auto f = frames(r.link);
+  ASSERT_EQ(f.size(), 1u);
+  EXPECT_EQ(sample_of(f[0]).seq, 0);
+  EXPECT_EQ(sample_of(f[0]).flags, 0);
 }
 
 TEST(Streamer, OverrunFlagWhenSlotsMissed) {

@@ -54,6 +54,7 @@ void Streamer::on_byte(uint8_t byte, uint32_t now_us) {
 }
 
 void Streamer::poll(uint32_t now_us) {
+  flush_pending();
   if (!streaming_) return;
   uint16_t skipped;
   if (sched_.due(now_us, skipped)) sample(now_us, skipped != 0);
@@ -133,13 +134,23 @@ void Streamer::sample(uint32_t now_us, bool overrun) {
     f.flags = (uint8_t)((f.flags | F_MAG_INVALID) & ~F_MAG_STALE);
   }
 
-  uint8_t wire[MAX_WIRE];
-  uint8_t n = encode_sample(f, wire);
-  if (link_.room() >= n) {
-    link_.write(wire, n);
-    pending_flags_ = 0;
-  } else {
-    pending_flags_ = F_TX_DROPPED;  // never block the schedule on a saturated link
+  // One frame may wait for room (an INFO or ACK burst just filled the UART buffer); it goes out
+  // from poll() as soon as it fits. A second one while the first still waits means the link is
+  // saturated: that sample is dropped and the next frame says so. The schedule never blocks.
+  flush_pending();
+  if (tx_pending_len_ != 0) {
+    pending_flags_ = F_TX_DROPPED;
+    return;
+  }
+  tx_pending_len_ = encode_sample(f, tx_pending_);
+  pending_flags_ = 0;
+  flush_pending();
+}
+
+void Streamer::flush_pending() {
+  if (tx_pending_len_ != 0 && link_.room() >= tx_pending_len_) {
+    link_.write(tx_pending_, tx_pending_len_);
+    tx_pending_len_ = 0;
   }
 }
 

@@ -65,6 +65,7 @@ class Streamer {
   uint8_t set_fs(uint8_t target, uint16_t value);
   void send_info();
   void send_ack(uint8_t command, uint8_t status);
+  void flush_pending();
 
   ByteLink& link_;
   lsm303a::Accel accel_;
@@ -80,6 +81,8 @@ class Streamer {
   uint16_t seq_ = 0;
   uint32_t mag_read_us_ = 0;
   int16_t mag_last_[3];
+  uint8_t tx_pending_[proto::MAX_WIRE];  // a SAMPLE frame waiting for room on the link
+  uint8_t tx_pending_len_ = 0;
 };
 
 }  // namespace imu
