@@ -33,6 +33,7 @@ system-deps:
 test: system-deps $(VENV)/.stamp-test web/node_modules/.package-lock.json
 	$(MAKE) -C firmware
 	$(MAKE) -C firmware test
+	$(MAKE) -C firmware sim
 	$(PY) -m pytest $(ARGS)
 
 bench: $(VENV)/.stamp-test web/node_modules/.package-lock.json

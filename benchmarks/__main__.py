@@ -1,6 +1,7 @@
 """`make bench` / `python -m benchmarks`: prints every benchmark's figures.
 
-    python -m benchmarks [gateway|fanout|dashboard|simulator|gain] ...   (default: all but gain)
+    python -m benchmarks [gateway|decoder|serial|simulator|fanout|dashboard|firmware|gain|accuracy] ...
+                                                    (default: all but gain and accuracy)
 The gain sweep (`gain`) runs the complementary filter over BROAD and the simulator for several
 gains; it takes several minutes.
 """
@@ -21,11 +22,22 @@ def _print_table(title: str, rows) -> None:
 
 
 def main(names: list[str]) -> None:
-    names = names or ["gateway", "simulator", "fanout", "dashboard"]
+    names = names or ["gateway", "decoder", "serial", "simulator", "fanout", "dashboard", "firmware"]
     for name in names:
         if name == "gateway":
             from benchmarks import bench_gateway
             _print_table("gateway throughput (400 Hz bumps scenario, one core)", bench_gateway.run())
+        elif name == "decoder":
+            from benchmarks import bench_decoder
+            _print_table("protocol v1 decoder", bench_decoder.run())
+        elif name == "serial":
+            from benchmarks import bench_serial
+            _print_table("serial link recovery after a replug (pty)", bench_serial.run())
+        elif name == "firmware":
+            from benchmarks import bench_firmware
+            for line in bench_firmware.sizes():
+                print("  " + line)
+            _print_table("firmware in simavr (simulated time)", bench_firmware.run())
         elif name == "simulator":
             from benchmarks import bench_simulator
             _print_table("simulator speed (1 h at 400 Hz)", bench_simulator.run())

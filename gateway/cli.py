@@ -133,6 +133,7 @@ def run_gateway(argv: list[str]) -> int:
         print(f"imuscope: error: cannot listen on {args.host}:{args.port}: {exc.strerror or exc}", file=sys.stderr)
         return EXIT_RUNTIME
     finally:
+        source.close()
         if recorder is not None:
             recorder.close()
         if raw_capture is not None:

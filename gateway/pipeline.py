@@ -7,7 +7,7 @@ import math
 from typing import Any
 
 from .filters import OrientationFilter
-from .quaternion import IDENTITY, multiply, normalize, to_euler_deg, yaw_rad, yaw_rotation
+from .quaternion import IDENTITY, from_accel, multiply, normalize, to_euler_deg, yaw_rad, yaw_rotation
 from .recording import CsvRecorder
 from .sample import ImuSample, Quaternion
 
@@ -34,8 +34,10 @@ class Pipeline:
         elif sample.quat is not None:
             q = normalize(sample.quat)
             self.fused_upstream = True
+        elif sample.accel_mps2 is not None and any(sample.accel_mps2):
+            q = from_accel(sample.accel_mps2)  # no gyro (not found, or failing): tilt from gravity alone
         else:
-            raise ValueError("a sample needs sensor values or a quaternion")
+            q = self.q  # nothing to tell the orientation by (no accel): hold the last one
         self.q = q
         if self.recorder is not None:
             self.recorder.write(sample, q)

@@ -125,3 +125,14 @@ def test_link_counters_show_on_the_dashboard(page: Page, gateway_process, pty_li
     expect(page.get_by_test_id("link")).to_have_text(
         "protocol_v1: frames 100 · crc errors 0 · resyncs 1 · gaps 1 (1 lost)", timeout=timeout_s(10) * 1000)
     expect(page.get_by_test_id("dropped")).to_have_text("1")
+
+
+def test_the_real_firmware_in_the_simulator_reaches_the_dashboard(page: Page, gateway_process):
+    g = gateway_process("--source", "firmware-sim:motion")
+    page.goto(g.http_url + "/")
+    expect(page.get_by_test_id("connection")).to_have_text("connected", timeout=timeout_s(20) * 1000)
+    expect(page.get_by_test_id("source")).to_contain_text("simulated UNO")
+    page.wait_for_function("window.imuscope.samplesReceived() > 400", timeout=timeout_s(20) * 1000)
+    expect(page.get_by_test_id("link")).to_contain_text("protocol_v1: frames")
+    assert float(page.get_by_test_id("rate").inner_text()) == pytest.approx(200.0, rel=0.2)
+    assert page.evaluate("window.imuscope.droppedSamples()") == 0

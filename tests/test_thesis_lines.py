@@ -42,3 +42,9 @@ def test_non_finite_and_wrong_counts():
     assert parse_line(b"1 0 0 0 0") is None
     assert looks_like_thesis_lines(b"noise\n0.94 0.17 -0.26 -0.15\r\n")
     assert not looks_like_thesis_lines(b"\x00\x13\x55\x00")
+
+
+def test_comment_lines_are_kept_not_counted_as_errors():
+    d = ThesisLineDecoder()
+    assert d.feed(b"# gyro not found\r\n1.00 0.00 0.00 0.00\r\n") == [(1.0, 0.0, 0.0, 0.0)]
+    assert d.lines_rejected == 0 and d.comments == ["gyro not found"]

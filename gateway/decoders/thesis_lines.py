@@ -21,6 +21,7 @@ class ThesisLineDecoder:
         self._buffer = bytearray()
         self.lines_ok = 0
         self.lines_rejected = 0
+        self.comments: list[str] = []  # the last few `# ...` lines, newest last
 
     def feed(self, data: bytes) -> list[Quaternion]:
         """Add received bytes; return the quaternions of the lines they completed (normalized)."""
@@ -35,6 +36,10 @@ class ThesisLineDecoder:
                 break
             line = bytes(self._buffer[:end])
             del self._buffer[:end + 1]
+            if line.startswith(b"#"):  # the legacy firmware's diagnostics (e.g. a missing sensor)
+                self.comments.append(line[1:].strip().decode("ascii", "replace"))
+                del self.comments[:-8]
+                continue
             q = parse_line(line)
             if q is None:
                 if line.strip():

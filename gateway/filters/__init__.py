@@ -1,28 +1,37 @@
-"""Orientation filters, by name. `make_filter("complementary")` is the default."""
+"""Orientation filters, by name. `make_filter("complementary")` is the default.
+
+| name | what |
+|---|---|
+| `complementary` | the thesis filter made right: tunable gain, gyro-bias estimation, gated tilt and magnetometer heading correction (own code) |
+| `gyro` | gyro integration only (the thesis's comparison: it drifts) |
+| `vqf` | VQF (Laidig & Seel), the `vqf` package, bias clip 5 deg/s |
+| `fusion` | x-io Fusion (revised Madgwick), the `imufusion` package, ENU, with its bias module |
+
+Every filter: `update(t_s, gyro_radps, accel_mps2, mag_uT|None) -> (w, x, y, z)`, `health()`,
+`describe()`, `run_batch(t, gyro, accel, mag) -> (N, 4)`; 6D automatically without recent mag.
+"""
 
 from __future__ import annotations
 
-from .base import OrientationFilter
+from .base import MAG_HOLD_S, OrientationFilter
 from .complementary import ComplementaryFilter, ComplementaryParams
+from .fusion_filter import FusionFilter, FusionParams
 from .gyro_integration import GyroIntegrationFilter
+from .vqf_filter import VQFFilter, VQFParams
 
 FILTERS: dict[str, type[OrientationFilter]] = {
     ComplementaryFilter.name: ComplementaryFilter,
     GyroIntegrationFilter.name: GyroIntegrationFilter,
+    VQFFilter.name: VQFFilter,
+    FusionFilter.name: FusionFilter,
 }
 DEFAULT_FILTER = ComplementaryFilter.name
 
 
 def run_over_arrays(orientation_filter: OrientationFilter, t_s, gyro_radps, accel_mps2, mag_uT=None):
-    """Runs a filter over whole arrays (N, N x 3...) and returns the N x 4 estimates (w, x, y, z)."""
-    import numpy as np
-    out = np.empty((len(t_s), 4))
-    t_list, g_list, a_list = np.asarray(t_s).tolist(), np.asarray(gyro_radps).tolist(), np.asarray(accel_mps2).tolist()
-    m_list = np.asarray(mag_uT).tolist() if mag_uT is not None else [None] * len(t_list)
-    update = orientation_filter.update
-    for i, (t, g, a, m) in enumerate(zip(t_list, g_list, a_list, m_list)):
-        out[i] = update(t, tuple(g), tuple(a), None if m is None else tuple(m))
-    return out
+    """Runs a filter over whole arrays (N, N x 3...) per sample, as the gateway does, and returns the
+    N x 4 estimates (w, x, y, z). Rows of mag_uT with a NaN are "no new reading" (None)."""
+    return OrientationFilter.run_batch(orientation_filter, t_s, gyro_radps, accel_mps2, mag_uT)
 
 
 def make_filter(name: str = DEFAULT_FILTER) -> OrientationFilter:
@@ -33,5 +42,6 @@ def make_filter(name: str = DEFAULT_FILTER) -> OrientationFilter:
     return cls()
 
 
-__all__ = ["FILTERS", "DEFAULT_FILTER", "OrientationFilter", "make_filter",
-           "ComplementaryFilter", "ComplementaryParams", "GyroIntegrationFilter", "run_over_arrays"]
+__all__ = ["FILTERS", "DEFAULT_FILTER", "MAG_HOLD_S", "OrientationFilter", "make_filter",
+           "ComplementaryFilter", "ComplementaryParams", "GyroIntegrationFilter",
+           "VQFFilter", "VQFParams", "FusionFilter", "FusionParams", "run_over_arrays"]

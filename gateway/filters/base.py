@@ -11,6 +11,9 @@ from ..sample import Quaternion, Vector3
 
 # A gap in sensor time longer than this is not integrated (a pause, a replug, a clock jump).
 MAX_STEP_S = 0.5
+# A filter stays in 9D mode while its last accepted magnetometer reading is at most this old (s):
+# mag_uT=None means "no new reading" (sample-and-hold magnetometers), not "no magnetometer".
+MAG_HOLD_S = 0.5
 
 
 class OrientationFilter(abc.ABC):
@@ -40,6 +43,31 @@ class OrientationFilter(abc.ABC):
 
     def describe(self) -> dict[str, Any]:
         return {"name": self.name, "params": dataclasses.asdict(self.params)}
+
+    def run_batch(self, t_s, gyro_radps, accel_mps2, mag_uT=None):
+        """Runs the filter over whole arrays and returns the N x 4 estimates (w, x, y, z), numpy.
+
+        t_s: (N,) s; gyro_radps, accel_mps2: (N, 3); mag_uT: (N, 3) or None (a row with a NaN is
+        "no new reading", like `mag_uT=None` in `update`). Continues from the filter's current state
+        and leaves it after the last sample. This default calls `update` per sample; filters with
+        a compiled core override it (same results up to rounding, much faster).
+        """
+        import numpy as np
+        n = len(t_s)
+        out = np.empty((n, 4))
+        t_list = np.asarray(t_s, dtype=float).tolist()
+        g_list = np.asarray(gyro_radps, dtype=float).tolist()
+        a_list = np.asarray(accel_mps2, dtype=float).tolist()
+        if mag_uT is None:
+            m_list = [None] * n
+        else:
+            m = np.asarray(mag_uT, dtype=float)
+            bad = ~np.isfinite(m).all(axis=1)
+            m_list = [None if b else tuple(row) for b, row in zip(bad.tolist(), m.tolist())]
+        update = self.update
+        for i, (t, g, a, mi) in enumerate(zip(t_list, g_list, a_list, m_list)):
+            out[i] = update(t, tuple(g), tuple(a), mi)
+        return out
 
     def _step(self, t_s: float, accel_mps2: Vector3) -> float | None:
         """The time step to integrate, or None on the first sample / after a gap.

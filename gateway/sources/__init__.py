@@ -5,6 +5,9 @@
     serial:PATH_OR_URL[@BAUD]     a serial port or pyserial URL (default 115200 baud)
     replay:FILE[@SPEED]           a recording CSV, at SPEED times its recorded pace (default 1)
     raw:FILE[@SPEED]              a raw serial capture (--record-raw) through the decoder
+    firmware-sim[:SCENARIO[,OPT...]][@BAUD]
+                                  the real firmware on a simulated UNO (simavr) fed by the simulator;
+                                  OPT: legacy, no-accel, no-gyro, no-mag, fast; BAUD 115200 or 1000000
 """
 
 from __future__ import annotations
@@ -67,6 +70,13 @@ def open_source(spec: str, raw_capture=None) -> tuple[Source, str]:
             raise SourceError(f"--source {spec!r}: give a file, e.g. replay:session.csv@2")
         src = ReplaySource(path, _number(speed, "SPEED", spec) if speed is not None else 1.0, spec=spec)
         return src, f"source {spec}: {src.description}"
+    if kind == "firmware-sim":
+        from .firmware_sim import FirmwareSimSource
+        body, baud = _split_at(rest)
+        scenario, *options = (body or "motion").split(",")
+        baud_rate = _number(baud, "BAUD", spec, int) if baud is not None else DEFAULT_BAUD
+        src = FirmwareSimSource(scenario or "motion", tuple(options), baud_rate, spec=spec)
+        return src, f"source {spec}: {src.description}"
     if kind == "raw":
         from .raw_replay import RawReplaySource
         path, speed = _split_at(rest)
@@ -75,7 +85,7 @@ def open_source(spec: str, raw_capture=None) -> tuple[Source, str]:
         src = RawReplaySource(path, _number(speed, "SPEED", spec) if speed is not None else 1.0, spec=spec)
         return src, f"source {spec}: {src.description}"
     raise SourceError(f"--source {spec!r}: unknown source; use auto, sim[:SCENARIO][@RATE_HZ], "
-                      "serial:PATH[@BAUD], replay:FILE[@SPEED] or raw:FILE[@SPEED]")
+                      "serial:PATH[@BAUD], replay:FILE[@SPEED], raw:FILE[@SPEED] or firmware-sim")
 
 
 def _auto(raw_capture=None) -> tuple[Source, str]:

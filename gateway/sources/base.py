@@ -43,5 +43,8 @@ class Source(abc.ABC):
         """Link counters (frames ok, CRC errors, sequence gaps...) for /healthz and viewers."""
         return {}
 
+    def close(self) -> None:
+        """Releases what the source started (a child process, a port). Called once at shutdown."""
+
     def describe(self) -> dict:
         return {"kind": self.kind, "spec": self.spec, "description": self.description}

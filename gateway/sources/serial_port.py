@@ -24,6 +24,7 @@ from typing import BinaryIO
 import serial
 
 from ..decoders.detect import AutoDecoder
+from ..decoders.protocol_v1 import InfoFrame, ProtocolV1Decoder
 from .base import Source, SourceError, SourceEvent, SourceStatus
 
 READ_TIMEOUT_S = 0.1
@@ -37,6 +38,33 @@ def open_port(url: str, baud: int) -> serial.SerialBase:
     if "://" in url:
         return serial.serial_for_url(url, baudrate=baud, timeout=READ_TIMEOUT_S)
     return serial.Serial(url, baudrate=baud, timeout=READ_TIMEOUT_S, exclusive=True)
+
+
+def device_summary(info: InfoFrame | None) -> dict | None:
+    """What a protocol v1 board reported in its INFO frame, as plain JSON (None before any INFO)."""
+    if info is None:
+        return None
+    return {
+        "firmware": ".".join(map(str, info.fw_version)), "protocol": info.protocol_version,
+        "sample_rate_hz": info.sample_rate_hz, "baud": info.baud,
+        "accel": {"addr": info.accel.addr, "id": info.accel.id, "odr_hz": info.accel.odr_hz,
+                  "fs_g": info.accel.fs_g, "lsb_per_g": info.accel.lsb_per_g} if info.has_accel else None,
+        "gyro": {"addr": info.gyro.addr, "whoami": info.gyro.whoami, "odr_hz": info.gyro.odr_hz,
+                 "fs_dps": info.gyro.fs_dps, "lsb_per_dps": info.gyro.lsb_per_dps} if info.has_gyro else None,
+        "mag": {"addr": info.mag.addr, "id": info.mag.id, "odr_hz": info.mag.odr_chz / 100,
+                "fs_mgauss": info.mag.fs_mgauss, "lsb_per_gauss_xy": info.mag.lsb_per_gauss_xy,
+                "lsb_per_gauss_z": info.mag.lsb_per_gauss_z} if info.has_mag else None,
+    }
+
+
+def describe_device(info: InfoFrame) -> str:
+    """One line for people: the firmware and each sensor found, or NOT FOUND."""
+    parts = [f"firmware {'.'.join(map(str, info.fw_version))}, {info.sample_rate_hz} Hz"]
+    parts.append(f"accel 0x{info.accel.addr:02x}" if info.has_accel else "accel NOT FOUND")
+    parts.append(f"gyro 0x{info.gyro.addr:02x} (WHO_AM_I 0x{info.gyro.whoami:02x})" if info.has_gyro
+                 else "gyro NOT FOUND")
+    parts.append(f"mag 0x{info.mag.addr:02x}" if info.has_mag else "mag NOT FOUND")
+    return ", ".join(parts)
 
 
 class SerialSource(Source):
@@ -64,7 +92,12 @@ class SerialSource(Source):
 
     def stats(self) -> dict:
         return {"format": self.decoder.format, "bytes_read": self.bytes_read, "reconnects": self.reconnects,
-                "dropped_events": self.dropped_events, **self.decoder.stats()}
+                "dropped_events": self.dropped_events, "device": device_summary(self._device_info()),
+                **self.decoder.stats()}
+
+    def _device_info(self):
+        inner = self.decoder.decoder
+        return inner.info if isinstance(inner, ProtocolV1Decoder) else None
 
     async def events(self) -> AsyncIterator[SourceEvent]:
         loop = asyncio.get_running_loop()
@@ -96,6 +129,7 @@ class SerialSource(Source):
         port = self._port
         self._port = None
         state = "connected"
+        announced_info = None
         backoff = BACKOFF_START_S
         while not stop.is_set():
             if port is None:
@@ -118,6 +152,11 @@ class SerialSource(Source):
                         self._capture(data)
                     for sample in self.decoder.feed(data, t_s=time.monotonic() - t0):
                         emit(sample)
+                    info = self._device_info()
+                    if info is not None and info != announced_info:
+                        announced_info = info  # the board said what it has: tell viewers, with what is missing
+                        emit(SourceStatus("connected" if state == "connected" else "reconnected",
+                                          describe_device(info)))
                     reply = self.decoder.data_to_send()
                     if reply:
                         port.write(reply)

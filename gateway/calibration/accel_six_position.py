@@ -1,0 +1,222 @@
+"""Accelerometer offset and scale from a guided six-position procedure.
+
+The user holds the board still with each axis in turn pointing up and down (+x, -x, +y, -y, +z,
+-z up). `SixPositionCollector.update(sample)` detects rest (gateway/rest_detector.py), tells
+which axis points up (the component along it is more than 0.9 of |a|), and collects `hold_s`
+(default 1 s) of samples at rest per face; a face is done once its mean is in. Rest poses that
+are not one of the missing faces (a face already done, or in between) are kept as extra poses for
+the quality figures (and for the full-matrix fit when there are enough of them).
+
+Model (per axis i):  reading_i = scale_i * true_i + offset_i   (true: specific force, m/s^2)
+
+First guess from the six faces (axis i up gives +g on i, down gives -g):
+    offset_i = (up_i + down_i) / 2,   scale_i = (up_i - down_i) / (2 g)
+then a Gauss-Newton refinement of the 6 parameters so that |(a - offset) / scale| = g for every
+pose: this removes the error from a face held a few degrees off vertical (cos tilt). With 9 or
+more poses, `solve(full=True)` fits a symmetric 3x3 correction C and offset o instead,
+true = C (reading - o) (cross-axis sensitivity, misalignment).
+
+Quality: the residual |a_corrected| - g over every collected pose, rms and max in mg
+(1 mg = 0.00980665 m/s^2), and the largest tilt of a face from vertical. With exactly the six
+faces the diagonal model fits them exactly (6 equations, 6 unknowns): the residual is 0 by
+construction, and only extra still poses (any tilt) make it a real check.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..rest_detector import RestDetector, RestParams
+from ..sample import ImuSample
+from ..simulator import G_MPS2
+from .errors import CalibrationError
+
+FACES = ("+z", "-z", "+x", "-x", "+y", "-y")  # the order the user is asked for
+FACE_HINTS = {
+    "+z": "board flat, components up",
+    "-z": "board flat, upside down",
+    "+x": "standing on its USB-jack end",
+    "-x": "standing on the end opposite the USB jack",
+    "+y": "standing on its right edge",
+    "-y": "standing on its left edge",
+}
+UP_FRACTION = 0.9
+MG = G_MPS2 / 1000.0
+
+
+def face_of(accel) -> str | None:
+    """"+x".."-z" if one axis carries more than 0.9 of |a|, else None."""
+    n = math.sqrt(accel[0] ** 2 + accel[1] ** 2 + accel[2] ** 2)
+    if not 0.7 * G_MPS2 < n < 1.3 * G_MPS2:
+        return None
+    for i, axis in enumerate("xyz"):
+        if abs(accel[i]) > UP_FRACTION * n:
+            return ("+" if accel[i] > 0 else "-") + axis
+    return None
+
+
+@dataclass
+class AccelFit:
+    offset_mps2: tuple[float, float, float]
+    scale: tuple[float, float, float] | None  # per-axis gain (diagonal model)
+    matrix: tuple[tuple[float, float, float], ...] | None  # full correction C (true = C (a - o))
+    quality: dict = field(default_factory=dict)
+
+    def correct(self, a) -> np.ndarray:
+        a = np.asarray(a, dtype=float) - np.asarray(self.offset_mps2)
+        if self.matrix is not None:
+            return a @ np.asarray(self.matrix).T
+        return a / np.asarray(self.scale)
+
+    def to_json(self) -> dict:
+        out = {"offset_mps2": list(self.offset_mps2)}
+        if self.matrix is not None:
+            out["matrix"] = [list(r) for r in self.matrix]
+        else:
+            out["scale"] = list(self.scale)
+        out["quality"] = self.quality
+        return out
+
+
+def solve_six_position(faces: dict[str, np.ndarray], extra: list[np.ndarray] = (), full: bool = False,
+                       g: float = G_MPS2) -> AccelFit:
+    """Offset and scale from the mean reading of each face ("+x" .. "-z" -> (3,) m/s^2)."""
+    missing = [f for f in FACES if f not in faces]
+    if missing:
+        raise CalibrationError(f"accelerometer: faces missing: {', '.join(missing)}")
+    up = np.array([faces["+" + a] for a in "xyz"])
+    down = np.array([faces["-" + a] for a in "xyz"])
+    offset = np.array([(up[i, i] + down[i, i]) / 2.0 for i in range(3)])
+    scale = np.array([(up[i, i] - down[i, i]) / (2.0 * g) for i in range(3)])
+    if np.any(scale < 0.5) or np.any(scale > 1.5):
+        raise CalibrationError(f"accelerometer: implausible scale {np.round(scale, 3).tolist()} "
+                               "(faces mixed up, or the board moved)")
+    poses = np.array([faces[f] for f in FACES] + [np.asarray(p, float) for p in extra])
+    from scipy.optimize import least_squares
+
+    def resid_diag(p):
+        return np.linalg.norm((poses - p[:3]) / p[3:], axis=1) - g
+
+    sol = least_squares(resid_diag, np.concatenate([offset, scale]), method="lm", xtol=1e-14, ftol=1e-14)
+    offset, scale = sol.x[:3], sol.x[3:]
+    matrix = None
+    if full:
+        if len(poses) < 9:
+            raise CalibrationError(f"accelerometer: a full 3x3 fit needs at least 9 still poses, have {len(poses)}")
+        iu = np.triu_indices(3)
+
+        def unpack(p):
+            c = np.zeros((3, 3))
+            c[iu] = p[3:]
+            return p[:3], c + np.triu(c, 1).T
+
+        def resid_full(p):
+            o, c = unpack(p)
+            return np.linalg.norm((poses - o) @ c.T, axis=1) - g
+
+        c0 = np.diag(1.0 / scale)
+        sol = least_squares(resid_full, np.concatenate([offset, c0[iu]]), method="lm", xtol=1e-14, ftol=1e-14)
+        offset, c = unpack(sol.x)
+        matrix = tuple(tuple(float(v) for v in row) for row in c)
+    fit = AccelFit(tuple(float(v) for v in offset), None if full else tuple(float(v) for v in scale), matrix)
+    corrected = fit.correct(poses)
+    res = (np.linalg.norm(corrected, axis=1) - g) / MG
+    tilts = []
+    for f in FACES:
+        v = fit.correct(faces[f])
+        i = "xyz".index(f[1])
+        tilts.append(math.degrees(math.acos(min(1.0, abs(v[i]) / np.linalg.norm(v)))))
+    fit.quality = {
+        "poses": int(len(poses)),
+        "residual_rms_mg": float(np.sqrt(np.mean(res ** 2))),
+        "residual_max_mg": float(np.max(np.abs(res))),
+        "max_face_tilt_deg": float(max(tilts)),
+    }
+    return fit
+
+
+class SixPositionCollector:
+    """Live collector for the six faces (see the module docstring)."""
+
+    def __init__(self, hold_s: float = 1.0, params: RestParams = RestParams(), nominal_rate_hz: float = 100.0) -> None:
+        self.hold_s = hold_s
+        self.detector = RestDetector(params)
+        self._nominal_dt = 1.0 / nominal_rate_hz
+        self._last_t: float | None = None
+        self.faces: dict[str, np.ndarray] = {}
+        self.extra: list[np.ndarray] = []
+        self.current_face: str | None = None
+        self._acc = [0.0, 0.0, 0.0]
+        self._n = 0
+        self._span = 0.0
+        self._pose_taken = False  # this rest period already produced a pose
+
+    @property
+    def done(self) -> bool:
+        return len(self.faces) == 6
+
+    def missing(self) -> list[str]:
+        return [f for f in FACES if f not in self.faces]
+
+    def update(self, sample: ImuSample) -> str | None:
+        """Feeds a raw sample; returns the face just completed, if any."""
+        a = sample.accel_mps2
+        if a is None or sample.gyro_radps is None:
+            return None
+        dt = self._nominal_dt if self._last_t is None else max(0.0, sample.t_s - self._last_t)
+        self._last_t = sample.t_s
+        at_rest = self.detector.update(dt, sample.gyro_radps, a)
+        face = face_of(a) if at_rest else None
+        if not at_rest or face != self.current_face:
+            self._restart(face if at_rest else None)
+            if not at_rest:
+                self._pose_taken = False
+            return None
+        if self._pose_taken:
+            return None
+        self._acc[0] += a[0]
+        self._acc[1] += a[1]
+        self._acc[2] += a[2]
+        self._n += 1
+        self._span += dt
+        if self._span + 1e-9 < self.hold_s:
+            return None
+        mean = np.array(self._acc) / self._n
+        self._pose_taken = True
+        if face is not None and face not in self.faces:
+            self.faces[face] = mean
+            return face
+        self.extra.append(mean)
+        return None
+
+    def _restart(self, face: str | None) -> None:
+        self.current_face = face
+        self._acc = [0.0, 0.0, 0.0]
+        self._n = 0
+        self._span = 0.0
+
+    def progress(self) -> float:
+        part = 0.0
+        if self.current_face is not None and self.current_face not in self.faces and not self._pose_taken:
+            part = min(1.0, self._span / self.hold_s) * 0.99
+        return min(1.0, (len(self.faces) + part) / 6.0)
+
+    def message(self) -> str:
+        if self.done:
+            return "accelerometer: all six faces done"
+        missing = self.missing()
+        nxt = missing[0]
+        if self.current_face in missing and not self._pose_taken:
+            return f"accelerometer: hold still with {self.current_face} up ({len(self.faces)}/6 faces done)"
+        return (f"accelerometer: hold the board still with {nxt} up ({FACE_HINTS[nxt]}); "
+                f"missing: {' '.join(missing)} ({len(self.faces)}/6 faces done)")
+
+    def solve(self, full: bool = False) -> AccelFit:
+        return solve_six_position(self.faces, self.extra, full=full)
+
+    def status(self) -> dict:
+        return {"faces_done": [f for f in FACES if f in self.faces], "missing": self.missing(),
+                "current_face": self.current_face, "at_rest": self.detector.at_rest}

@@ -1,0 +1,292 @@
+"""`Calibration`: one device's calibration, its JSON form, and `apply()` for the hot path.
+
+Order and math of `apply(sample)` (all in plain floats, precomputed at construction):
+
+1. gyro   (board frame):  g1 = g - b_g                         b_g: gyro_offset_radps
+2. accel  (board frame):  a1 = C_a (a - o_a)                   o_a: accel.offset_mps2;
+                          C_a = diag(1 / scale) (six-position fit, reading = scale * true + offset)
+                          or accel.matrix (full fit, true = matrix (reading - offset))
+3. mag    (board frame):  m1 = W (m - h)                       h: mag.hard_iron_uT, W: mag.soft_iron
+                          (|m1| = field_uT in every orientation; see mag_ellipsoid.py)
+4. mounting (board -> object frame), the same for the three:  v2 = R v1
+                          R: the signed permutation of mounting.alignment (see mounting.py)
+A part that is not calibrated (None) is the identity. A sample that carries a fused quaternion
+(a source that fuses on the device) gets q2 = q (x) conj(q_R) instead (its orientation turned
+into the object frame); sensor fields that are None stay None.
+
+The heading offset acts on the fused orientation, after the filter: `orient(q)` returns
+yaw(heading_offset_deg) (x) q (see mounting.py), so it is not part of `apply()`.
+
+JSON (version 1)::
+
+    {"version": 1, "device": "ID", "created_unix_s": 1700000000.0,
+     "gyro_offset_radps": [x, y, z] | null,
+     "accel": {"offset_mps2": [3], "scale": [3]  (or "matrix": 3x3), "quality": {...}} | null,
+     "mag": {"hard_iron_uT": [3], "soft_iron": 3x3, "field_uT": B, "quality": {...}} | null,
+     "mounting": {"alignment": "+x+y+z", "heading_offset_deg": 0.0}}
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+from ..sample import ImuSample, Quaternion
+from . import mounting as _m
+from .errors import CalibrationError
+
+FORMAT_VERSION = 1
+
+
+def _vec(value, what: str) -> tuple[float, float, float]:
+    try:
+        out = tuple(float(v) for v in value)
+    except (TypeError, ValueError):
+        raise CalibrationError(f"{what}: expected 3 numbers, got {value!r}") from None
+    if len(out) != 3 or not all(math.isfinite(v) for v in out):
+        raise CalibrationError(f"{what}: expected 3 finite numbers, got {value!r}")
+    return out
+
+
+def _mat(value, what: str) -> tuple[tuple[float, float, float], ...]:
+    try:
+        rows = tuple(_vec(r, what) for r in value)
+    except CalibrationError:
+        raise CalibrationError(f"{what}: expected a 3x3 matrix of finite numbers") from None
+    if len(rows) != 3:
+        raise CalibrationError(f"{what}: expected a 3x3 matrix, got {len(rows)} rows")
+    return rows
+
+
+def _det3(m) -> float:
+    return (m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+            + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]))
+
+
+@dataclass
+class Calibration:
+    device: str
+    created_unix_s: float = field(default_factory=time.time)
+    gyro_offset_radps: tuple[float, float, float] | None = None
+    accel_offset_mps2: tuple[float, float, float] | None = None
+    accel_scale: tuple[float, float, float] | None = None
+    accel_matrix: tuple[tuple[float, float, float], ...] | None = None
+    accel_quality: dict | None = None
+    mag_hard_iron_uT: tuple[float, float, float] | None = None
+    mag_soft_iron: tuple[tuple[float, float, float], ...] | None = None
+    mag_field_uT: float | None = None
+    mag_quality: dict | None = None
+    alignment: str = _m.IDENTITY
+    heading_offset_deg: float = 0.0
+
+    def __post_init__(self) -> None:
+        self.alignment = _m.normalize_name(self.alignment)
+        self.heading_offset_deg = _m.parse_heading_offset(self.heading_offset_deg)
+        self._compile()
+
+    # ------------------------------------------------------------------ the hot path
+    def _compile(self) -> None:
+        """Precomputes the per-sample constants (call again after changing a field)."""
+        self._g = self.gyro_offset_radps or (0.0, 0.0, 0.0)
+        self._oa = self.accel_offset_mps2 or (0.0, 0.0, 0.0)
+        if self.accel_matrix is not None:
+            ca = self.accel_matrix
+        elif self.accel_scale is not None:
+            sx, sy, sz = self.accel_scale
+            if min(abs(sx), abs(sy), abs(sz)) < 1e-6:
+                raise CalibrationError("accel scale must not be 0")
+            ca = ((1.0 / sx, 0.0, 0.0), (0.0, 1.0 / sy, 0.0), (0.0, 0.0, 1.0 / sz))
+        else:
+            ca = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+        self._h = self.mag_hard_iron_uT or (0.0, 0.0, 0.0)
+        w = self.mag_soft_iron or ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+        r = _m.alignment_matrix(self.alignment)
+        # fold the mounting into the matrices: v2 = R C (v - o)
+        self._ca = _flat(_matmul(r, ca))
+        self._w = _flat(_matmul(r, w))
+        self._r = _flat(r)
+        self._identity_r = self.alignment == _m.IDENTITY
+        self._q_r_conj = _conj(_m.matrix_to_quaternion(r))
+        half = math.radians(self.heading_offset_deg) / 2.0
+        self._q_heading = (math.cos(half), 0.0, 0.0, math.sin(half))
+
+    def apply(self, s: ImuSample) -> ImuSample:
+        """The calibrated sample in the object frame (see the module docstring)."""
+        a, g, m, q = s.accel_mps2, s.gyro_radps, s.mag_uT, s.quat
+        if g is not None:
+            r = self._r
+            o = self._g
+            x, y, z = g[0] - o[0], g[1] - o[1], g[2] - o[2]
+            g = (r[0] * x + r[1] * y + r[2] * z, r[3] * x + r[4] * y + r[5] * z, r[6] * x + r[7] * y + r[8] * z)
+        if a is not None:
+            c = self._ca
+            o = self._oa
+            x, y, z = a[0] - o[0], a[1] - o[1], a[2] - o[2]
+            a = (c[0] * x + c[1] * y + c[2] * z, c[3] * x + c[4] * y + c[5] * z, c[6] * x + c[7] * y + c[8] * z)
+        if m is not None:
+            c = self._w
+            o = self._h
+            x, y, z = m[0] - o[0], m[1] - o[1], m[2] - o[2]
+            m = (c[0] * x + c[1] * y + c[2] * z, c[3] * x + c[4] * y + c[5] * z, c[6] * x + c[7] * y + c[8] * z)
+        if q is not None and not self._identity_r:
+            q = _qmul(q, self._q_r_conj)
+        return ImuSample(s.t_s, a, g, m, q, s.seq)
+
+    def orient(self, q: Quaternion) -> Quaternion:
+        """The fused orientation with the heading offset: yaw(offset) (x) q."""
+        if self.heading_offset_deg == 0.0:
+            return q
+        return _qmul(self._q_heading, q)
+
+    # ------------------------------------------------------------------ parts
+    @property
+    def parts(self) -> list[str]:
+        out = []
+        if self.gyro_offset_radps is not None:
+            out.append("gyro")
+        if self.accel_offset_mps2 is not None:
+            out.append("accel")
+        if self.mag_hard_iron_uT is not None:
+            out.append("mag")
+        if self.alignment != _m.IDENTITY or self.heading_offset_deg != 0.0:
+            out.append("mounting")
+        return out
+
+    def set_gyro_offset(self, offset_radps) -> None:
+        """For the live estimator: a new zero-rate offset (board frame)."""
+        self.gyro_offset_radps = _vec(offset_radps, "gyro offset")
+        self._g = self.gyro_offset_radps
+
+    def set_accel(self, fit) -> None:
+        self.accel_offset_mps2 = tuple(fit.offset_mps2)
+        self.accel_scale = None if fit.scale is None else tuple(fit.scale)
+        self.accel_matrix = None if fit.matrix is None else tuple(tuple(r) for r in fit.matrix)
+        self.accel_quality = dict(fit.quality)
+        self._compile()
+
+    def set_mag(self, fit) -> None:
+        self.mag_hard_iron_uT = tuple(fit.hard_iron_uT)
+        self.mag_soft_iron = tuple(tuple(r) for r in fit.soft_iron)
+        self.mag_field_uT = float(fit.field_uT)
+        self.mag_quality = dict(fit.quality)
+        self._compile()
+
+    def set_mounting(self, alignment: str | None = None, heading_offset_deg: float | None = None) -> None:
+        if alignment is not None:
+            self.alignment = _m.normalize_name(alignment)
+        if heading_offset_deg is not None:
+            self.heading_offset_deg = _m.parse_heading_offset(heading_offset_deg)
+        self._compile()
+
+    # ------------------------------------------------------------------ JSON
+    def to_json(self) -> dict:
+        accel = None
+        if self.accel_offset_mps2 is not None:
+            accel = {"offset_mps2": list(self.accel_offset_mps2)}
+            if self.accel_matrix is not None:
+                accel["matrix"] = [list(r) for r in self.accel_matrix]
+            else:
+                accel["scale"] = list(self.accel_scale or (1.0, 1.0, 1.0))
+            accel["quality"] = self.accel_quality or {}
+        mag = None
+        if self.mag_hard_iron_uT is not None:
+            mag = {"hard_iron_uT": list(self.mag_hard_iron_uT),
+                   "soft_iron": [list(r) for r in (self.mag_soft_iron or ((1, 0, 0), (0, 1, 0), (0, 0, 1)))],
+                   "field_uT": self.mag_field_uT, "quality": self.mag_quality or {}}
+        return {
+            "version": FORMAT_VERSION,
+            "device": self.device,
+            "created_unix_s": self.created_unix_s,
+            "gyro_offset_radps": None if self.gyro_offset_radps is None else list(self.gyro_offset_radps),
+            "accel": accel,
+            "mag": mag,
+            "mounting": {"alignment": self.alignment, "heading_offset_deg": self.heading_offset_deg},
+        }
+
+    @classmethod
+    def from_json(cls, d) -> "Calibration":
+        """Validates a parsed JSON object; CalibrationError (one line) for anything wrong."""
+        if not isinstance(d, dict) or "version" not in d or "device" not in d:
+            raise CalibrationError("not an imuscope calibration file (no version / device)")
+        if d["version"] != FORMAT_VERSION:
+            raise CalibrationError(f"calibration format version {d['version']!r} is not supported "
+                                   f"(this gateway reads version {FORMAT_VERSION})")
+        if not isinstance(d["device"], str) or not d["device"]:
+            raise CalibrationError("device must be a non-empty string")
+        kw: dict = {"device": d["device"]}
+        created = d.get("created_unix_s", 0.0)
+        if not isinstance(created, (int, float)) or isinstance(created, bool) or not math.isfinite(created):
+            raise CalibrationError(f"created_unix_s must be a number, got {created!r}")
+        kw["created_unix_s"] = float(created)
+        if d.get("gyro_offset_radps") is not None:
+            kw["gyro_offset_radps"] = _vec(d["gyro_offset_radps"], "gyro_offset_radps")
+        accel = d.get("accel")
+        if accel is not None:
+            if not isinstance(accel, dict) or "offset_mps2" not in accel:
+                raise CalibrationError("accel must be an object with offset_mps2 and scale or matrix")
+            kw["accel_offset_mps2"] = _vec(accel["offset_mps2"], "accel.offset_mps2")
+            if "matrix" in accel:
+                kw["accel_matrix"] = _mat(accel["matrix"], "accel.matrix")
+                if abs(_det3(kw["accel_matrix"])) < 1e-6:
+                    raise CalibrationError("accel.matrix is singular")
+            elif "scale" in accel:
+                kw["accel_scale"] = _vec(accel["scale"], "accel.scale")
+                if min(abs(v) for v in kw["accel_scale"]) < 1e-6:
+                    raise CalibrationError("accel.scale must not be 0")
+            else:
+                raise CalibrationError("accel needs scale or matrix")
+            kw["accel_quality"] = accel.get("quality") if isinstance(accel.get("quality"), dict) else {}
+        mag = d.get("mag")
+        if mag is not None:
+            if not isinstance(mag, dict) or "hard_iron_uT" not in mag or "soft_iron" not in mag:
+                raise CalibrationError("mag must be an object with hard_iron_uT and soft_iron")
+            kw["mag_hard_iron_uT"] = _vec(mag["hard_iron_uT"], "mag.hard_iron_uT")
+            kw["mag_soft_iron"] = _mat(mag["soft_iron"], "mag.soft_iron")
+            if abs(_det3(kw["mag_soft_iron"])) < 1e-6:
+                raise CalibrationError("mag.soft_iron is singular")
+            b = mag.get("field_uT")
+            if b is not None and (not isinstance(b, (int, float)) or isinstance(b, bool) or not math.isfinite(b)):
+                raise CalibrationError(f"mag.field_uT must be a number, got {b!r}")
+            kw["mag_field_uT"] = None if b is None else float(b)
+            kw["mag_quality"] = mag.get("quality") if isinstance(mag.get("quality"), dict) else {}
+        mnt = d.get("mounting") or {}
+        if not isinstance(mnt, dict):
+            raise CalibrationError("mounting must be an object")
+        align = mnt.get("alignment", _m.IDENTITY)
+        kw["alignment"] = _m.alignment_name(align) if isinstance(align, list) else align
+        kw["heading_offset_deg"] = mnt.get("heading_offset_deg", 0.0)
+        return cls(**kw)
+
+    def summary(self) -> dict:
+        """Small JSON-friendly state for the dashboard / hello message."""
+        return {
+            "device": self.device,
+            "created_unix_s": self.created_unix_s,
+            "parts": self.parts,
+            "gyro_offset_dps": None if self.gyro_offset_radps is None
+            else [round(math.degrees(v), 3) for v in self.gyro_offset_radps],
+            "accel": None if self.accel_offset_mps2 is None else {"quality": self.accel_quality},
+            "mag": None if self.mag_hard_iron_uT is None else
+            {"field_uT": self.mag_field_uT, "hard_iron_uT": list(self.mag_hard_iron_uT), "quality": self.mag_quality},
+            "mounting": {"alignment": self.alignment, "heading_offset_deg": self.heading_offset_deg},
+        }
+
+
+def _matmul(a, b):
+    return tuple(tuple(sum(float(a[i][k]) * float(b[k][j]) for k in range(3)) for j in range(3)) for i in range(3))
+
+
+def _flat(m) -> tuple[float, ...]:
+    return tuple(float(v) for row in m for v in row)
+
+
+def _conj(q):
+    return (q[0], -q[1], -q[2], -q[3])
+
+
+def _qmul(a, b):
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return (aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw)

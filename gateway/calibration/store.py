@@ -1,0 +1,125 @@
+"""Per-device calibration files.
+
+Where: ``<dir>/<device-id>.json`` with ``<dir>`` =
+``$IMUSCOPE_CONFIG_DIR/calibration`` if IMUSCOPE_CONFIG_DIR is set, else
+``$XDG_CONFIG_HOME/imuscope/calibration``, else ``~/.config/imuscope/calibration``; or any path
+given explicitly. Characters other than letters, digits, ``.``, ``_`` and ``-`` in the id become
+``_`` in the file name; the file keeps the real id and `load` checks it (a file of another device
+is refused).
+
+Writing is atomic: the JSON goes to a temporary file in the same directory, is flushed and
+fsync'ed, then `os.replace`d over the target. A calibration already there is never lost: it is
+first copied to ``<name>.json.1`` (one backup; an older backup is replaced), and the target stays
+in place until the new file takes its name.
+
+Device id (`device_id_from_info`): for the firmware protocol v1 the INFO chip ids (accelerometer
+id, gyro WHO_AM_I, magnetometer id) plus the USB serial number when the port reports one, e.g.
+``imu-a33-gd7-m3c-sn95530343834351A0B1``. The chip ids alone are the same for every such
+board: give a name (``--device NAME``) when you have more than one.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import tempfile
+from pathlib import Path
+
+from .apply import Calibration
+from .errors import CalibrationError
+
+ENV_DIR = "IMUSCOPE_CONFIG_DIR"
+
+
+def default_dir() -> Path:
+    env = os.environ.get(ENV_DIR)
+    if env:
+        return Path(env).expanduser() / "calibration"
+    xdg = os.environ.get("XDG_CONFIG_HOME")
+    base = Path(xdg).expanduser() if xdg else Path.home() / ".config"
+    return base / "imuscope" / "calibration"
+
+
+def file_name(device_id: str) -> str:
+    if not isinstance(device_id, str) or not device_id.strip():
+        raise CalibrationError("device id must be a non-empty name")
+    name = re.sub(r"[^A-Za-z0-9._-]", "_", device_id.strip())
+    if name.strip(".") == "":
+        raise CalibrationError(f"device id {device_id!r} is not usable as a file name")
+    return name + ".json"
+
+
+def device_path(device_id: str, directory: str | os.PathLike | None = None) -> Path:
+    return Path(directory if directory is not None else default_dir()) / file_name(device_id)
+
+
+def device_id_from_info(info, usb_serial: str | None = None) -> str:
+    """An id from a protocol-v1 InfoFrame (duck-typed: .accel.id, .gyro.whoami, .mag.id)."""
+    parts = [f"imu-a{info.accel.id:02x}-g{info.gyro.whoami:02x}-m{info.mag.id:02x}"]
+    if usb_serial:
+        parts.append("sn" + re.sub(r"[^A-Za-z0-9]", "", str(usb_serial)))
+    return "-".join(parts)
+
+
+def backup_path(path: Path) -> Path:
+    return path.with_name(path.name + ".1")
+
+
+def save(cal: Calibration, path: str | os.PathLike | None = None,
+         directory: str | os.PathLike | None = None) -> Path:
+    """Writes cal (to `path`, else its device file in `directory`); returns the path written."""
+    target = Path(path) if path is not None else device_path(cal.device, directory)
+    text = json.dumps(cal.to_json(), indent=2) + "\n"
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        if target.exists():
+            _write_atomic(backup_path(target), target.read_bytes())
+        _write_atomic(target, text.encode("utf-8"))
+    except OSError as exc:
+        raise CalibrationError(f"{target}: cannot write: {exc.strerror or exc}") from None
+    return target
+
+
+def _write_atomic(target: Path, data: bytes) -> None:
+    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix="." + target.name + ".", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, target)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def load(path: str | os.PathLike, device: str | None = None) -> Calibration:
+    """Reads a calibration file; CalibrationError naming the file for anything wrong."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise CalibrationError(f"{path}: no such calibration file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise CalibrationError(f"{path}: cannot read: {getattr(exc, 'strerror', None) or exc}") from None
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise CalibrationError(f"{path}: not valid JSON (line {exc.lineno}): "
+                               "not an imuscope calibration file") from None
+    try:
+        cal = Calibration.from_json(data)
+    except CalibrationError as exc:
+        raise CalibrationError(f"{path}: {exc}") from None
+    if device is not None and cal.device != device:
+        raise CalibrationError(f"{path}: belongs to device {cal.device!r}, not {device!r}")
+    return cal
+
+
+def load_device(device_id: str, directory: str | os.PathLike | None = None) -> Calibration | None:
+    """The device's calibration, or None if it has none yet."""
+    path = device_path(device_id, directory)
+    if not path.exists():
+        return None
+    return load(path, device=device_id)

@@ -1,0 +1,154 @@
+"""`fusion`: x-io Technologies' Fusion AHRS (revised Madgwick; the `imufusion` package, C core).
+
+Fusion's own conventions differ from the project's in two places, both converted here only:
+- units: Fusion wants the gyro in deg/s and the accelerometer in g (`_to_fusion`); the magnetometer
+  in any unit (uT here);
+- earth frame: Fusion defaults to NWU; this wrapper sets its ENU convention, so its quaternion
+  (w, x, y, z, sensor -> earth) is the project's as it is. NB: `imufusion.AhrsSettings(...)`
+  ignores keyword arguments in 1.3.3; the settings are assigned as attributes (`_settings`).
+
+Gyro bias: Fusion's `Bias` module (it learns the offset while the gyro is still), as the library
+intends. Modes: "9D" while a magnetometer reading at most `mag_hold_s` old exists and Fusion is not
+ignoring it (magnetic rejection), else "6D". `mag_uT=None` means "no new reading": the last
+reading is used again for up to `mag_hold_s`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..quaternion import normalize
+from ..sample import Quaternion, Vector3
+from .base import MAG_HOLD_S, OrientationFilter
+
+G_MPS2 = 9.80665
+_DEG = 180.0 / math.pi
+
+
+def _to_fusion(gyro_radps, accel_mps2) -> tuple[np.ndarray, np.ndarray]:
+    """Project units -> Fusion's: rad/s -> deg/s, m/s^2 -> g."""
+    return np.asarray(gyro_radps, dtype=float) * _DEG, np.asarray(accel_mps2, dtype=float) / G_MPS2
+
+
+@dataclass(frozen=True)
+class FusionParams:
+    gain: float = 0.5
+    """Fusion's gain (dimensionless, its default 0.5): how strongly accelerometer and magnetometer
+    correct the gyro. Fusion starts with a high gain that ramps down over its 3 s start-up."""
+    gyro_range_dps: float = 0.0
+    """Gyro full scale, deg/s: readings near it make Fusion re-initialise (saturation recovery).
+    0 disables it (the default: a false reset costs more than a missed one; 245 is the L3GD20H's
+    scale as the firmware sets it, BROAD's IMU goes to 2000)."""
+    accel_rejection_deg: float = 10.0
+    """Accelerometer readings more than this many degrees off the estimated gravity are ignored, deg
+    (0 disables rejection)."""
+    mag_rejection_deg: float = 10.0
+    """Magnetometer readings more than this many degrees off the estimated heading are ignored, deg
+    (0 disables rejection)."""
+    rejection_timeout_s: float = 5.0
+    """After this long of continuous rejection Fusion re-initialises from the sensors, s."""
+    estimate_bias: bool = True
+    """Run Fusion's gyro bias module (learns the offset while the gyro is still)."""
+    bias_threshold_dps: float = 3.0
+    """The bias module treats the gyro as still while every axis reads below this, deg/s (its default)."""
+    bias_period_s: float = 3.0
+    """...for at least this long, s (its default)."""
+    rate_hz: float | None = None
+    """Nominal sample rate, Hz: only sets Fusion's timeouts and the bias module's timing (every
+    update integrates the measured time step). None: 1 / the first time step."""
+    mag_hold_s: float = MAG_HOLD_S
+    """A magnetometer reading is used again for this long when no new one arrives (mag None), s."""
+
+
+class FusionFilter(OrientationFilter):
+    name = "fusion"
+    Params = FusionParams
+
+    def __init__(self, params: FusionParams | None = None) -> None:
+        super().__init__(params)
+        import imufusion
+        self._imufusion = imufusion
+        p = self.params
+        self._ahrs = None
+        self._bias = None
+        if p.rate_hz is not None:
+            self._make(p.rate_hz)
+        self._mag: np.ndarray | None = None
+        self._mag_t_s: float | None = None
+        self._period_s: float | None = None
+
+    def _make(self, rate_hz: float) -> None:
+        imufusion, p = self._imufusion, self.params
+        self._ahrs = imufusion.Ahrs()
+        self._ahrs.set_settings(self._settings(rate_hz))
+        if p.estimate_bias:
+            bs = imufusion.BiasSettings()
+            bs.sample_rate = rate_hz
+            bs.stationary_threshold = p.bias_threshold_dps
+            bs.stationary_period = p.bias_period_s
+            self._bias = imufusion.Bias()
+            self._bias.set_settings(bs)
+
+    def _settings(self, rate_hz: float):
+        p = self.params
+        s = self._imufusion.AhrsSettings()
+        s.convention = self._imufusion.CONVENTION_ENU
+        s.gain = p.gain
+        s.gyroscope_range = p.gyro_range_dps
+        s.acceleration_rejection = p.accel_rejection_deg
+        s.magnetic_rejection = p.mag_rejection_deg
+        s.rejection_timeout = p.rejection_timeout_s
+        s.sample_rate = rate_hz
+        return s
+
+    def update(self, t_s: float, gyro_radps: Vector3, accel_mps2: Vector3,
+               mag_uT: Vector3 | None = None) -> Quaternion:
+        if mag_uT is not None and all(math.isfinite(v) for v in mag_uT) and any(mag_uT):
+            self._mag, self._mag_t_s = np.array(mag_uT, dtype=float), t_s
+        dt = self._step(t_s, accel_mps2)
+        if dt is None:
+            return self.q
+        gyro, accel = _to_fusion(gyro_radps, accel_mps2)
+        if not (np.isfinite(gyro).all() and np.isfinite(accel).all()):
+            return self.q
+        if self._ahrs is None:
+            self._make(1.0 / dt)
+        if self._bias is not None:
+            gyro = self._bias.update(gyro)
+        if dt != self._period_s:
+            self._ahrs.set_sample_period(dt)
+            self._period_s = dt
+        if self._mag_recent():
+            self._ahrs.update(gyro, accel, self._mag)
+        else:
+            self._ahrs.update_no_magnetometer(gyro, accel)
+        q = self._ahrs.get_quaternion()
+        try:
+            self.q = normalize((float(q[0]), float(q[1]), float(q[2]), float(q[3])))
+        except ValueError:
+            pass
+        return self.q
+
+    def _mag_recent(self) -> bool:
+        return (self._mag_t_s is not None and self._last_t_s is not None
+                and 0.0 <= self._last_t_s - self._mag_t_s <= self.params.mag_hold_s)
+
+    def health(self) -> dict:
+        if self._ahrs is None:
+            return {"mode": "6D", "at_rest": False, "accel_rejected": False, "mag_disturbed": False,
+                    "gyro_bias_radps": [0.0, 0.0, 0.0], "startup": True}
+        states = self._ahrs.get_internal_states()
+        flags = self._ahrs.get_flags()
+        recent = self._mag_recent()
+        bias = self._bias.get_offset() / _DEG if self._bias is not None else np.zeros(3)
+        return {
+            "mode": "9D" if recent and not states.magnetometer_ignored else "6D",
+            "at_rest": False,  # Fusion does not report it
+            "accel_rejected": bool(states.accelerometer_ignored),
+            "mag_disturbed": bool(recent and states.magnetometer_ignored),
+            "gyro_bias_radps": [float(b) for b in bias],
+            "startup": bool(flags.startup),
+        }

@@ -1,0 +1,206 @@
+"""`vqf`: the VQF filter of Laidig & Seel (the `vqf` package, C++ core) behind the project's interface.
+
+VQF works in the project's conventions already: quaternions w, x, y, z rotating sensor-frame vectors
+into ENU, gyro in rad/s, accelerometer in m/s^2, magnetometer in any unit (uT here). It runs at a
+fixed sample time, taken from `rate_hz` or, if that is None, from the first time step.
+
+Two settings differ from the package defaults:
+- `bias_clip_dps` = 5 (VQF's default 2 deg/s silently disables its bias estimation when an axis of the
+  gyro is offset by more than that; the L3GD20H's zero-rate level can reach ~2.5 deg/s);
+- the estimate is always VQF's 9D quaternion: without (new) magnetometer readings it moves exactly
+  like the 6D one, the last magnetic heading correction being kept, so the heading does not jump
+  when the magnetometer comes and goes.
+
+Modes: "9D" while a magnetometer reading at most `mag_hold_s` old exists and VQF does not flag a
+magnetic disturbance, else "6D". `mag_uT=None` means "no new reading": the last reading is fed again
+for up to `mag_hold_s` (sample and hold), so a magnetometer slower than the gyro keeps its full weight.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..quaternion import IDENTITY, from_accel, normalize
+from ..sample import Quaternion, Vector3
+from .base import MAG_HOLD_S, OrientationFilter
+
+
+@dataclass(frozen=True)
+class VQFParams:
+    rate_hz: float | None = None
+    """Sample rate, Hz. None: 1 / the first time step (VQF runs at a fixed rate)."""
+    tau_acc_s: float = 3.0
+    """Time constant of the accelerometer (tilt) correction, s (VQF's default)."""
+    tau_mag_s: float = 9.0
+    """Time constant of the magnetometer (heading) correction, s (VQF's default)."""
+    bias_clip_dps: float = 5.0
+    """Largest gyro bias VQF may estimate per axis, deg/s (VQF's default is 2; the L3GD20H needs more).
+    VQF takes this one in deg/s (its other rates are rad/s): passed through unconverted."""
+    motion_bias_estimation: bool = True
+    """Estimate the gyro bias during motion too (VQF's default)."""
+    rest_bias_estimation: bool = True
+    """Estimate the gyro bias at rest (VQF's default)."""
+    mag_disturbance_rejection: bool = True
+    """Detect magnetic disturbances (field norm / dip off the reference) and stop the heading correction."""
+    mag_hold_s: float = MAG_HOLD_S
+    """A magnetometer reading is used again for this long when no new one arrives (mag None), s."""
+
+
+class VQFFilter(OrientationFilter):
+    name = "vqf"
+    Params = VQFParams
+
+    def __init__(self, params: VQFParams | None = None) -> None:
+        super().__init__(params)
+        self._vqf = None
+        self._ts_s: float | None = None
+        self._first: tuple | None = None  # the first sample, fed once the sample time is known
+        self._mag: np.ndarray | None = None
+        self._mag_t_s: float | None = None
+
+    # ------------------------------------------------------------------ the VQF object
+
+    def _make(self, ts_s: float):
+        import vqf
+        p = self.params
+        self._ts_s = ts_s
+        self._vqf = vqf.VQF(ts_s, tauAcc=p.tau_acc_s, tauMag=p.tau_mag_s, biasClip=p.bias_clip_dps,
+                            motionBiasEstEnabled=p.motion_bias_estimation,
+                            restBiasEstEnabled=p.rest_bias_estimation,
+                            magDistRejectionEnabled=p.mag_disturbance_rejection)
+
+    def _feed(self, gyro: np.ndarray, accel: np.ndarray, mag: np.ndarray | None) -> None:
+        if not (np.isfinite(gyro).all() and np.isfinite(accel).all()):
+            return
+        if mag is None:
+            self._vqf.update(gyro, accel)
+        else:
+            self._vqf.update(gyro, accel, mag)
+
+    def _current(self) -> Quaternion:
+        q = self._vqf.getQuat9D()
+        try:
+            return normalize((float(q[0]), float(q[1]), float(q[2]), float(q[3])))
+        except ValueError:
+            return self.q
+
+    def _held_mag(self, t_s: float, mag_uT) -> np.ndarray | None:
+        if mag_uT is not None:
+            m = np.array(mag_uT, dtype=float)
+            if np.isfinite(m).all() and m.any():
+                self._mag, self._mag_t_s = m, t_s
+        if self._mag_t_s is not None and 0.0 <= t_s - self._mag_t_s <= self.params.mag_hold_s:
+            return self._mag
+        return None
+
+    # ------------------------------------------------------------------ interface
+
+    def update(self, t_s: float, gyro_radps: Vector3, accel_mps2: Vector3,
+               mag_uT: Vector3 | None = None) -> Quaternion:
+        last = self._last_t_s
+        self._last_t_s = t_s
+        mag = self._held_mag(t_s, mag_uT)
+        gyro = np.array(gyro_radps, dtype=float)
+        accel = np.array(accel_mps2, dtype=float)
+        if self._vqf is None:
+            if self.params.rate_hz is not None:
+                self._make(1.0 / self.params.rate_hz)
+            elif last is not None and 0.0 < t_s - last <= 0.5:
+                self._make(t_s - last)
+                self._feed(*self._first)
+            else:
+                # first sample: wait for the first time step; meanwhile, tilt from the accelerometer
+                self._first = (gyro, accel, mag)
+                self._step_init(accel_mps2)
+                return self.q
+        self._feed(gyro, accel, mag)
+        self.q = self._current()
+        return self.q
+
+    def _step_init(self, accel_mps2: Vector3) -> None:
+        try:
+            self.q = from_accel(accel_mps2)
+        except ValueError:
+            self.q = IDENTITY
+
+    def run_batch(self, t_s, gyro_radps, accel_mps2, mag_uT=None):
+        """VQF's compiled batch update. The sample time is the median time step (or `rate_hz`);
+        magnetometer rows with NaN are held from the last reading for `mag_hold_s`, longer gaps run 6D."""
+        t = np.asarray(t_s, dtype=float)
+        gyr = np.ascontiguousarray(gyro_radps, dtype=float)
+        acc = np.ascontiguousarray(accel_mps2, dtype=float)
+        n = len(t)
+        if n == 0:
+            return np.empty((0, 4))
+        if self._vqf is None:
+            if self.params.rate_hz is not None:
+                ts = 1.0 / self.params.rate_hz
+            else:
+                steps = np.diff(t)
+                steps = steps[(steps > 0) & (steps <= 0.5)]
+                ts = float(np.median(steps)) if len(steps) else 0.01
+            self._make(ts)
+        mag, has_mag = self._batch_mag(t, mag_uT)
+        out = np.empty((n, 4))
+        # runs of samples with / without a magnetometer reading
+        edges = np.flatnonzero(np.diff(has_mag.astype(np.int8))) + 1
+        for lo, hi in zip(np.r_[0, edges], np.r_[edges, n]):
+            if has_mag[lo]:
+                res = self._vqf.updateBatch(gyr[lo:hi], acc[lo:hi], np.ascontiguousarray(mag[lo:hi]))
+                out[lo:hi] = res["quat9D"]
+            else:
+                res = self._vqf.updateBatch(gyr[lo:hi], acc[lo:hi])
+                half = 0.5 * float(self._vqf.getDelta())
+                out[lo:hi] = _rotate_about_up(res["quat6D"], half)
+        self._last_t_s = float(t[-1])
+        self.q = self._current()
+        return out
+
+    def _batch_mag(self, t: np.ndarray, mag_uT) -> tuple[np.ndarray, np.ndarray]:
+        n = len(t)
+        if mag_uT is None:
+            if self._mag is not None:  # a reading held from before the batch
+                has = (t - self._mag_t_s >= 0) & (t - self._mag_t_s <= self.params.mag_hold_s)
+                return np.tile(self._mag, (n, 1)), has
+            return np.zeros((n, 3)), np.zeros(n, bool)
+        m = np.array(mag_uT, dtype=float)
+        valid = np.isfinite(m).all(axis=1) & m.any(axis=1)
+        idx = np.where(valid, np.arange(n), -1)
+        np.maximum.accumulate(idx, out=idx)
+        held = m[np.maximum(idx, 0)]
+        age = np.where(idx >= 0, t - t[np.maximum(idx, 0)], np.inf)
+        has = age <= self.params.mag_hold_s
+        if self._mag is not None:  # before the first reading of the batch: the one held from before
+            early = (idx < 0) & (t - self._mag_t_s <= self.params.mag_hold_s)
+            held[early] = self._mag
+            has |= early
+        if valid.any():
+            last = int(np.flatnonzero(valid)[-1])
+            self._mag, self._mag_t_s = m[last].copy(), float(t[last])
+        return held, has
+
+    def health(self) -> dict:
+        if self._vqf is None:
+            return {"mode": "6D", "at_rest": False, "accel_rejected": False, "mag_disturbed": False,
+                    "gyro_bias_radps": [0.0, 0.0, 0.0]}
+        disturbed = bool(self._vqf.getMagDistDetected())
+        recent = (self._mag_t_s is not None and self._last_t_s is not None
+                  and self._last_t_s - self._mag_t_s <= self.params.mag_hold_s)
+        bias = self._vqf.getBiasEstimate()[0]
+        return {
+            "mode": "9D" if recent and not disturbed else "6D",
+            "at_rest": bool(self._vqf.getRestDetected()),
+            "accel_rejected": False,  # VQF low-pass filters the accelerometer instead of gating it
+            "mag_disturbed": disturbed and recent,
+            "gyro_bias_radps": [float(b) for b in bias],
+        }
+
+
+def _rotate_about_up(q6: np.ndarray, half_angle: float) -> np.ndarray:
+    """(cos h, 0, 0, sin h) * q for each row: VQF's 9D quaternion from its 6D one and delta."""
+    c, s = math.cos(half_angle), math.sin(half_angle)
+    w, x, y, z = q6[:, 0], q6[:, 1], q6[:, 2], q6[:, 3]
+    return np.stack([c * w - s * z, c * x - s * y, c * y + s * x, c * z + s * w], axis=1)
