@@ -42,7 +42,9 @@ def gateway_parser() -> Parser:
                     "(http://HOST:PORT/), the WebSocket (/ws) and a health check (/healthz).",
         epilog="sources (--source SPEC):\n" + SPEC_HELP.split("\n", 1)[1] +
                "\nsubcommands:\n  python -m gateway filter IN.csv -o OUT.csv [--filter NAME]\n"
-               "                                runs a filter over a recording (see `filter --help`)\n",
+               "                                runs a filter over a recording (see `filter --help`)\n"
+               "  python -m gateway calibrate ...  calibrates gyro, accelerometer, magnetometer, mounting\n"
+               "                                (see `calibrate --help`)\n",
     )
     p.add_argument("--version", action="version", version=f"imuscope {__version__}")
     p.add_argument("--source", default="auto", metavar="SPEC", help="where samples come from (default: auto)")
@@ -54,6 +56,11 @@ def gateway_parser() -> Parser:
                    help="write every sample to FILE (recording CSV v1; see README)")
     p.add_argument("--record-raw", metavar="FILE", type=Path,
                    help="keep every byte read from a serial port, exactly as it came (replay: raw:FILE)")
+    p.add_argument("--device", metavar="NAME",
+                   help="calibration to use: the device's file in the calibration directory "
+                        "(default: named after the source, e.g. sim, ttyACM0)")
+    p.add_argument("--calibration", metavar="FILE", type=Path,
+                   help="calibration file to use (and to save to from the dashboard)")
     p.add_argument("--force", action="store_true", help="let --record / --record-raw overwrite an existing file")
     return p
 
@@ -74,10 +81,16 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     if argv and argv[0] == "filter":
         return run_filter(argv[1:])
+    if argv and argv[0] == "calibrate":
+        from .calibrate_cli import run_calibrate
+        return run_calibrate(argv[1:])
     return run_gateway(argv)
 
 
 def run_gateway(argv: list[str]) -> int:
+    from .calibration.errors import CalibrationError
+    from .hub import Hub
+    from .live_calibration import LiveCalibration
     from .pipeline import Pipeline
     from .server import WEB_ROOT, Gateway
     from .sources import SourceError, open_source
@@ -110,7 +123,16 @@ def run_gateway(argv: list[str]) -> int:
     if not (WEB_ROOT / "node_modules" / "three").is_dir():
         print(f"imuscope: warning: the dashboard's packages are missing: run `npm ci --prefix {WEB_ROOT}` "
               "(make run does it)", flush=True)
-    gateway = Gateway(source, Pipeline(make_filter(args.filter), recorder))
+    hub = Hub()
+    try:
+        calibration = LiveCalibration.load(args.device or default_device(source), args.calibration, hub.publish)
+    except CalibrationError as exc:
+        source.close()
+        parser.error(f"calibration: {exc}")
+    cal = calibration.calibration
+    print(f"imuscope: calibration of device {calibration.device!r}: "
+          f"{', '.join(cal.parts) if cal is not None and cal.parts else 'none (uncalibrated)'}", flush=True)
+    gateway = Gateway(source, Pipeline(make_filter(args.filter), recorder), hub=hub, calibration=calibration)
 
     def ready(port: int) -> None:
         host = f"[{args.host}]" if ":" in args.host else args.host
@@ -140,6 +162,13 @@ def run_gateway(argv: list[str]) -> int:
             raw_capture.close()
     print(f"imuscope: stopped after {gateway.pipeline.samples} samples", flush=True)
     return 0
+
+
+def default_device(source) -> str:
+    """The calibration device name a source implies: the port's name, or the source's kind."""
+    if source.kind == "serial":
+        return Path(source.url).name or "serial"
+    return source.kind
 
 
 def _discard_empty(capture) -> None:

@@ -1,63 +1,115 @@
-"""Turns source samples into wire messages: filter (if the source sends raw sensors), tare, Euler
-angles, sequence numbers; records what came in. One Pipeline per source."""
+"""Turns source samples into wire messages, in this order:
+
+    calibration (offsets, scales, iron, mounting) -> filter (if the source sends raw sensors)
+    [-> a second filter on the same samples, for comparison] -> tare -> Euler angles -> message
+
+and records what came in (raw, before calibration, with the primary filter's orientation).
+One Pipeline per source.
+"""
 
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, Callable
 
-from .filters import OrientationFilter
-from .quaternion import IDENTITY, from_accel, multiply, normalize, to_euler_deg, yaw_rad, yaw_rotation
+from .filters import OrientationFilter, make_filter
+from .quaternion import (IDENTITY, angle_between_deg, from_accel, multiply, normalize, to_euler_deg, yaw_rad,
+                         yaw_rotation)
+from .calibration.apply import Calibration
 from .recording import CsvRecorder
 from .sample import ImuSample, Quaternion
+
+# the per-sample health flags (the full health, with estimates, goes out once a second in `stats`)
+HEALTH_FLAGS = ("mode", "accel_rejected", "mag_disturbed", "at_rest")
 
 
 def _vec(v, digits: int):
     return None if v is None else [round(v[0], digits), round(v[1], digits), round(v[2], digits)]
 
 
+def _wire_q(q: Quaternion) -> dict[str, float]:
+    return {"w": round(q[0], 6), "x": round(q[1], 6), "y": round(q[2], 6), "z": round(q[3], 6)}
+
+
 class Pipeline:
-    def __init__(self, orientation_filter: OrientationFilter, recorder: CsvRecorder | None = None) -> None:
+    def __init__(self, orientation_filter: OrientationFilter, recorder: CsvRecorder | None = None,
+                 calibration: Calibration | None = None) -> None:
         self.filter = orientation_filter
+        self.compare_filter: OrientationFilter | None = None
         self.recorder = recorder
+        self.calibration = calibration  # applied before the filter (None: uncalibrated)
+        self.observers: list[Callable[[ImuSample], None]] = []  # see every raw sample (calibration sessions)
         self.tare_yaw_rad = 0.0
         self.q: Quaternion = IDENTITY  # the latest orientation, before tare
         self.samples = 0
         self.next_seq = 0  # the seq of the next sample (a tare applies from there on)
         self.fused_upstream = False  # the last sample came already fused (no filter ran)
 
+    def set_filter(self, name: str) -> None:
+        """Switch the primary filter (a fresh instance: it starts from the next sample's tilt)."""
+        self.filter = make_filter(name)
+
+    def set_compare(self, name: str | None) -> None:
+        """Run a second filter on the same samples (None: stop)."""
+        self.compare_filter = None if name is None else make_filter(name)
+
     def process(self, sample: ImuSample, rx: float) -> dict[str, Any]:
         """One sample in, one `sample` message (a dict ready for JSON) out."""
+        raw = sample
+        for observe in self.observers:
+            observe(raw)
+        cal = self.calibration
+        if cal is not None:
+            sample = cal.apply(sample)
+        health = q2 = None
         if sample.has_raw:
             q = self.filter.update(sample.t_s, sample.gyro_radps, sample.accel_mps2, sample.mag_uT)
             self.fused_upstream = False
+            h = self.filter.health()
+            health = {k: h[k] for k in HEALTH_FLAGS if k in h}
+            if self.compare_filter is not None:
+                q2 = self.compare_filter.update(sample.t_s, sample.gyro_radps, sample.accel_mps2, sample.mag_uT)
         elif sample.quat is not None:
             q = normalize(sample.quat)
             self.fused_upstream = True
         elif sample.accel_mps2 is not None and any(sample.accel_mps2):
             q = from_accel(sample.accel_mps2)  # no gyro (not found, or failing): tilt from gravity alone
         else:
-            q = self.q  # nothing to tell the orientation by (no accel): hold the last one
+            q = None  # nothing to tell the orientation by (no accel): hold the last one
+        if q is None:
+            q = self.q
+        elif cal is not None:
+            q = cal.orient(q)  # the mounting's heading offset
+            q2 = None if q2 is None else cal.orient(q2)
         self.q = q
         if self.recorder is not None:
-            self.recorder.write(sample, q)
+            self.recorder.write(raw, q)
         seq = sample.seq if sample.seq is not None else self.next_seq
         self.next_seq = seq + 1
         self.samples += 1
         if self.tare_yaw_rad:
-            q = normalize(multiply(yaw_rotation(-self.tare_yaw_rad), q))
+            q = self._tared(q)
+            q2 = None if q2 is None else self._tared(q2)
         roll, pitch, yaw = to_euler_deg(q)
-        return {
+        message = {
             "type": "sample",
             "seq": seq,
             "t": round(sample.t_s, 6),
             "rx": round(rx, 6),
-            "q": {"w": round(q[0], 6), "x": round(q[1], 6), "y": round(q[2], 6), "z": round(q[3], 6)},
+            "q": _wire_q(q),
             "euler_deg": {"roll": round(roll, 3), "pitch": round(pitch, 3), "yaw": round(yaw, 3)},
             "accel_mps2": _vec(sample.accel_mps2, 4),
             "gyro_radps": _vec(sample.gyro_radps, 6),
             "mag_uT": _vec(sample.mag_uT, 3),
+            "health": health,
         }
+        if q2 is not None:
+            message["q2"] = _wire_q(q2)
+            message["angle_deg"] = round(angle_between_deg(q, q2), 3)
+        return message
+
+    def _tared(self, q: Quaternion) -> Quaternion:
+        return normalize(multiply(yaw_rotation(-self.tare_yaw_rad), q))
 
     def tare(self) -> float:
         """Zero the heading at the current orientation; returns the offset in degrees."""

@@ -21,7 +21,9 @@ from websockets.exceptions import ConnectionClosed
 from websockets.http11 import Request, Response
 
 from . import __version__
+from .filters import FILTERS, make_filter
 from .hub import Hub
+from .live_calibration import LiveCalibration, wire_summary
 from .pipeline import Pipeline
 from .sample import ImuSample
 from .sources import Source, SourceStatus
@@ -57,9 +59,13 @@ class RateMeter:
 
 class Gateway:
     def __init__(self, source: Source, pipeline: Pipeline, hub: Hub | None = None,
-                 web_root: Path = WEB_ROOT) -> None:
+                 web_root: Path = WEB_ROOT, calibration: LiveCalibration | None = None) -> None:
         self.source = source
         self.pipeline = pipeline
+        self.calibration = calibration
+        if calibration is not None:
+            pipeline.calibration = calibration.calibration
+            pipeline.observers.append(calibration.observe)
         self.hub = hub or Hub()
         self.web_root = web_root
         self.source_state = "connecting"
@@ -114,13 +120,25 @@ class Gateway:
             "gateway": f"imuscope {__version__}",
             "source": self.source.describe(),
             "state": self.source_state,
-            "filter": None if self.source.sends_fused_quaternions is True else self.pipeline.filter.describe(),
+            **self.config(),
+            "filters": [{"name": name, "params": make_filter(name).describe()["params"]} for name in FILTERS],
             "sample_rate_hz": self.source.rate_hz,
             "frame": "ENU",
             "quaternion": "w,x,y,z; rotates sensor-frame vectors into the world frame",
             "units": UNITS,
             "tare_yaw_deg": round(self.pipeline.tare_yaw_deg, 3),
         }
+
+    def config(self) -> dict[str, Any]:
+        """What the pipeline runs now: filter, comparison filter, calibration."""
+        fused = self.source.sends_fused_quaternions is True
+        compare = self.pipeline.compare_filter
+        return {"filter": None if fused else self.pipeline.filter.describe(),
+                "compare": None if fused or compare is None else compare.describe(),
+                "calibration": wire_summary(self.pipeline.calibration)}
+
+    def _publish_config(self) -> None:
+        self.hub.publish({"type": "config", **self.config()})
 
     async def handle_viewer(self, connection: ServerConnection) -> None:
         await connection.send(json.dumps(self.hello(), separators=(",", ":")))
@@ -151,7 +169,27 @@ class Gateway:
         if kind == "untare":
             self.pipeline.untare()
             return {"type": "ack", "request": "untare", "tare_yaw_deg": 0.0, "from_seq": self.pipeline.next_seq}
-        return _error("unknown-type", f"unknown message type {kind[:40]!r}; known: tare, untare")
+        if kind in ("set_filter", "compare"):
+            name = request.get("name")
+            if not ((isinstance(name, str) and name in FILTERS) or (kind == "compare" and name is None)):
+                return _error("bad-value", f'"name" must be one of {", ".join(FILTERS)}'
+                              + (" or null" if kind == "compare" else ""))
+            if kind == "set_filter":
+                self.pipeline.set_filter(name)
+            else:
+                self.pipeline.set_compare(name)
+            self._publish_config()
+            return {"type": "ack", "request": kind, "name": name, "from_seq": self.pipeline.next_seq}
+        if kind == "calibrate":
+            if self.calibration is None:
+                return _error("calibration", "this gateway runs without calibration")
+            reply = self.calibration.handle(request)
+            if reply["type"] == "ack" and request.get("action") == "save":
+                self.pipeline.calibration = self.calibration.calibration
+                self._publish_config()
+            return reply
+        return _error("unknown-type", f"unknown message type {kind[:40]!r}; known: tare, untare, set_filter, "
+                                      "compare, calibrate")
 
     # -- plain HTTP on the same port -------------------------------------------------------
     def process_request(self, connection: ServerConnection, request: Request) -> Response | None:
@@ -169,6 +207,8 @@ class Gateway:
             "gateway": f"imuscope {__version__}",
             "source": {**self.source.describe(), "state": self.source_state, "detail": self.source_detail},
             "filter": self.pipeline.filter.name,
+            "compare": None if self.pipeline.compare_filter is None else self.pipeline.compare_filter.name,
+            "calibration": wire_summary(self.pipeline.calibration),
             "samples": self.pipeline.samples,
             "rate_hz": round(self.rate.rate_hz(now), 2),
             "link": self.source.stats(),
@@ -198,8 +238,11 @@ class Gateway:
         return _response(http.HTTPStatus.OK, content_type, target.read_bytes())
 
     def stats_message(self) -> dict[str, Any]:
+        fused = self.pipeline.fused_upstream
         return {"type": "stats", "rate_hz": round(self.rate.rate_hz(time.monotonic()), 2),
-                "samples": self.pipeline.samples, "viewers": len(self.hub.viewers), "link": self.source.stats()}
+                "samples": self.pipeline.samples, "viewers": len(self.hub.viewers), "link": self.source.stats(),
+                "filter_health": None if fused else self.pipeline.filter.health(),
+                "calibration": wire_summary(self.pipeline.calibration)}
 
     async def publish_stats(self) -> None:
         """Once a second: the measured rate and the link counters, for every viewer."""

@@ -5,18 +5,25 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import json
+from pathlib import Path
 
 from websockets.asyncio.client import connect
 
 from gateway.filters import make_filter
 from gateway.hub import Hub
+from gateway.live_calibration import LiveCalibration
 from gateway.pipeline import Pipeline
 from gateway.server import Gateway
 
 
 @contextlib.asynccontextmanager
-async def running_gateway(source, filter_name="complementary", recorder=None, hub=None):
-    gateway = Gateway(source, Pipeline(make_filter(filter_name), recorder), hub=hub)
+async def running_gateway(source, filter_name="complementary", recorder=None, hub=None, calibration_dir=None):
+    """calibration_dir: run with live calibration, its files in that directory (device "test")."""
+    hub = hub or Hub()
+    calibration = None
+    if calibration_dir is not None:
+        calibration = LiveCalibration("test", Path(calibration_dir) / "test.json", None, hub.publish)
+    gateway = Gateway(source, Pipeline(make_filter(filter_name), recorder), hub=hub, calibration=calibration)
     ready: asyncio.Future[int] = asyncio.get_running_loop().create_future()
     task = asyncio.create_task(gateway.run("127.0.0.1", 0, on_ready=ready.set_result))
     try:

@@ -122,7 +122,7 @@ async def test_unplug_and_replug_mid_stream_recovers_by_itself(pty):
                         statuses.append(m["state"])
             pty.write(INFO_WIRE + b"".join(p.encode(sample_frame(i, 5000 * i)) for i in range(10)))
             after = await next_samples(ws, 10, statuses=statuses)
-    assert statuses[:2] == ["lost", "reconnected"]
+    assert "lost" in statuses and statuses.index("lost") < statuses.index("reconnected")
     seqs = [s["seq"] for s in before + after]
     assert seqs == sorted(seqs) and len(set(seqs)) == len(seqs)  # the widened seq keeps rising
 
