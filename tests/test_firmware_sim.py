@@ -113,3 +113,40 @@ def test_the_same_input_gives_byte_identical_serial_output(tmp_path):
         digests.append(hashlib.sha256(out.read_bytes()).hexdigest())
         assert out.stat().st_size > 6 * 200 * 30 * 0.9  # ~200 SAMPLE frames of 30 bytes a second
     assert digests[0] == digests[1]
+
+
+def test_a_stalled_reader_loses_nothing(tmp_path):
+    """The harness's UART bridge holds simulated time while the pty reader does not read."""
+    import serial
+    import time as _time
+
+    from gateway.decoders.protocol_v1 import ProtocolV1Decoder
+
+    link = tmp_path / "tty"
+    harness = subprocess.Popen([str(HARNESS), "--pty", "--pty-link", str(link), "--fast", "--quiet", "rest"],
+                               stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = _time.monotonic() + 20
+        while not link.exists() and _time.monotonic() < deadline:
+            _time.sleep(0.02)
+        port = serial.Serial(str(link), 115200, timeout=0.2)
+        decoder = ProtocolV1Decoder()
+        samples = []
+
+        def read_for(seconds):
+            end = _time.monotonic() + seconds
+            while _time.monotonic() < end:
+                samples.extend(decoder.feed(port.read(4096)))
+
+        read_for(2.0)
+        before = len(samples)
+        _time.sleep(3.0)  # the reader stalls; the firmware keeps "running" only as far as the pty takes
+        read_for(2.0)
+        port.close()
+    finally:
+        harness.terminate()
+        harness.wait(10)
+    seqs = [s.seq for s in samples]
+    assert before > 100 and len(samples) > before + 100
+    assert seqs == list(range(seqs[0], seqs[0] + len(seqs)))  # nothing lost across the stall
+    assert decoder.stats()["frames_lost"] == 0 and decoder.stats()["crc_errors"] == 0
