@@ -7,6 +7,7 @@ import argparse
 import asyncio
 import os
 import signal
+import socket
 import sys
 from pathlib import Path
 
@@ -48,7 +49,8 @@ def gateway_parser() -> Parser:
     )
     p.add_argument("--version", action="version", version=f"imuscope {__version__}")
     p.add_argument("--source", default="auto", metavar="SPEC", help="where samples come from (default: auto)")
-    p.add_argument("--host", default="127.0.0.1", help="address to listen on (default: 127.0.0.1, this machine only)")
+    p.add_argument("--host", default=None,
+                   help="address to listen on (default: 127.0.0.1, this machine only; with --share: 0.0.0.0)")
     p.add_argument("--port", type=_port, default=8080, help="port to listen on; 0 picks a free one (default: 8080)")
     p.add_argument("--filter", default=DEFAULT_FILTER, choices=sorted(FILTERS),
                    help=f"orientation filter for raw sensor sources (default: {DEFAULT_FILTER})")
@@ -56,6 +58,15 @@ def gateway_parser() -> Parser:
                    help="write every sample to FILE (recording CSV v1; see README)")
     p.add_argument("--record-raw", metavar="FILE", type=Path,
                    help="keep every byte read from a serial port, exactly as it came (replay: raw:FILE)")
+    p.add_argument("--share", action="store_true",
+                   help="let others watch: listen beyond loopback and print a viewer link with a token; "
+                        "only the operator (operator link, or this machine) controls the gateway")
+    p.add_argument("--allow-origin", action="append", default=[], metavar="ORIGIN",
+                   help="another web origin allowed to open the WebSocket (repeatable), e.g. https://imu.example.org")
+    p.add_argument("--max-viewers", type=int, default=200, metavar="N",
+                   help="connections beyond N are refused with 503 (default: 200)")
+    p.add_argument("--tls-cert", type=Path, metavar="PEM", help="serve https/wss with this certificate chain")
+    p.add_argument("--tls-key", type=Path, metavar="PEM", help="the private key of --tls-cert")
     p.add_argument("--device", metavar="NAME",
                    help="calibration to use: the device's file in the calibration directory "
                         "(default: named after the source, e.g. sim, ttyACM0)")
@@ -88,6 +99,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def run_gateway(argv: list[str]) -> int:
+    from .access import AccessPolicy, is_loopback
     from .calibration.errors import CalibrationError
     from .hub import Hub
     from .live_calibration import LiveCalibration
@@ -97,6 +109,23 @@ def run_gateway(argv: list[str]) -> int:
 
     parser = gateway_parser()
     args = parser.parse_args(argv)
+    if args.host is None:
+        args.host = "0.0.0.0" if args.share else "127.0.0.1"
+    if args.max_viewers < 1:
+        parser.error("--max-viewers must be at least 1")
+    ssl_context = None
+    if (args.tls_cert is None) != (args.tls_key is None):
+        parser.error("--tls-cert and --tls-key go together")
+    if args.tls_cert is not None:
+        import ssl
+        ssl_context = ssl.SSLContext(ssl.PROTOCOL_TLS_SERVER)
+        try:
+            ssl_context.load_cert_chain(args.tls_cert, args.tls_key)
+        except (OSError, ssl.SSLError) as exc:
+            parser.error(f"--tls-cert/--tls-key: cannot load {args.tls_cert} / {args.tls_key}: {exc}")
+    for origin in args.allow_origin:
+        if not origin.startswith(("http://", "https://")) or origin.count("/") != 2:
+            parser.error(f"--allow-origin {origin!r}: give scheme://host[:port], e.g. https://imu.example.org")
     raw_capture = None
     if args.record_raw is not None:
         try:
@@ -132,11 +161,24 @@ def run_gateway(argv: list[str]) -> int:
     cal = calibration.calibration
     print(f"imuscope: calibration of device {calibration.device!r}: "
           f"{', '.join(cal.parts) if cal is not None and cal.parts else 'none (uncalibrated)'}", flush=True)
-    gateway = Gateway(source, Pipeline(make_filter(args.filter), recorder), hub=hub, calibration=calibration)
+    access = AccessPolicy(share=args.share, allowed_origins=tuple(args.allow_origin))
+    gateway = Gateway(source, Pipeline(make_filter(args.filter), recorder), hub=hub, calibration=calibration,
+                      access=access, max_viewers=args.max_viewers)
+    if not args.share and not is_loopback(args.host) and args.host != "localhost":
+        print(f"imuscope: warning: listening on {args.host} without --share: anyone who reaches this port "
+              "controls the gateway", flush=True)
+
+    scheme = "https" if ssl_context else "http"
 
     def ready(port: int) -> None:
         host = f"[{args.host}]" if ":" in args.host else args.host
-        print(f"imuscope: dashboard at http://{host}:{port}/  (WebSocket /ws, health /healthz)", flush=True)
+        print(f"imuscope: dashboard at {scheme}://{host}:{port}/  (WebSocket /ws, health /healthz)", flush=True)
+        if args.share:
+            public = socket.gethostname() if args.host in ("0.0.0.0", "::") else host
+            print(f"imuscope: viewer link (read-only): {scheme}://{public}:{port}/?token={access.viewer_token}",
+                  flush=True)
+            print(f"imuscope: operator link (full control; keep it private): "
+                  f"{scheme}://{public}:{port}/?token={access.operator_token}", flush=True)
         if recorder is not None:
             print(f"imuscope: recording to {recorder.path}", flush=True)
 
@@ -145,7 +187,7 @@ def run_gateway(argv: list[str]) -> int:
         loop = asyncio.get_running_loop()
         for sig in (signal.SIGTERM, signal.SIGINT):
             loop.add_signal_handler(sig, task.cancel)
-        await gateway.run(args.host, args.port, on_ready=ready)
+        await gateway.run(args.host, args.port, on_ready=ready, ssl_context=ssl_context)
 
     try:
         asyncio.run(run())

@@ -11,6 +11,7 @@ import http
 import json
 import mimetypes
 import time
+import weakref
 from collections import deque
 from pathlib import Path
 from typing import Any
@@ -22,6 +23,7 @@ from websockets.http11 import Request, Response
 
 from . import __version__
 from .filters import FILTERS, make_filter
+from .access import OPERATOR, VIEWER, AccessPolicy, RateLimiter, token_of
 from .hub import Hub
 from .live_calibration import LiveCalibration, wire_summary
 from .pipeline import Pipeline
@@ -32,6 +34,12 @@ PROTOCOL_VERSION = 1
 WEB_ROOT = Path(__file__).resolve().parent.parent / "web"
 VENDOR = {"/vendor/three/": "node_modules/three/", "/vendor/uplot/": "node_modules/uplot/"}
 MAX_CLIENT_MESSAGE_BYTES = 4096
+CLOSE_TIMEOUT_S = 2.0  # a closing handshake that takes longer (a peer that does not read) is cut
+MAX_VIEWERS = 200  # connections beyond this get 503 (--max-viewers)
+CONTROL_RATE_PER_S, CONTROL_BURST = 5.0, 10.0  # client messages per connection
+CONTROL_ABUSE_LIMIT = 50  # refused messages before the connection is closed (1008)
+HISTORY_RATE_HZ, HISTORY_S = 50.0, 10.0  # what a late joiner gets: 10 s at up to 50 samples/s
+HISTORY_SAMPLES = int(HISTORY_RATE_HZ * HISTORY_S)
 STATS_INTERVAL_S = 1.0
 UNITS = {"t": "s", "rx": "s (unix time)", "accel_mps2": "m/s^2", "gyro_radps": "rad/s",
          "mag_uT": "uT", "euler_deg": "deg"}
@@ -59,8 +67,14 @@ class RateMeter:
 
 class Gateway:
     def __init__(self, source: Source, pipeline: Pipeline, hub: Hub | None = None,
-                 web_root: Path = WEB_ROOT, calibration: LiveCalibration | None = None) -> None:
+                 web_root: Path = WEB_ROOT, calibration: LiveCalibration | None = None,
+                 access: AccessPolicy | None = None, max_viewers: int = MAX_VIEWERS) -> None:
         self.source = source
+        self.access = access or AccessPolicy()
+        self.max_viewers = max_viewers
+        self.roles: weakref.WeakKeyDictionary[ServerConnection, str] = weakref.WeakKeyDictionary()  # at handshake
+        self.history: deque[dict[str, Any]] = deque(maxlen=HISTORY_SAMPLES)
+        self._history_every = 1
         self.pipeline = pipeline
         self.calibration = calibration
         if calibration is not None:
@@ -73,6 +87,7 @@ class Gateway:
         self.started = time.monotonic()
         self.rate = RateMeter()
         self.recording_error: str | None = None
+        self.secure = False
         self._announced_fused = source.sends_fused_quaternions
 
     # -- the source side -------------------------------------------------------------------
@@ -100,6 +115,8 @@ class Gateway:
             message = self.pipeline.process(sample, time.time())
         self.rate.tick(time.monotonic())
         self.hub.publish_sample(message)
+        if message["seq"] % self._history_every == 0:
+            self.history.append(message)
 
     def _stop_recording(self, exc: OSError) -> None:
         recorder, self.pipeline.recorder = self.pipeline.recorder, None
@@ -141,18 +158,30 @@ class Gateway:
         self.hub.publish({"type": "config", **self.config()})
 
     async def handle_viewer(self, connection: ServerConnection) -> None:
-        await connection.send(json.dumps(self.hello(), separators=(",", ":")))
+        role = self.roles.get(connection, VIEWER)
+        hello = {**self.hello(), "role": role, "shared": self.access.share}
+        await connection.send(json.dumps(hello, separators=(",", ":")))
+        # a late joiner's charts fill at once: the recent samples (decimated), the newest last
+        await connection.send(json.dumps({"type": "history", "samples": list(self.history)}, separators=(",", ":")))
         self.hub.add(connection)
+        limiter = RateLimiter(CONTROL_RATE_PER_S, CONTROL_BURST)
         try:
             async for message in connection:
-                reply = self.handle_client_message(message)
+                if not limiter.allow(time.monotonic()):
+                    if limiter.refused > CONTROL_ABUSE_LIMIT:
+                        await connection.close(1008, "too many messages")
+                        break
+                    reply = _error("rate-limited", f"at most {CONTROL_RATE_PER_S:g} messages a second")
+                else:
+                    reply = self.handle_client_message(message, role)
                 await connection.send(json.dumps(reply, separators=(",", ":")))
         except ConnectionClosed:
             pass
         finally:
             self.hub.remove(connection)
+            self.roles.pop(connection, None)
 
-    def handle_client_message(self, message: str | bytes) -> dict[str, Any]:
+    def handle_client_message(self, message: str | bytes, role: str = OPERATOR) -> dict[str, Any]:
         """Validates one client message and answers it (`ack` or `error`); never raises."""
         if isinstance(message, bytes):
             return _error("bad-message", "send JSON text messages, not binary")
@@ -163,6 +192,10 @@ class Gateway:
         if not isinstance(request, dict) or not isinstance(request.get("type"), str):
             return _error("bad-message", 'expected an object with a "type" string')
         kind = request["type"]
+        if role != OPERATOR:
+            return _error("forbidden", "this is a shared, read-only view: only the operator controls the gateway")
+        if kind == "rotate_viewer_token":
+            return self.rotate_viewer_token()
         if kind == "tare":
             return {"type": "ack", "request": "tare", "tare_yaw_deg": round(self.pipeline.tare(), 3),
                     "from_seq": self.pipeline.next_seq}
@@ -192,12 +225,32 @@ class Gateway:
                                       "compare, calibrate")
 
     # -- plain HTTP on the same port -------------------------------------------------------
+    def rotate_viewer_token(self) -> dict[str, Any]:
+        """A new viewer token; viewers holding the old one are disconnected (policy close)."""
+        token = self.access.rotate_viewer_token()
+        for connection, role in list(self.roles.items()):
+            if role == VIEWER:
+                asyncio.ensure_future(connection.close(1008, "viewer token rotated"))
+        return {"type": "ack", "request": "rotate_viewer_token", "viewer_token": token}
+
     def process_request(self, connection: ServerConnection, request: Request) -> Response | None:
         path = request.path.split("?", 1)[0]
+        peer = connection.remote_address[0] if connection.remote_address else None
+        role = self.access.role(token_of(request.path), peer)
         if path == "/ws":
+            if not self.access.origin_allowed(request.headers.get("Origin"), request.headers.get("Host"), self.secure):
+                return _response(http.HTTPStatus.FORBIDDEN, "text/plain; charset=utf-8", b"origin not allowed\n")
+            if role is None:
+                return _response(http.HTTPStatus.UNAUTHORIZED, "text/plain; charset=utf-8",
+                                 b"a valid token is needed: open the link the operator shared\n")
+            if len(self.hub.viewers) >= self.max_viewers:
+                return _response(http.HTTPStatus.SERVICE_UNAVAILABLE, "text/plain; charset=utf-8",
+                                 b"too many viewers; try again later\n")
+            self.roles[connection] = role
             return None  # continue with the WebSocket handshake
         if path == "/healthz":
-            return _response(http.HTTPStatus.OK, "application/json", json.dumps(self.health()).encode())
+            body = self.health() if role == OPERATOR else {"status": "ok"}
+            return _response(http.HTTPStatus.OK, "application/json", json.dumps(body).encode())
         return self._static(path)
 
     def health(self) -> dict[str, Any]:
@@ -250,9 +303,13 @@ class Gateway:
             await asyncio.sleep(STATS_INTERVAL_S)
             self.hub.publish(self.stats_message())
 
-    async def run(self, host: str, port: int, on_ready=None) -> None:
+    async def run(self, host: str, port: int, on_ready=None, ssl_context=None) -> None:
+        self.secure = ssl_context is not None
+        if self.source.rate_hz:
+            self._history_every = max(1, round(self.source.rate_hz / HISTORY_RATE_HZ))
         async with serve(self.handle_viewer, host, port, process_request=self.process_request,
-                         compression=None, max_size=MAX_CLIENT_MESSAGE_BYTES) as server:
+                         compression=None, max_size=MAX_CLIENT_MESSAGE_BYTES, ssl=ssl_context,
+                         close_timeout=CLOSE_TIMEOUT_S) as server:
             bound_port = server.sockets[0].getsockname()[1]
             if on_ready is not None:
                 on_ready(bound_port)

@@ -45,6 +45,21 @@ class GatewayProcess:
         self.stop()
         raise RuntimeError("gateway did not start:\n" + "\n".join(self.lines))
 
+    def wait_for_line(self, text: str, timeout: float = 10.0) -> str:
+        """Reads the gateway's output until a line containing `text` (already read lines count)."""
+        for line in self.lines:
+            if text in line:
+                return line
+        deadline = time.monotonic() + timeout_s(timeout)
+        while time.monotonic() < deadline:
+            line = self.proc.stdout.readline()
+            if not line:
+                break
+            self.lines.append(line.rstrip("\n"))
+            if text in line:
+                return line.rstrip("\n")
+        raise AssertionError(f"no line with {text!r} in:\n" + "\n".join(self.lines))
+
     def stop(self) -> str:
         if self.proc.poll() is None:
             self.proc.terminate()

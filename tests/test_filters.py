@@ -93,13 +93,13 @@ def test_wrong_start_converges_within_seconds():
 
 
 def test_gain_sets_the_tilt_time_constant():
-    """A tilt error decays as exp(-gain t), whatever the sample rate."""
+    """Without the accelerometer low-pass, a tilt error decays as exp(-gain t), whatever the sample rate."""
     for rate in (100.0, 400.0):
         c = simulate("rest", duration_s=12.0, rate_hz=rate, seed=SEED)
-        f = ComplementaryFilter(ComplementaryParams(gain_per_s=0.5, startup_s=0.0))
+        f = ComplementaryFilter(ComplementaryParams(gain_per_s=0.5, startup_s=0.0, accel_lowpass_s=0.0))
         f.update(float(c.t_s[0]), tuple(c.gyro_radps[0]), tuple(c.accel_mps2[0]))
         f.bias_radps = tuple(Simulator("rest", rate, seed=SEED).gyro_offset_radps)
-        f.params = ComplementaryParams(gain_per_s=0.5, startup_s=0.0, estimate_bias=False)
+        f.params = ComplementaryParams(gain_per_s=0.5, startup_s=0.0, estimate_bias=False, accel_lowpass_s=0.0)
         f.q = Q.multiply(Q.from_axis_angle((0.0, 1.0, 0.0), math.radians(10)), f.q)
         est = run_over_arrays(f, c.t_s[1:], c.gyro_radps[1:], c.accel_mps2[1:])
         err = errors(est, c.quat_true[1:], Q.inclination_error_deg)

@@ -47,13 +47,14 @@ def feed(f, chunk, lo, hi, mag=True):
 @pytest.mark.parametrize("name", FUSING)
 def test_mode_follows_the_magnetometer_and_none_is_no_new_reading(name, motion):
     f = make_filter(name)
-    assert feed(f, motion, 0, 1000)["mode"] == "9D"
+    # (VQF accepts a magnetic reference only after some motion: it reports 6D for the first ~10 s)
+    assert feed(f, motion, 0, 3000)["mode"] == "9D"
     # the firmware sends None between magnetometer readings: one sample without is still 9D
-    assert feed(f, motion, 1000, 1001, mag=False)["mode"] == "9D"
-    assert feed(f, motion, 1001, 1003, mag=True)["mode"] == "9D"
-    assert feed(f, motion, 1003, 1030, mag=False)["mode"] == "9D"  # 0.27 s: recent enough
-    assert feed(f, motion, 1030, 1100, mag=False)["mode"] == "6D"  # > 0.5 s without
-    assert feed(f, motion, 1100, 1200, mag=True)["mode"] == "9D"  # and back
+    assert feed(f, motion, 3000, 3001, mag=False)["mode"] == "9D"
+    assert feed(f, motion, 3001, 3003, mag=True)["mode"] == "9D"
+    assert feed(f, motion, 3003, 3030, mag=False)["mode"] == "9D"  # 0.27 s: recent enough
+    assert feed(f, motion, 3030, 3100, mag=False)["mode"] == "6D"  # > 0.5 s without
+    assert feed(f, motion, 3100, 3200, mag=True)["mode"] == "9D"  # and back
 
 
 @pytest.mark.parametrize("name", FUSING)
@@ -81,9 +82,9 @@ def test_uncalibrated_magnetometer_is_rejected_by_complementary():
 
 def test_complementary_magnetometer_brings_the_heading_back(motion):
     """Knocked 60 deg off in heading, the tilt-compensated field turns it back with time constant
-    1 / mag_gain_per_s (0.1 /s -> 10 s; measured: 1.0 deg heading RMSE on this run, 16 deg in 6D)."""
+    1 / mag_gain_per_s (0.1 /s here -> 10 s; the default 0.02 /s is slower)."""
     c = motion
-    p = ComplementaryParams()
+    p = ComplementaryParams(mag_gain_per_s=0.1)
     f = ComplementaryFilter(p)
     est = run_over_arrays(f, c.t_s[:500], c.gyro_radps[:500], c.accel_mps2[:500], c.mag_uT[:500])
     f.q = Q.multiply(Q.yaw_rotation(math.radians(60.0)), f.q)
@@ -163,18 +164,28 @@ def test_unit_deterministic_and_robust(name, motion):
 
 # --------------------------------------------------------------------------- BROAD regression
 
-# measured per-trial RMSE (deg): (total 9D, inclination 9D, inclination 6D); thresholds add margin
-TRIALS = {
-    "02_undisturbed_slow_rotation_B": None,
-    "16_undisturbed_fast_translation_B": None,
-    "30_disturbed_stationary_magnet_C": None,
+# Per-trial RMSE (deg) as measured with the default parameters: (total 9D, inclination 9D,
+# inclination 6D); the limits add ~25 % + 0.2 deg. Measured:
+#   02 slow rotation:       complementary 1.15 0.59 0.59 | vqf 1.38 0.43 0.43 | fusion 1.37 0.41 0.41
+#   16 fast translation:    complementary 8.06 5.35 5.35 | vqf 0.74 0.54 0.54 | fusion 27.8 25.6 25.6
+#   30 stationary magnet C: complementary 11.0 6.49 6.49 | vqf 2.57 1.25 1.25 | fusion 17.9 9.93 9.95
+BROAD_LIMITS = {
+    "complementary": {"02_undisturbed_slow_rotation_B": (1.6, 0.9, 0.9),
+                      "16_undisturbed_fast_translation_B": (10.0, 6.9, 6.9),
+                      "30_disturbed_stationary_magnet_C": (14.0, 8.3, 8.3)},
+    "vqf": {"02_undisturbed_slow_rotation_B": (1.9, 0.75, 0.75),
+            "16_undisturbed_fast_translation_B": (1.1, 0.9, 0.9),
+            "30_disturbed_stationary_magnet_C": (3.4, 1.8, 1.8)},
+    "fusion": {"02_undisturbed_slow_rotation_B": (1.9, 0.75, 0.75),
+               "16_undisturbed_fast_translation_B": (35.0, 32.0, 32.0),
+               "30_disturbed_stationary_magnet_C": (23.0, 13.0, 13.0)},
 }
-MEASURED = {}  # filled in below from benchmarks.accuracy
+TRIALS = list(BROAD_LIMITS["vqf"])
 
 
 @pytest.mark.skipif(not BROAD.is_dir(), reason="BROAD data not present")
 @pytest.mark.parametrize("name", FUSING)
-@pytest.mark.parametrize("trial", list(TRIALS))
+@pytest.mark.parametrize("trial", TRIALS)
 def test_broad_accuracy_regression(name, trial):
     d = load_broad(str(BROAD / f"{trial}.mat"))
     limits = BROAD_LIMITS[name][trial]

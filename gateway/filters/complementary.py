@@ -45,10 +45,12 @@ G_MPS2 = 9.80665
 
 @dataclass(frozen=True)
 class ComplementaryParams:
-    gain_per_s: float = 0.1
-    """Accelerometer correction gain, 1/s: tilt errors decay with time constant 1/gain.
-    Higher follows gravity faster but lets linear acceleration tilt the estimate.
-    0.1 measured best on BROAD's real recordings (benchmarks/accuracy.py)."""
+    gain_per_s: float = 0.5
+    """Accelerometer correction gain, 1/s: tilt errors decay with time constant 1/gain (with
+    `accel_lowpass_s` = 0; with the low-pass the decay is a damped second-order response).
+    Higher follows gravity faster but lets linear acceleration tilt the estimate. BROAD 6D
+    inclination (mean per-trial RMSE): without the low-pass 1.96 deg at 0.1 (the best gain then),
+    with a 3 s low-pass 0.96 at 0.1, 0.75 at 0.2, 0.68 at 0.3, 0.64 at 0.5."""
     startup_gain_per_s: float = 5.0
     """Accelerometer and magnetometer gain for the first `startup_s` seconds, 1/s, so a wrong start
     converges in about a second."""
@@ -63,9 +65,15 @@ class ComplementaryParams:
     per second); 0 disables it (only the rest estimate is used)."""
     bias_clip_radps: float = math.radians(5.0)
     """The bias estimate is limited to +- this per axis, rad/s (L3GD20H zero-rate level: a few deg/s)."""
-    rest_gain_per_s: float = 0.1
+    rest_gain_per_s: float = 0.5
     """Accelerometer gain while the rest detector says the sensor is still, 1/s (at rest the reading
-    is gravity alone, so a higher gain removes the tilt error collected in motion quickly)."""
+    is gravity alone, so a higher gain may remove the tilt error collected in motion quickly).
+    Without the low-pass BROAD 6D gave 1.96 deg at 0.1 (no boost), 1.87 at 2; with it, the rest
+    boost no longer helps (0.664 at 2.0 vs 0.644 at 0.5, with gain 0.5)."""
+    accel_lowpass_s: float = 3.0
+    """Time constant of a low-pass on the accelerometer reading in the (estimated) world frame, s
+    (0: none). Linear accelerations average out over it (a push is followed by a stop), gravity does
+    not, so the gain can be higher. BROAD 6D inclination at gain 0.5: 0.71 deg with 1 s, 0.64 with 3 s."""
     accel_norm_tolerance_mps2: float = 1e9
     """Gating on the reading's norm, m/s^2: the correction is weighted by 1 - | |a| - g | / this,
     so a reading whose norm is this far from g or farther is not used (`accel_rejected`).
@@ -75,8 +83,10 @@ class ComplementaryParams:
     (180: never). Only after the start-up phase."""
     rejection_timeout_s: float = 5.0
     """After this long of continuous accelerometer rejection the readings are used again, s."""
-    mag_gain_per_s: float = 0.1
-    """Magnetometer heading correction gain, 1/s: heading errors decay with time constant 1/gain."""
+    mag_gain_per_s: float = 0.02
+    """Magnetometer heading correction gain, 1/s: heading errors decay with time constant 1/gain
+    (the first reading sets the heading at once). BROAD 9D total RMSE: 4.34 deg at 0.01, 3.92 at
+    0.02, 4.02 at 0.03, 4.18 at 0.1, 5.19 at 0.3 (the gyro holds heading better than a disturbed field)."""
     mag_hold_s: float = 0.5
     """The filter stays in 9D mode while the last accepted magnetometer reading is at most this old, s."""
     mag_norm_tolerance: float = 0.1
@@ -105,6 +115,7 @@ class ComplementaryFilter(OrientationFilter):
         self.tilt_error_deg = 0.0
         self.accel_rejected = False
         self._rejected_s = 0.0
+        self._accel_world_lp: Vector3 | None = None
         # magnetometer state
         self.mag_disturbed = False
         self.heading_error_deg = 0.0
@@ -175,9 +186,8 @@ class ComplementaryFilter(OrientationFilter):
         if n == 0.0 or not math.isfinite(n):
             self.accel_rejected = True
             return (0.0, 0.0, 0.0)
-        # error = (a_world / |a|) x up, up = (0, 0, 1); its length is sin(angle)
-        ex, ey = ay / n, -ax / n
-        angle_deg = math.degrees(math.atan2(math.hypot(ex, ey), az / n))
+        # the reading's angle from the estimated up (for gating), its norm (for gating too)
+        angle_deg = math.degrees(math.atan2(math.hypot(ax, ay), az))
         self.tilt_error_deg = angle_deg
         startup = self._in_startup()
         weight = 1.0 if startup else max(0.0, 1.0 - abs(n - G_MPS2) / p.accel_norm_tolerance_mps2)
@@ -190,6 +200,16 @@ class ComplementaryFilter(OrientationFilter):
             weight = 1.0  # timed out: trust the accelerometer again
         else:
             self._rejected_s = 0.0
+        # (only accepted readings enter the low-pass)
+        if p.accel_lowpass_s > 0.0 and not self._in_startup():
+            lx, ly, lz = self._accel_world_lp or (ax, ay, az)
+            alpha = min(1.0, dt / p.accel_lowpass_s)
+            lx, ly, lz = self._accel_world_lp = (lx + alpha * (ax - lx), ly + alpha * (ay - ly), lz + alpha * (az - lz))
+        else:
+            lx, ly, lz = ax, ay, az
+        nl = math.sqrt(lx * lx + ly * ly + lz * lz) or 1.0
+        # error = (a_world / |a|) x up, up = (0, 0, 1); its length is sin(angle)
+        ex, ey = ly / nl, -lx / nl
         self.accel_rejected = False
         cx, cy, cz = rotate_inverse(self.q, (ex, ey, 0.0))
         if p.estimate_bias and p.bias_gain_per_s2 > 0.0 and not startup:

@@ -34,8 +34,9 @@ class VQFParams:
     """Sample rate, Hz. None: 1 / the first time step (VQF runs at a fixed rate)."""
     tau_acc_s: float = 3.0
     """Time constant of the accelerometer (tilt) correction, s (VQF's default)."""
-    tau_mag_s: float = 9.0
-    """Time constant of the magnetometer (heading) correction, s (VQF's default)."""
+    tau_mag_s: float = 15.0
+    """Time constant of the magnetometer (heading) correction, s. VQF's default is 9; on BROAD (one
+    set for all trials) 6 -> 2.71, 9 -> 2.43, 12 -> 2.30, 15 -> 2.24, 20 -> 2.24, 30 -> 2.36 deg total."""
     bias_clip_dps: float = 5.0
     """Largest gyro bias VQF may estimate per axis, deg/s (VQF's default is 2; the L3GD20H needs more).
     VQF takes this one in deg/s (its other rates are rad/s): passed through unconverted."""
