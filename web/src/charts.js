@@ -1,4 +1,4 @@
-// Live uPlot charts of the last CHART_WINDOW_S seconds. Data comes from the state's ColumnRing as
+// Live uPlot charts of the last CHART_WINDOW_S seconds (five always, the filter difference while comparing). Data comes from the state's ColumnRing as
 // zero-copy views; update() makes at most ONE setData per chart per animation frame, and only when
 // new samples arrived. Y ranges are fixed (gyro: stepped auto range) so axes don't jitter.
 //
@@ -21,12 +21,20 @@ function gyroRange(_u, min, max) {
   return [-s, s];
 }
 
+// Filter difference: 0..20 deg, growing in 10 deg steps only while the window holds more.
+function compareRange(_u, _min, max) {
+  const m = Number.isFinite(max) ? max : 0;
+  return [0, m <= 20 ? 20 : Math.ceil((m * 1.05) / 10) * 10];
+}
+
 export const CHART_SPECS = [
   { id: 'quat', title: 'quaternion', unit: '', range: [-1, 1], series: [['w', 'qw', C.w], ['x', 'qx', C.x], ['y', 'qy', C.y], ['z', 'qz', C.z]] },
   { id: 'euler', title: 'euler', unit: '°', range: [-180, 180], series: [['roll', 'roll', C.x], ['pitch', 'pitch', C.y], ['yaw', 'yaw', C.z]] },
   { id: 'accel', title: 'accel', unit: 'm/s²', range: [-20, 20], series: [['x', 'ax', C.x], ['y', 'ay', C.y], ['z', 'az', C.z]] },
   { id: 'gyro', title: 'gyro', unit: 'rad/s', range: gyroRange, series: [['x', 'gx', C.x], ['y', 'gy', C.y], ['z', 'gz', C.z]] },
   { id: 'mag', title: 'mag', unit: 'µT', range: [-100, 100], series: [['x', 'mx', C.x], ['y', 'my', C.y], ['z', 'mz', C.z]] },
+  // shown only while the gateway compares two filters (state.compare)
+  { id: 'compare', title: 'filter difference (deg)', unit: '', range: compareRange, series: [['angle', 'cmp', '#e3b341']], onlyWhileComparing: true },
 ];
 
 // Fixed-width window: fills from the left, then scrolls with the newest sample at the right edge.
@@ -86,7 +94,8 @@ export class Charts {
       };
       const data = [new Float64Array(0), ...cols.map(() => new Float64Array(0))];
       const plot = new uPlot(opts, data, plotEl);
-      const chart = { spec, cols, plot, data, el: plotEl, version: -1 };
+      const chart = { spec, cols, plot, data, el: plotEl, box, version: -1 };
+      if (spec.onlyWhileComparing) box.hidden = true;
       this.charts.push(chart);
       new ResizeObserver(() => this._fit(chart)).observe(plotEl);
     }
@@ -103,8 +112,16 @@ export class Charts {
     const frame = this.frame++;
     const version = this.ring.version;
     let views = null;
+    const comparing = this.state.compare !== null;
     for (let k = 0; k < this.charts.length; k++) {
       const c = this.charts[k];
+      if (c.spec.onlyWhileComparing) {
+        if (c.box.hidden === comparing) {
+          c.box.hidden = !comparing;
+          c.version = -1;
+        }
+        if (!comparing) continue;
+      }
       if (c.version === version || (frame + k) % CHART_FRAME_DIVIDER !== 0) continue;
       c.version = version;
       views ??= this.ring.views();

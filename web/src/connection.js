@@ -127,12 +127,19 @@ export class Connection {
       case 'stats':
         st.applyStats(msg);
         break;
+      case 'config':
+        st.applyConfig(msg);
+        break;
+      case 'calibration':
+        st.applyCalibration(msg);
+        break;
       case 'ack':
         st.applyTare(msg.tare_yaw_deg);
         st.note('info', `${msg.request} ok${Number.isFinite(msg.tare_yaw_deg) ? ` (tare yaw ${msg.tare_yaw_deg.toFixed(1)}°)` : ''}`);
         break;
       case 'error':
         st.note('error', `${msg.error || 'error'}${msg.detail ? `: ${msg.detail}` : ''}`);
+        st.configVersion++; // a refused set_filter / compare: the selects go back to the real config
         break;
       default:
         // Unknown types are ignored: newer gateways may add some.

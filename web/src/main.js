@@ -7,6 +7,10 @@ import { Scene3D } from './scene.js';
 import { createBoardModel } from './board-model.js';
 import { Charts } from './charts.js';
 import { Readouts } from './readouts.js';
+import { Controls } from './controls.js';
+import { Ghost, GHOST_OFFSET_ENU } from './ghost.js';
+import { Health } from './health.js';
+import { CalibrationPanel } from './calibration-panel.js';
 import { setThreeQuaternionFromWire, wireArrayFromThreeQuaternion } from './frames.js';
 
 const params = new URLSearchParams(window.location.search);
@@ -23,6 +27,10 @@ view.addBoard(board);
 const charts = new Charts(document.getElementById('charts'), state);
 const readouts = new Readouts(document.body, state);
 const connection = new Connection(state);
+const ghost = new Ghost(board, view.enu, state, (shown) => view.frameOffset(shown ? GHOST_OFFSET_ENU : null));
+const controls = new Controls(document.body, state, connection, view);
+const health = new Health(document.querySelector('[data-testid="health"]'), state);
+const calibration = new CalibrationPanel(document.body, state, (msg) => connection.send(msg));
 
 // fps over the last second: timestamps of recent frames in a small ring.
 const FRAME_SLOTS = 256;
@@ -55,16 +63,15 @@ function frame(nowMs) {
     shownSeq = state.seq;
   }
   state.updateRate(nowMs);
+  ghost.update();
   view.render();
   charts.update();
   readouts.update(nowMs);
+  controls.update();
+  health.update();
+  calibration.update();
 }
 view.renderer.setAnimationLoop(frame);
-
-// Controls
-document.querySelector('[data-testid="reset-view"]').addEventListener('click', () => view.resetView());
-document.querySelector('[data-testid="tare"]').addEventListener('click', () => connection.send({ type: 'tare' }));
-document.querySelector('[data-testid="untare"]').addEventListener('click', () => connection.send({ type: 'untare' }));
 
 connection.start();
 
@@ -91,8 +98,31 @@ window.imuscope = {
   tare: () => connection.send({ type: 'tare' }),
   untare: () => connection.send({ type: 'untare' }),
   resetView: () => view.resetView(),
+  /** [w, x, y, z] of the ghost board (compare filter), or null when it is hidden. */
+  ghostQuaternion: () => ghost.quaternion(),
+  /** Angle between the two filters from the newest sample (deg), null when not comparing. */
+  compareAngle: () => (state.compare !== null && Number.isFinite(state.angleDeg) ? state.angleDeg : null),
+  /** Current filter / comparison / saved calibration summary, as the gateway last said. */
+  config: () => ({ filters: state.filters, filter: state.filter, compare: state.compare, calibration: state.calibration }),
+  setFilter: (name) => controls.setFilter(name),
+  setCompare: (name) => controls.setCompare(name ?? null),
+  /** Filter health as shown: {mode, accel_rejected, mag_disturbed, at_rest, gyro_bias_dps} (null parts when unknown). */
+  health: () => ({
+    mode: state.healthMode, accel_rejected: state.hasHealth ? state.accelRejected : null,
+    mag_disturbed: state.hasHealth ? state.magDisturbed : null, at_rest: state.hasHealth ? state.atRest : null,
+    gyro_bias_dps: state.gyroBiasDps.every(Number.isFinite) ? [...state.gyroBiasDps] : null,
+  }),
+  /** Calibration run: {state, step, progress, message, quality, summary}. */
+  calibrationRun: () => {
+    const c = state.cal;
+    return { state: c.state, step: c.step, progress: c.progress, message: c.message, quality: c.quality, summary: c.summary };
+  },
+  /** Points drawn in the calibration panel's sweep view now (0 while the panel / the view is hidden). */
+  calibrationPoints: () => calibration.pointsShown(),
+  openCalibration: (open = true) => calibration.setOpen(open),
+  calibrate: (action, step) => connection.send(action === 'start' ? { type: 'calibrate', action, step } : { type: 'calibrate', action }),
   disconnect: () => connection.stop(),
   connect: () => { if (connection.stopped) connection.start(); },
   // for debugging in the console
-  _internals: { state, view, board, charts, connection },
+  _internals: { state, view, board, charts, connection, ghost, controls, health, calibration },
 };

@@ -37,12 +37,14 @@ export class Readouts {
       tare: el('tare-yaw'),
       sourceState: el('source-state'),
       link: el('link'),
+      compareAngle: el('compare-angle'),
       messages: el('messages'),
     };
     this.last = new Map();
     this.lastUiVersion = -1;
     this.lastRateMs = 0;
     this.shownMessages = 0;
+    this.lastComparing = null;
   }
 
   _set(key, text) {
@@ -60,6 +62,12 @@ export class Readouts {
     this._set('euler', `${fmt(e.roll, 1)} ${fmt(e.pitch, 1)} ${fmt(e.yaw, 1)}`);
     this._set('dropped', String(st.dropped));
     this._set('received', String(st.samplesReceived));
+    const comparing = st.compare !== null;
+    if (comparing !== this.lastComparing && this.el.compareAngle) {
+      this.lastComparing = comparing;
+      this.el.compareAngle.closest('.field').hidden = !comparing;
+    }
+    this._set('compareAngle', comparing ? `${fmt(st.angleDeg, 1)}` : '—');
     if (nowMs - this.lastRateMs > 250) {
       // a steadier number than per-frame, still fresh
       this.lastRateMs = nowMs;
@@ -71,6 +79,7 @@ export class Readouts {
       this._set('connection', st.connection);
       if (this.el.connection) this.el.connection.dataset.state = st.connection;
       this._set('source', st.sourceDescription || '—');
+      if (this.el.source) this.el.source.title = st.sourceDescription || '';
       this._set('filter', st.filterName || '—');
       this._set('tare', `${fmt(st.tareYawDeg, 1)}°`);
       this._set('sourceState', st.sourceState ? `${st.sourceState}${st.sourceDetail ? ` (${st.sourceDetail})` : ''}` : '—');

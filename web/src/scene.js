@@ -11,6 +11,7 @@ const GRID_SIZE_MM = 400;
 // Default camera: south-east of the board, above it, looking at the sensor (ENU coordinates).
 const DEFAULT_CAMERA_ENU = [95, -150, 105];
 const DEFAULT_TARGET_ENU = [0, 0, -10];
+const PAIR_DOLLY = 1.35; // camera distance factor while the ghost board is shown
 
 /** True when WebGL is software-rendered (SwiftShader, llvmpipe, ...), where pixels are expensive. */
 function isSoftwareRenderer(renderer) {
@@ -58,6 +59,11 @@ export class Scene3D {
     this.controls.dampingFactor = 0.12;
     this.controls.minDistance = 60;
     this.controls.maxDistance = 1500;
+    // Framing shift (three.js coordinates) and dolly factor: non-zero while a second (ghost) board
+    // stands beside the main one, so the pair is centred (see frameOffset()).
+    this._shift = new THREE.Vector3();
+    this._dolly = 1;
+    this._tmp = new THREE.Vector3();
     this.resetView();
 
     this._resize = this._resize.bind(this);
@@ -108,9 +114,32 @@ export class Scene3D {
   }
 
   resetView() {
-    enuToThree(...DEFAULT_CAMERA_ENU, this.camera.position);
-    enuToThree(...DEFAULT_TARGET_ENU, this.controls.target);
+    const cam = this.camera.position;
+    const target = this.controls.target;
+    enuToThree(...DEFAULT_TARGET_ENU, target);
+    enuToThree(...DEFAULT_CAMERA_ENU, cam);
+    cam.sub(target).multiplyScalar(this._dolly).add(target).add(this._shift);
+    target.add(this._shift);
     this.camera.up.set(0, 1, 0);
+    this.controls.update();
+  }
+
+  /**
+   * Frame the main board plus an object at `offsetEnu` (mm) beside it, or the board alone (null):
+   * pans camera and target by half the offset and moves the camera back (or undoes both), keeping
+   * the user's current viewing direction.
+   */
+  frameOffset(offsetEnu) {
+    const shift = offsetEnu ? enuToThree(...offsetEnu, this._tmp).multiplyScalar(0.5) : this._tmp.set(0, 0, 0);
+    const dolly = offsetEnu ? PAIR_DOLLY : 1;
+    const cam = this.camera.position;
+    const target = this.controls.target;
+    const k = dolly / this._dolly;
+    cam.sub(target).multiplyScalar(k);
+    target.sub(this._shift).add(shift);
+    cam.add(target);
+    this._shift.copy(shift);
+    this._dolly = dolly;
     this.controls.update();
   }
 

@@ -10,7 +10,12 @@ export const CHART_COLUMNS = [
   'ax', 'ay', 'az',
   'gx', 'gy', 'gz',
   'mx', 'my', 'mz',
+  'cmp', // angle between the main and the compare filter, deg (NaN when not comparing)
 ];
+
+export const MAX_CAL_POINTS = 600; // mag sweep points the calibration message carries at most
+export const MAX_CAL_MISSING = 200; // empty sphere regions (the gateway uses 100)
+const RAD2DEG = 180 / Math.PI;
 
 /**
  * Columnar ring buffer for uPlot: column 0 is time, the others are series. Every value is written
@@ -87,6 +92,41 @@ export class DashboardState {
     this.sourceDescription = '';
     this.filterName = '';
     this.tareYawDeg = 0;
+
+    // Filters (hello / config): available ones, current, comparison, calibration summary.
+    this.filters = []; // [{name, params}]
+    this.filter = null; // {name, params} | null (source sends fused quaternions)
+    this.compare = null; // {name, params} | null
+    this.calibration = null; // saved calibration summary | null (uncalibrated)
+    this.configVersion = 0; // bumps when any of the four changed (or a request failed: resync selects)
+
+    // Compare: the second filter's orientation and the angle between the two (from samples).
+    this.q2 = [1, 0, 0, 0];
+    this.hasQ2 = false;
+    this.angleDeg = NaN;
+
+    // Filter health: flags from the samples, gyro bias from stats.filter_health.
+    this.healthMode = null; // '9D' | '6D' | null
+    this.accelRejected = false;
+    this.magDisturbed = false;
+    this.atRest = false;
+    this.hasHealth = false;
+    this._healthFromSamples = false;
+    this.gyroBiasDps = [NaN, NaN, NaN];
+    this.healthVersion = 0;
+
+    // Calibration run (the `calibration` messages).
+    this.cal = {
+      state: 'idle', step: null, progress: 0, message: '', quality: null, summary: null,
+      centre: [0, 0, 0], radius: NaN, // of the sweep points (uT): the sphere drawn around them
+    };
+    this.calPoints = new Float32Array(MAX_CAL_POINTS * 3);
+    this.calPointCount = 0;
+    this.calMissing = new Float32Array(MAX_CAL_MISSING * 3);
+    this.calMissingCount = 0;
+    this.calVersion = 0; // state / progress / message
+    this.calPointsVersion = 0; // points / missing / sphere
+
     this.messages = []; // {kind: 'error'|'info', text, atMs}; drained by the UI
     this.uiVersion = 0; // bumps when connection/source/tare text may have changed
 
@@ -140,16 +180,124 @@ export class DashboardState {
     this.sourceDescription = (h.source && (h.source.description || h.source.spec)) || '';
     this.filterName = h.filter && h.filter.name ? h.filter.name : 'none (fused upstream)';
     this.tareYawDeg = Number.isFinite(h.tare_yaw_deg) ? h.tare_yaw_deg : 0;
+    this.filters = Array.isArray(h.filters) ? h.filters.filter((f) => f && typeof f.name === 'string') : [];
+    this.applyConfig(h);
     this.lastSeq = null;
     this.applySourceState(h.state || 'connected', '');
     if (h.protocol !== 1) this.note('error', `gateway speaks protocol ${h.protocol}, dashboard expects 1`);
     this.uiVersion++;
   }
 
+  /**
+   * `filter` / `compare` / `calibration` from a hello or a `config` broadcast. Fields that are absent
+   * (an older gateway's hello) count as null; `filters` (the available ones) only come in hello.
+   */
+  applyConfig(m) {
+    const obj = (v) => (v && typeof v === 'object' && !Array.isArray(v) ? v : null);
+    this.filter = obj(m.filter) && typeof m.filter.name === 'string' ? m.filter : null;
+    this.filterName = this.filter ? this.filter.name : 'none (fused upstream)';
+    const wasComparing = this.compare !== null;
+    this.compare = obj(m.compare) && typeof m.compare.name === 'string' ? m.compare : null;
+    if (!this.compare || !wasComparing) {
+      this.hasQ2 = false;
+      this.angleDeg = NaN;
+    }
+    if ('calibration' in m) this.calibration = obj(m.calibration);
+    this.configVersion++;
+    this.uiVersion++;
+  }
+
   /** The gateway's once-a-second `stats`: link counters of a serial source (null for others). */
   applyStats(msg) {
     this.link = msg.link && typeof msg.link === 'object' && Object.keys(msg.link).length ? msg.link : null;
+    const fh = msg.filter_health;
+    if (fh && typeof fh === 'object') {
+      const b = fh.gyro_bias_radps;
+      for (let i = 0; i < 3; i++) this.gyroBiasDps[i] = b && Number.isFinite(b[i]) ? b[i] * RAD2DEG : NaN;
+      // flags from stats only when the samples carry none
+      if (!this._healthFromSamples && typeof fh.mode === 'string') this._setHealth(fh);
+      this.healthVersion++;
+    }
+    if ('calibration' in msg && JSON.stringify(msg.calibration ?? null) !== JSON.stringify(this.calibration)) {
+      this.calibration = msg.calibration && typeof msg.calibration === 'object' ? msg.calibration : null;
+      this.configVersion++;
+    }
     this.uiVersion++;
+  }
+
+  _setHealth(h) {
+    const mode = h.mode === '9D' || h.mode === '6D' ? h.mode : null;
+    const ar = h.accel_rejected === true;
+    const md = h.mag_disturbed === true;
+    const rest = h.at_rest === true;
+    if (mode !== this.healthMode || ar !== this.accelRejected || md !== this.magDisturbed || rest !== this.atRest || !this.hasHealth) {
+      this.healthMode = mode; this.accelRejected = ar; this.magDisturbed = md; this.atRest = rest;
+      this.hasHealth = true;
+      this.healthVersion++;
+    }
+  }
+
+  /** A `calibration` progress broadcast. Points and missing regions are copied into fixed buffers. */
+  applyCalibration(m) {
+    const c = this.cal;
+    c.state = typeof m.state === 'string' ? m.state : 'idle';
+    c.step = typeof m.step === 'string' ? m.step : null;
+    c.progress = Number.isFinite(m.progress) ? Math.max(0, Math.min(1, m.progress)) : 0;
+    c.message = typeof m.message === 'string' ? m.message : '';
+    c.quality = m.quality && typeof m.quality === 'object' ? m.quality : null;
+    c.summary = m.summary && typeof m.summary === 'object' ? m.summary : null;
+    this.calVersion++;
+    if (Array.isArray(m.points) || Array.isArray(m.missing) || c.step !== 'mag') this._applySweep(m);
+  }
+
+  _applySweep(m) {
+    const c = this.cal;
+    let n = 0;
+    const P = this.calPoints;
+    let lo0 = Infinity, lo1 = Infinity, lo2 = Infinity, hi0 = -Infinity, hi1 = -Infinity, hi2 = -Infinity;
+    if (c.step === 'mag' && Array.isArray(m.points)) {
+      for (const p of m.points) {
+        if (n >= MAX_CAL_POINTS) break;
+        if (!p || !Number.isFinite(p[0]) || !Number.isFinite(p[1]) || !Number.isFinite(p[2])) continue;
+        P[3 * n] = p[0]; P[3 * n + 1] = p[1]; P[3 * n + 2] = p[2];
+        if (p[0] < lo0) lo0 = p[0]; if (p[0] > hi0) hi0 = p[0];
+        if (p[1] < lo1) lo1 = p[1]; if (p[1] > hi1) hi1 = p[1];
+        if (p[2] < lo2) lo2 = p[2]; if (p[2] > hi2) hi2 = p[2];
+        n++;
+      }
+    }
+    this.calPointCount = n;
+    let k = 0;
+    if (c.step === 'mag' && Array.isArray(m.missing)) {
+      const M = this.calMissing;
+      for (const d of m.missing) {
+        if (k >= MAX_CAL_MISSING) break;
+        if (!d || !Number.isFinite(d[0]) || !Number.isFinite(d[1]) || !Number.isFinite(d[2])) continue;
+        const len = Math.hypot(d[0], d[1], d[2]) || 1;
+        M[3 * k] = d[0] / len; M[3 * k + 1] = d[1] / len; M[3 * k + 2] = d[2] / len;
+        k++;
+      }
+    }
+    this.calMissingCount = k;
+    // Sphere: centre = the fit's hard iron if sent, else the points' box midpoint; radius = the fitted
+    // field, else the mean distance from the centre, else a typical Earth field.
+    const q = c.quality || {};
+    const hi = m.hard_iron_uT || m.centre_uT || m.center_uT || q.hard_iron_uT;
+    if (hi && Number.isFinite(hi[0]) && Number.isFinite(hi[1]) && Number.isFinite(hi[2])) {
+      c.centre[0] = hi[0]; c.centre[1] = hi[1]; c.centre[2] = hi[2];
+    } else if (n >= 4) {
+      c.centre[0] = (lo0 + hi0) / 2; c.centre[1] = (lo1 + hi1) / 2; c.centre[2] = (lo2 + hi2) / 2;
+    } else {
+      c.centre[0] = 0; c.centre[1] = 0; c.centre[2] = 0;
+    }
+    let r = Number.isFinite(q.field_uT) ? q.field_uT : NaN;
+    if (!Number.isFinite(r) && n >= 4) {
+      let s = 0;
+      for (let i = 0; i < n; i++) s += Math.hypot(P[3 * i] - c.centre[0], P[3 * i + 1] - c.centre[1], P[3 * i + 2] - c.centre[2]);
+      r = s / n;
+    }
+    c.radius = Number.isFinite(r) && r > 1 ? r : 50;
+    this.calPointsVersion++;
   }
 
   applySourceState(state, detail) {
@@ -190,6 +338,19 @@ export class DashboardState {
       }
       this.hasSample = true;
     }
+    if (this.compare) {
+      const q2 = s.q2;
+      if (q2 && Number.isFinite(q2.w) && Number.isFinite(q2.x) && Number.isFinite(q2.y) && Number.isFinite(q2.z)) {
+        this.q2[0] = q2.w; this.q2[1] = q2.x; this.q2[2] = q2.y; this.q2[3] = q2.z;
+        this.hasQ2 = true;
+      }
+      this.angleDeg = Number.isFinite(s.angle_deg) ? s.angle_deg : NaN;
+    }
+    const h = s.health;
+    if (h && typeof h === 'object') {
+      this._healthFromSamples = true;
+      this._setHealth(h);
+    }
     copy3(this.accel, s.accel_mps2);
     copy3(this.gyro, s.gyro_radps);
     copy3(this.mag, s.mag_uT);
@@ -216,6 +377,7 @@ export class DashboardState {
     r[8] = this.accel[0]; r[9] = this.accel[1]; r[10] = this.accel[2];
     r[11] = this.gyro[0]; r[12] = this.gyro[1]; r[13] = this.gyro[2];
     r[14] = this.mag[0]; r[15] = this.mag[1]; r[16] = this.mag[2];
+    r[17] = this.compare ? this.angleDeg : NaN;
     this.ring.push(r);
   }
 

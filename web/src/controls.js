@@ -1,0 +1,80 @@
+// The top bar's controls: filter and comparison <select>s, reset view, tare, untare.
+// The selects mirror the gateway's config (hello / config broadcasts): a choice is sent as
+// set_filter / compare and the select shows the gateway's answer once the `config` arrives (an
+// `error` resyncs it to the current config). Both are disabled when the source sends fused
+// quaternions (hello.filter null) or the gateway offers no filters.
+
+const NONE = 'none';
+
+export class Controls {
+  /**
+   * @param {ParentNode} root
+   * @param {import('./state.js').DashboardState} state
+   * @param {import('./connection.js').Connection} connection
+   * @param {import('./scene.js').Scene3D} view
+   */
+  constructor(root, state, connection, view) {
+    this.state = state;
+    this.connection = connection;
+    const el = (id) => root.querySelector(`[data-testid="${id}"]`);
+    this.filterSelect = el('filter-select');
+    this.compareSelect = el('compare-select');
+    this.version = -1;
+    this.optionsKey = null;
+
+    el('reset-view').addEventListener('click', () => view.resetView());
+    el('tare').addEventListener('click', () => connection.send({ type: 'tare' }));
+    el('untare').addEventListener('click', () => connection.send({ type: 'untare' }));
+    this.filterSelect.addEventListener('change', () => this.setFilter(this.filterSelect.value));
+    this.compareSelect.addEventListener('change', () => {
+      const v = this.compareSelect.value;
+      this.setCompare(v === NONE ? null : v);
+    });
+  }
+
+  setFilter(name) {
+    return this.connection.send({ type: 'set_filter', name });
+  }
+
+  /** name null: stop comparing. */
+  setCompare(name) {
+    return this.connection.send({ type: 'compare', name });
+  }
+
+  _fillOptions(select, names, withNone) {
+    const opts = [];
+    if (withNone) opts.push(new Option('none', NONE));
+    for (const n of names) opts.push(new Option(n, n));
+    select.replaceChildren(...opts);
+  }
+
+  /** Frame loop: only does something when the config changed. */
+  update() {
+    const st = this.state;
+    if (st.configVersion === this.version) return;
+    this.version = st.configVersion;
+    const names = st.filters.map((f) => f.name);
+    const current = st.filter ? st.filter.name : null;
+    if (current !== null && !names.includes(current)) names.unshift(current);
+    const key = names.join('\n');
+    if (key !== this.optionsKey) {
+      this.optionsKey = key;
+      this._fillOptions(this.filterSelect, names, false);
+      this._fillOptions(this.compareSelect, names, true);
+    }
+    const fused = current === null;
+    if (fused) {
+      if (!this.filterSelect.querySelector('option[value=""]')) this.filterSelect.prepend(new Option('fused upstream', ''));
+      this.filterSelect.value = '';
+    } else {
+      this.filterSelect.querySelector('option[value=""]')?.remove();
+      this.filterSelect.value = current;
+    }
+    this.compareSelect.value = st.compare && names.includes(st.compare.name) ? st.compare.name : NONE;
+    // comparing a filter with itself is pointless: that option is off
+    for (const o of this.compareSelect.options) o.disabled = o.value !== NONE && o.value === current;
+    const off = fused || st.filters.length === 0; // an older gateway's hello lists none: no switching
+    this.filterSelect.disabled = off;
+    this.compareSelect.disabled = off;
+  }
+}
