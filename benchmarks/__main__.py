@@ -1,6 +1,6 @@
 """`make bench` / `python -m benchmarks`: prints every benchmark's figures.
 
-    python -m benchmarks [gateway|decoder|serial|simulator|fanout|dashboard|firmware|gain|accuracy] ...
+    python -m benchmarks [gateway|decoder|serial|simulator|offline|fanout|dashboard|firmware|gain|accuracy] ...
                                                     (default: all but gain and accuracy)
 The gain sweep (`gain`) runs the complementary filter over BROAD and the simulator for several
 gains; it takes several minutes.
@@ -22,7 +22,7 @@ def _print_table(title: str, rows) -> None:
 
 
 def main(names: list[str]) -> None:
-    names = names or ["gateway", "decoder", "serial", "simulator", "fanout", "dashboard", "firmware"]
+    names = names or ["gateway", "decoder", "serial", "simulator", "offline", "fanout", "dashboard", "firmware"]
     for name in names:
         if name == "gateway":
             from benchmarks import bench_gateway
@@ -47,6 +47,12 @@ def main(names: list[str]) -> None:
         elif name == "dashboard":
             from benchmarks import bench_dashboard
             _print_table("dashboard fps in headless Chromium", bench_dashboard.run())
+        elif name == "offline":
+            from benchmarks import bench_offline
+            _print_table("gateway filter on 1 h at 400 Hz", bench_offline.run())
+        elif name == "accuracy":
+            from benchmarks import accuracy
+            accuracy.main([])
         elif name == "gain":
             from benchmarks import gain_sweep
             _print_table("complementary gain sweep (inclination RMSE, deg)", gain_sweep.run())

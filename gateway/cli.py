@@ -223,6 +223,10 @@ def _discard_empty(capture) -> None:
 
 
 def run_filter(argv: list[str]) -> int:
+    import numpy as np
+
+    from .recording import read_arrays
+
     parser = filter_parser()
     args = parser.parse_args(argv)
     if args.output.exists() and not args.force:
@@ -231,17 +235,16 @@ def run_filter(argv: list[str]) -> int:
         parser.error("the output would overwrite the input")
     orientation_filter = make_filter(args.filter)
     partial = args.output.with_name(args.output.name + ".partial")
-    rows = 0
     try:
+        rec = read_arrays(args.input)
+        missing = np.flatnonzero(~np.isfinite(rec.accel_mps2).all(axis=1) | ~np.isfinite(rec.gyro_radps).all(axis=1))
+        if len(missing):
+            raise RecordingError(f"{args.input}:{missing[0] + 2}: no accelerometer/gyro values to filter")
+        q = orientation_filter.run_batch(rec.t_s, rec.gyro_radps, rec.accel_mps2, rec.mag_uT)
         with open(partial, "w", encoding="ascii", newline="") as out:
             out.write("t," + ",".join(QUAT_COLUMNS) + "\n")
-            for sample, _ in read_recording(args.input):
-                if not sample.has_raw:
-                    raise RecordingError(f"{args.input}: row {rows + 2}: no accelerometer/gyro values to filter")
-                w, x, y, z = orientation_filter.update(sample.t_s, sample.gyro_radps, sample.accel_mps2,
-                                                       sample.mag_uT)
-                out.write(f"{sample.t_s!r},{w!r},{x!r},{y!r},{z!r}\n")
-                rows += 1
+            # t to the microsecond up to 10^5 s; 9 significant digits are 1e-9 on a unit quaternion
+            np.savetxt(out, np.column_stack([rec.t_s, q]), fmt=["%.12g"] + ["%.9g"] * 4, delimiter=",")
         os.replace(partial, args.output)
     except RecordingError as exc:
         partial.unlink(missing_ok=True)
@@ -251,5 +254,5 @@ def run_filter(argv: list[str]) -> int:
         partial.unlink(missing_ok=True)
         print(f"python -m gateway filter: error: {exc}", file=sys.stderr)
         return EXIT_RUNTIME
-    print(f"{rows} rows filtered with {args.filter} -> {args.output}", file=sys.stderr)
+    print(f"{len(rec.t_s)} rows filtered with {args.filter} -> {args.output}", file=sys.stderr)
     return 0

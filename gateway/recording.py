@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Iterator
+from dataclasses import dataclass
 from pathlib import Path
 
 from .sample import ImuSample, Quaternion
@@ -64,6 +65,57 @@ class CsvRecorder:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+@dataclass(frozen=True)
+class RecordingArrays:
+    """A whole recording as numpy arrays (N rows): NaN marks an empty cell."""
+
+    t_s: "np.ndarray"
+    accel_mps2: "np.ndarray"
+    gyro_radps: "np.ndarray"
+    mag_uT: "np.ndarray"
+    quat: "np.ndarray | None"  # N x 4 (w, x, y, z) if the file has q columns
+
+
+def read_arrays(path: str | os.PathLike) -> RecordingArrays:
+    """The recording as arrays, fast (numpy's parser) for offline work on long recordings.
+
+    Same rules as `read_recording`: a last line cut short is skipped; anything malformed raises
+    RecordingError naming the line (found by re-reading the file with the checking reader).
+    """
+    import io
+
+    import numpy as np
+
+    path = Path(path)
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise RecordingError(f"{path}: cannot open: {exc.strerror}") from None
+    first_newline = data.find(b"\n")
+    header = data[:first_newline if first_newline >= 0 else len(data)].decode("ascii", "replace").strip().split(",")
+    width = len(header)
+    if tuple(header[:10]) != SENSOR_COLUMNS or width not in (10, 14) or (width == 14 and tuple(header[10:]) != QUAT_COLUMNS):
+        list(read_recording(path))  # raises with the checking reader's message
+    body = data[first_newline + 1:] if first_newline >= 0 else b""
+    cut = body.rfind(b"\n") + 1
+    body = body[:cut]  # a last line cut short is dropped
+    filled = body.replace(b"\r", b"").replace(b",,", b",nan,").replace(b",,", b",nan,").replace(b",\n", b",nan\n")
+    try:
+        table = np.loadtxt(io.BytesIO(filled), delimiter=",", ndmin=2) if filled.strip() else np.empty((0, width))
+    except ValueError:
+        table = None
+    sensor_ok = table is not None and table.shape[1] == width and (
+        np.isfinite(table[:, :7]).all() and (np.diff(table[:, 0]) >= 0).all())
+    if not sensor_ok:
+        # something the checking reader should explain (or rows that legitimately lack sensors)
+        rows = list(read_recording(path))
+        table = np.array([[s.t_s, *(s.accel_mps2 or (np.nan,) * 3), *(s.gyro_radps or (np.nan,) * 3),
+                           *(s.mag_uT or (np.nan,) * 3), *((q or (np.nan,) * 4) if width == 14 else ())]
+                          for s, q in rows], dtype=float).reshape(-1, width)
+    return RecordingArrays(t_s=table[:, 0], accel_mps2=table[:, 1:4], gyro_radps=table[:, 4:7],
+                           mag_uT=table[:, 7:10], quat=table[:, 10:14] if width == 14 else None)
 
 
 def _parse_float(cell: str, where: str, column: str) -> float:

@@ -136,3 +136,61 @@ def test_the_real_firmware_in_the_simulator_reaches_the_dashboard(page: Page, ga
     expect(page.get_by_test_id("link")).to_contain_text("protocol_v1: frames")
     assert float(page.get_by_test_id("rate").inner_text()) == pytest.approx(200.0, rel=0.2)
     assert page.evaluate("window.imuscope.droppedSamples()") == 0
+
+
+def test_a_shared_viewer_sees_a_read_only_dashboard_with_full_charts_at_once(page: Page, gateway_process):
+    g = gateway_process("--source", "sim:motion@100", "--share", "--host", "127.0.0.1")
+    viewer_link = g.wait_for_line("viewer link").split("): ", 1)[1].strip()
+    page.wait_for_timeout(3000)  # the stream has been running: a late joiner
+    page.goto(viewer_link)
+    expect(page.get_by_test_id("connection")).to_have_text("connected", timeout=timeout_s(15) * 1000)
+    expect(page.get_by_test_id("shared-badge")).to_be_visible()
+    expect(page.get_by_test_id("tare")).to_be_hidden()
+    expect(page.get_by_test_id("filter-select")).to_be_hidden()
+    # the history message filled the charts before many live samples arrived
+    filled = page.evaluate("window.imuscope._internals.state.ring.count")
+    live = page.evaluate("window.imuscope.samplesReceived()")
+    assert filled > 100 and filled > live
+    assert page.evaluate("window.imuscope.droppedSamples()") == 0
+
+
+def test_without_a_token_a_shared_gateway_sends_the_page_no_data(page: Page, gateway_process):
+    g = gateway_process("--source", "sim", "--share", "--host", "127.0.0.1")
+    g.wait_for_line("viewer link")
+    # this machine without a token is the operator; a guessed token is refused
+    page.goto(g.http_url + "/?token=guess")
+    page.wait_for_timeout(2000)
+    assert page.evaluate("window.imuscope.samplesReceived()") == 0
+    expect(page.get_by_test_id("connection")).not_to_have_text("connected")
+
+
+def test_filters_are_switched_and_compared_live_from_the_page(page: Page, gateway_process):
+    g = gateway_process("--source", "sim:motion@100")
+    page.goto(g.http_url + "/")
+    expect(page.get_by_test_id("connection")).to_have_text("connected", timeout=timeout_s(15) * 1000)
+    page.get_by_test_id("filter-select").select_option("complementary")
+    expect(page.get_by_test_id("filter")).to_have_text("complementary", timeout=timeout_s(10) * 1000)
+    assert page.evaluate("window.imuscope.ghostQuaternion()") is None
+    page.get_by_test_id("compare-select").select_option("gyro")
+    page.wait_for_function("window.imuscope.ghostQuaternion() !== null", timeout=timeout_s(10) * 1000)
+    expect(page.get_by_test_id("chart-compare")).to_be_visible()
+    page.wait_for_function("window.imuscope.compareAngle() !== null", timeout=timeout_s(10) * 1000)
+    ghost = page.evaluate("window.imuscope.ghostQuaternion()")
+    assert abs(sum(v * v for v in ghost) - 1) < 1e-3
+    expect(page.get_by_test_id("health")).to_contain_text("D")  # 6D / 9D mode chip
+    page.get_by_test_id("compare-select").select_option("none")
+    page.wait_for_function("window.imuscope.ghostQuaternion() === null", timeout=timeout_s(10) * 1000)
+
+
+def test_calibration_from_the_page_shows_progress_and_the_sweep_cloud(page: Page, gateway_process, tmp_path):
+    g = gateway_process("--source", "sim:motion@100", "--calibration", str(tmp_path / "cal.json"))
+    page.goto(g.http_url + "/")
+    expect(page.get_by_test_id("connection")).to_have_text("connected", timeout=timeout_s(15) * 1000)
+    page.get_by_test_id("calibration-toggle").click()
+    expect(page.get_by_test_id("calibration-panel")).to_be_visible()
+    expect(page.get_by_test_id("calibration-state")).to_contain_text("uncalibrated")
+    page.get_by_test_id("calibrate-mag").click()
+    expect(page.get_by_test_id("calibration-message")).to_contain_text("magnetometer", timeout=timeout_s(10) * 1000)
+    page.wait_for_function("window.imuscope.calibrationPoints() > 10", timeout=timeout_s(30) * 1000)
+    expect(page.get_by_test_id("calibration-cloud")).to_be_visible()
+    page.get_by_test_id("calibrate-cancel").click()

@@ -136,3 +136,24 @@ def test_gateway_filter_on_a_bad_file_fails_cleanly_and_leaves_no_output(tmp_pat
     assert result.returncode == 2
     assert "bad.csv:3: column az: not a number" in result.stderr and "Traceback" not in result.stderr
     assert not out.exists() and not (tmp_path / "out.csv.partial").exists()
+
+
+def test_the_fast_array_reader_agrees_with_the_checking_reader(tmp_path):
+    from gateway.recording import read_arrays
+    path = tmp_path / "arr.csv"
+    with CsvRecorder(path) as rec:
+        for s in Simulator("bumps", 100.0, seed=4).samples(3.0):
+            rec.write(s, (1.0, 0.0, 0.0, 0.0))
+    with open(path, "a") as f:
+        f.write("3.0,0,0,9")  # cut short by a kill
+    arrays = read_arrays(path)
+    rows = list(read_recording(path))
+    assert len(arrays.t_s) == len(rows) == 300
+    for i, (s, q) in enumerate(rows):
+        assert arrays.t_s[i] == s.t_s and tuple(arrays.accel_mps2[i]) == s.accel_mps2
+        assert tuple(arrays.gyro_radps[i]) == s.gyro_radps and tuple(arrays.quat[i]) == q
+        assert (s.mag_uT is None and all(v != v for v in arrays.mag_uT[i])) or tuple(arrays.mag_uT[i]) == s.mag_uT
+    bad = tmp_path / "bad.csv"
+    bad.write_text(HEADER + "\n0,0,0,9.8,0,0,0,,,,,,,\n0.01,0,0,oops,0,0,0,,,,,,,\n")
+    with pytest.raises(RecordingError, match="bad.csv:3: column az"):
+        read_arrays(bad)

@@ -25,7 +25,7 @@ FILTERS: dict[str, type[OrientationFilter]] = {
     VQFFilter.name: VQFFilter,
     FusionFilter.name: FusionFilter,
 }
-DEFAULT_FILTER = ComplementaryFilter.name
+DEFAULT_FILTER = VQFFilter.name  # best on BROAD among the fast ones: see README
 
 
 def run_over_arrays(orientation_filter: OrientationFilter, t_s, gyro_radps, accel_mps2, mag_uT=None):

@@ -83,10 +83,10 @@ class ComplementaryParams:
     (180: never). Only after the start-up phase."""
     rejection_timeout_s: float = 5.0
     """After this long of continuous accelerometer rejection the readings are used again, s."""
-    mag_gain_per_s: float = 0.02
+    mag_gain_per_s: float = 0.04
     """Magnetometer heading correction gain, 1/s: heading errors decay with time constant 1/gain
-    (the first reading sets the heading at once). BROAD 9D total RMSE: 4.34 deg at 0.01, 3.92 at
-    0.02, 4.02 at 0.03, 4.18 at 0.1, 5.19 at 0.3 (the gyro holds heading better than a disturbed field)."""
+    (the first reading sets the heading at once). BROAD 9D total RMSE (with the accelerometer
+    low-pass): 3.08 deg at 0.01, 2.37 at 0.02, 2.09 at 0.04, 2.17 at 0.06, 2.52 at 0.1."""
     mag_hold_s: float = 0.5
     """The filter stays in 9D mode while the last accepted magnetometer reading is at most this old, s."""
     mag_norm_tolerance: float = 0.1

@@ -117,6 +117,9 @@ export class Connection {
       case 'samples':
         if (Array.isArray(msg.samples)) for (const s of msg.samples) st.ingest(s);
         break;
+      case 'history':
+        st.ingestHistory(msg.samples);
+        break;
       case 'hello':
         st.applyHello(msg);
         break;

@@ -37,6 +37,7 @@ export class Readouts {
       tare: el('tare-yaw'),
       sourceState: el('source-state'),
       link: el('link'),
+      sharedBadge: el('shared-badge'),
       compareAngle: el('compare-angle'),
       messages: el('messages'),
     };
@@ -84,6 +85,8 @@ export class Readouts {
       this._set('tare', `${fmt(st.tareYawDeg, 1)}°`);
       this._set('sourceState', st.sourceState ? `${st.sourceState}${st.sourceDetail ? ` (${st.sourceDetail})` : ''}` : '—');
       this._set('link', linkText(st.link));
+      if (document.body.dataset.role !== (st.role || 'operator')) document.body.dataset.role = st.role || 'operator';
+      if (this.el.sharedBadge) this.el.sharedBadge.hidden = st.role !== 'viewer';
       this._renderMessages(nowMs);
     } else if (this.shownMessages > 0 && nowMs - this._newestShownMs > MESSAGE_SHOW_MS) {
       this._renderMessages(nowMs);

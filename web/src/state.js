@@ -177,6 +177,8 @@ export class DashboardState {
   /** A hello from the gateway: a fresh session. Sequence tracking restarts (seq may restart too). */
   applyHello(h) {
     this.hello = h;
+    this.role = h.role === 'viewer' ? 'viewer' : 'operator';
+    this.shared = h.shared === true;
     this.sourceDescription = (h.source && (h.source.description || h.source.spec)) || '';
     this.filterName = h.filter && h.filter.name ? h.filter.name : 'none (fused upstream)';
     this.tareYawDeg = Number.isFinite(h.tare_yaw_deg) ? h.tare_yaw_deg : 0;
@@ -313,6 +315,21 @@ export class DashboardState {
   }
 
   /** One sample object (type "sample", or an element of "samples"). Malformed ones are skipped. */
+  /** `history`: a late joiner's last seconds (decimated). Fills the charts and the latest state,
+   *  counts neither received nor dropped samples (the decimation is not a loss). */
+  ingestHistory(samples) {
+    if (!Array.isArray(samples)) return;
+    const received = this.samplesReceived;
+    const dropped = this.dropped;
+    for (const s of samples) {
+      this.lastSeq = null;
+      this.ingest(s);
+    }
+    this.samplesReceived = received;
+    this.dropped = dropped;
+    this.lastSeq = null;
+  }
+
   ingest(s) {
     if (!s || typeof s !== 'object') return;
     this.samplesReceived++;
