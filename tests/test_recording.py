@@ -18,12 +18,14 @@ from gateway_harness import running_gateway, samples_of
 
 
 async def _receive(url, count):
+    """`count` samples, those of the late joiner's `history` message included."""
     out = []
     async with connect(url) as ws:
         await ws.recv()
         async with asyncio.timeout(20):
             while len(out) < count:
-                out += samples_of(json.loads(await ws.recv()))
+                message = json.loads(await ws.recv())
+                out += message["samples"] if message["type"] == "history" else samples_of(message)
     return out
 
 

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import abc
+import asyncio
 from collections.abc import AsyncIterator
+from pathlib import Path
 from dataclasses import dataclass
 from typing import Literal
 
@@ -48,3 +50,31 @@ class Source(abc.ABC):
 
     def describe(self) -> dict:
         return {"kind": self.kind, "spec": self.spec, "description": self.description}
+
+
+class Pacer:
+    """Lets samples out at their sensor time divided by `speed`, from the first one on; a source that
+    fell behind catches up without sleeping."""
+
+    def __init__(self, speed: float = 1.0) -> None:
+        self.speed = speed
+        self._start: tuple[float, float] | None = None  # (sensor time, loop time) of the first sample
+
+    async def wait(self, t_s: float) -> None:
+        loop = asyncio.get_running_loop()
+        if self._start is None:
+            self._start = (t_s, loop.time())
+        t0, wall0 = self._start
+        delay = wall0 + (t_s - t0) / self.speed - loop.time()
+        if delay > 0:
+            await asyncio.sleep(delay)
+
+
+def checked_file_and_speed(kind: str, path: str, speed: float) -> Path:
+    """The path of a file to play back, after checking it exists and the speed is positive."""
+    file = Path(path)
+    if not file.is_file():
+        raise SourceError(f"{kind}: no such file: {file}")
+    if not speed > 0:
+        raise SourceError(f"{kind}: speed must be > 0, got {speed:g}")
+    return file

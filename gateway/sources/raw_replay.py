@@ -6,13 +6,11 @@ lines carry no time: they play at 50 lines a second (that firmware's rate) times
 
 from __future__ import annotations
 
-import asyncio
 import dataclasses
 from collections.abc import AsyncIterator
-from pathlib import Path
 
 from ..decoders.detect import AutoDecoder
-from .base import Source, SourceError, SourceEvent, SourceStatus
+from .base import Pacer, Source, SourceError, SourceEvent, SourceStatus, checked_file_and_speed
 
 CHUNK_BYTES = 64
 THESIS_LINES_HZ = 50.0
@@ -22,11 +20,7 @@ class RawReplaySource(Source):
     kind = "raw"
 
     def __init__(self, path: str, speed: float = 1.0, spec: str = "") -> None:
-        self.path = Path(path)
-        if not self.path.is_file():
-            raise SourceError(f"raw: no such file: {self.path}")
-        if not speed > 0:
-            raise SourceError(f"raw: speed must be > 0, got {speed:g}")
+        self.path = checked_file_and_speed("raw", path, speed)
         self.speed = speed
         self.spec = spec or f"raw:{path}@{speed:g}"
         self.description = f"raw capture {self.path.name} at {speed:g}x"
@@ -43,10 +37,8 @@ class RawReplaySource(Source):
         return {"format": self.decoder.format, **self.decoder.stats()}
 
     async def events(self) -> AsyncIterator[SourceEvent]:
-        loop = asyncio.get_running_loop()
         yield SourceStatus("connected", self.description)
-        start_wall = loop.time()
-        start_t: float | None = None
+        pacer = Pacer(self.speed)
         lines = 0
         with open(self.path, "rb") as f:
             while chunk := f.read(CHUNK_BYTES):
@@ -54,10 +46,6 @@ class RawReplaySource(Source):
                     if sample.quat is not None and not sample.has_raw:
                         sample = dataclasses.replace(sample, t_s=lines / THESIS_LINES_HZ)
                         lines += 1
-                    if start_t is None:
-                        start_t = sample.t_s
-                    delay = start_wall + (sample.t_s - start_t) / self.speed - loop.time()
-                    if delay > 0:
-                        await asyncio.sleep(delay)
+                    await pacer.wait(sample.t_s)
                     yield sample
         yield SourceStatus("ended", f"end of {self.path.name}")

@@ -2,40 +2,29 @@
 
 from __future__ import annotations
 
-import asyncio
 from collections.abc import AsyncIterator
 from pathlib import Path
 
 from ..recording import RecordingError, read_recording
-from .base import Source, SourceError, SourceEvent, SourceStatus
+from .base import Pacer, Source, SourceError, SourceEvent, SourceStatus, checked_file_and_speed
 
 
 class ReplaySource(Source):
     kind = "replay"
 
     def __init__(self, path: str, speed: float = 1.0, spec: str = "") -> None:
-        self.path = Path(path)
-        if not self.path.is_file():
-            raise SourceError(f"replay: no such file: {self.path}")
-        if not speed > 0:
-            raise SourceError(f"replay: speed must be > 0, got {speed:g}")
+        self.path = checked_file_and_speed("replay", path, speed)
         self.speed = speed
         self.spec = spec or f"replay:{path}@{speed:g}"
         self.description = f"replay of {self.path.name} at {speed:g}x"
         self.rate_hz, self.sends_fused_quaternions = _inspect(self.path)
 
     async def events(self) -> AsyncIterator[SourceEvent]:
-        loop = asyncio.get_running_loop()
         yield SourceStatus("connected", self.description)
-        start_wall = loop.time()
-        start_t: float | None = None
+        pacer = Pacer(self.speed)
         try:
             for sample, _recorded_q in read_recording(self.path):
-                if start_t is None:
-                    start_t = sample.t_s
-                delay = start_wall + (sample.t_s - start_t) / self.speed - loop.time()
-                if delay > 0:
-                    await asyncio.sleep(delay)
+                await pacer.wait(sample.t_s)
                 yield sample
         except RecordingError as exc:
             yield SourceStatus("ended", f"replay stopped: {exc}")

@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-import asyncio
 from collections.abc import AsyncIterator
 
 from ..simulator import Simulator
-from .base import Source, SourceEvent, SourceStatus
+from .base import Pacer, Source, SourceEvent, SourceStatus
 
 
 class SimulatorSource(Source):
@@ -19,11 +18,8 @@ class SimulatorSource(Source):
         self.description = f"simulator, scenario {scenario}, {rate_hz:g} Hz"
 
     async def events(self) -> AsyncIterator[SourceEvent]:
-        loop = asyncio.get_running_loop()
         yield SourceStatus("connected", self.description)
-        start = loop.time()
+        pacer = Pacer()
         for sample in self.simulator.samples():
-            delay = start + sample.t_s - loop.time()
-            if delay > 0:  # ahead of the clock: wait; behind it: catch up without sleeping
-                await asyncio.sleep(delay)
+            await pacer.wait(sample.t_s)
             yield sample
