@@ -62,16 +62,16 @@ class Pipeline:
         if cal is not None:
             sample = cal.apply(sample)
         health = q2 = None
-        if sample.has_raw:
+        if sample.quat is not None:  # fused upstream (the board, another gateway): passed on as it is
+            q = normalize(sample.quat)
+            self.fused_upstream = True
+        elif sample.has_raw:
             q = self.filter.update(sample.t_s, sample.gyro_radps, sample.accel_mps2, sample.mag_uT)
             self.fused_upstream = False
             h = self.filter.health()
             health = {k: h[k] for k in HEALTH_FLAGS if k in h}
             if self.compare_filter is not None:
                 q2 = self.compare_filter.update(sample.t_s, sample.gyro_radps, sample.accel_mps2, sample.mag_uT)
-        elif sample.quat is not None:
-            q = normalize(sample.quat)
-            self.fused_upstream = True
         elif sample.accel_mps2 is not None and any(sample.accel_mps2):
             q = from_accel(sample.accel_mps2)  # no gyro (not found, or failing): tilt from gravity alone
         else:

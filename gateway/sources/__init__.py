@@ -5,6 +5,7 @@
     serial:PATH_OR_URL[@BAUD]     a serial port or pyserial URL (default 115200 baud)
     replay:FILE[@SPEED]           a recording CSV, at SPEED times its recorded pace (default 1)
     raw:FILE[@SPEED]              a raw serial capture (--record-raw) through the decoder
+    ws://HOST:PORT/ws?token=...   another gateway's stream (a relay: outbound, works from behind NAT)
     firmware-sim[:SCENARIO[,OPT...]][@BAUD]
                                   the real firmware on a simulated UNO (simavr) fed by the simulator;
                                   OPT: legacy, no-accel, no-gyro, no-mag, fast; BAUD 115200 or 1000000
@@ -77,6 +78,10 @@ def open_source(spec: str, raw_capture=None) -> tuple[Source, str]:
         baud_rate = _number(baud, "BAUD", spec, int) if baud is not None else DEFAULT_BAUD
         src = FirmwareSimSource(scenario or "motion", tuple(options), baud_rate, spec=spec)
         return src, f"source {spec}: {src.description}"
+    if kind in ("ws", "wss"):
+        from .relay import RelaySource
+        src = RelaySource(spec)
+        return src, f"source {src.spec}: {src.description} (token not shown)"
     if kind == "raw":
         from .raw_replay import RawReplaySource
         path, speed = _split_at(rest)

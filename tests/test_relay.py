@@ -1,0 +1,82 @@
+"""A gateway that takes another gateway's stream as its source, and shares it on: relay of a relay."""
+
+import asyncio
+import json
+
+import pytest
+from websockets.asyncio.client import connect
+
+from gateway.access import AccessPolicy
+from gateway.sources import SourceError, open_source
+from gateway.sources.relay import RelaySource
+from gateway.sources.simulated import SimulatorSource
+
+from gateway_harness import running_gateway, samples_of
+
+
+async def _samples(url, count, timeout=15):
+    got, statuses = [], []
+    async with connect(url, max_size=2**24) as ws:
+        hello = json.loads(await ws.recv())
+        async with asyncio.timeout(timeout):
+            while len(got) < count:
+                m = json.loads(await ws.recv())
+                got += samples_of(m)
+                if m["type"] == "status":
+                    statuses.append(m)
+    return hello, got, statuses
+
+
+async def test_a_relay_of_a_relay_passes_the_orientation_on_unchanged():
+    access = AccessPolicy(share=True, loopback_is_operator=False)
+    async with running_gateway(SimulatorSource("motion", 100.0), access=access) as a:
+        upstream = f"{a.url}?token={access.viewer_token}"
+        async with running_gateway(RelaySource(upstream)) as b:
+            async with running_gateway(RelaySource(b.url)) as c:
+                (hello, at_c, _), (_, at_a, _) = await asyncio.gather(
+                    _samples(c.url, 200), _samples(a.url + "?token=" + access.viewer_token, 300))
+    assert hello["source"]["kind"] == "relay" and hello["filter"] is None
+    assert access.viewer_token not in json.dumps(hello)  # the token is never shown
+    seqs = [s["seq"] for s in at_c]
+    assert seqs == list(range(seqs[0], seqs[0] + len(seqs)))
+    by_seq = {s["seq"]: s for s in at_a}
+    common = [s for s in at_c if s["seq"] in by_seq]
+    assert len(common) > 50
+    for s in common:
+        assert s["q"] == pytest.approx(by_seq[s["seq"]]["q"], abs=2e-6)
+        assert s["t"] == by_seq[s["seq"]]["t"] and s["accel_mps2"] == by_seq[s["seq"]]["accel_mps2"]
+
+
+async def test_a_relay_reports_a_lost_upstream_and_comes_back():
+    import socket
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]
+    relay = RelaySource(f"ws://127.0.0.1:{port}/ws")
+    async with running_gateway(relay) as b:
+        async with connect(b.url) as viewer:
+            await viewer.recv()
+            async with asyncio.timeout(10):
+                while True:  # nobody upstream yet: lost
+                    m = json.loads(await viewer.recv())
+                    if m["type"] == "status" and m["state"] == "lost":
+                        break
+            from gateway.server import Gateway  # the upstream starts on that port
+            from gateway.filters import make_filter
+            from gateway.pipeline import Pipeline
+            upstream = Gateway(SimulatorSource("rest", 100.0), Pipeline(make_filter("complementary")))
+            task = asyncio.create_task(upstream.run("127.0.0.1", port))
+            try:
+                async with asyncio.timeout(15):
+                    while True:
+                        m = json.loads(await viewer.recv())
+                        if samples_of(m):
+                            break
+            finally:
+                task.cancel()
+                await asyncio.gather(task, return_exceptions=True)
+
+
+def test_a_wrong_relay_url_is_a_clear_error():
+    with pytest.raises(SourceError, match="ws://HOST:PORT"):
+        open_source("ws://")
