@@ -65,12 +65,13 @@ class AccessPolicy:
             return VIEWER
         return None
 
-    def origin_allowed(self, origin: str | None, host: str | None, secure: bool) -> bool:
+    def origin_allowed(self, origin: str | None, host: str | None) -> bool:
         """No Origin (not a browser): allowed here, the token decides. A browser's Origin must be
-        exactly this gateway's own origin or one of the allowed ones."""
+        exactly this gateway's own host (as the browser addressed it, http or https: behind a TLS
+        proxy the page is https while the gateway speaks http) or one of the allowed origins."""
         if origin is None:
             return True
-        own = {f"{scheme}://{host}" for scheme in (("https",) if secure else ("http",))} if host else set()
+        own = {f"http://{host}", f"https://{host}"} if host else set()
         return origin in own or origin in self.allowed_origins
 
     def rotate_viewer_token(self) -> str:

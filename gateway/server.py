@@ -87,7 +87,6 @@ class Gateway:
         self.started = time.monotonic()
         self.rate = RateMeter()
         self.recording_error: str | None = None
-        self.secure = False
         self._announced_fused = source.sends_fused_quaternions
 
     # -- the source side -------------------------------------------------------------------
@@ -238,7 +237,7 @@ class Gateway:
         peer = connection.remote_address[0] if connection.remote_address else None
         role = self.access.role(token_of(request.path), peer)
         if path == "/ws":
-            if not self.access.origin_allowed(request.headers.get("Origin"), request.headers.get("Host"), self.secure):
+            if not self.access.origin_allowed(request.headers.get("Origin"), request.headers.get("Host")):
                 return _response(http.HTTPStatus.FORBIDDEN, "text/plain; charset=utf-8", b"origin not allowed\n")
             if role is None:
                 return _response(http.HTTPStatus.UNAUTHORIZED, "text/plain; charset=utf-8",
@@ -304,7 +303,6 @@ class Gateway:
             self.hub.publish(self.stats_message())
 
     async def run(self, host: str, port: int, on_ready=None, ssl_context=None) -> None:
-        self.secure = ssl_context is not None
         if self.source.rate_hz:
             self._history_every = max(1, round(self.source.rate_hz / HISTORY_RATE_HZ))
         async with serve(self.handle_viewer, host, port, process_request=self.process_request,

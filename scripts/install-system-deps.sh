@@ -4,14 +4,14 @@
 # As root on Debian it uses apt-get; elsewhere it says exactly what is missing and fails.
 set -euo pipefail
 
-packages=(chromium gcc-avr avr-libc arduino-core-avr simavr libsimavr-dev libelf-dev libgtest-dev g++ make nodejs npm python3-venv)
+packages=(chromium nginx-light openssl gcc-avr avr-libc arduino-core-avr simavr libsimavr-dev libelf-dev libgtest-dev g++ make nodejs npm python3-venv)
 # a command or file per package: present means nothing to install
 declare -A probe=(
   [chromium]=/usr/lib/chromium/chromium [gcc-avr]=avr-gcc [avr-libc]=/usr/lib/avr/include/avr/io.h
   [arduino-core-avr]=/usr/share/arduino/hardware/arduino/avr/cores/arduino/Arduino.h
   [simavr]=simavr [libsimavr-dev]=/usr/include/simavr/sim_avr.h [libelf-dev]=/usr/include/libelf.h
   [libgtest-dev]=/usr/include/gtest/gtest.h [g++]=g++ [make]=make [nodejs]=node [npm]=npm
-  [python3-venv]=python3-venv
+  [python3-venv]=python3-venv [nginx-light]=/usr/sbin/nginx [openssl]=openssl
 )
 
 have() {

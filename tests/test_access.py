@@ -74,8 +74,10 @@ async def test_foreign_and_look_alike_origins_get_403():
         own = f"http://127.0.0.1:{gw.port}"
         assert (await status_of(url, origin=own))["type"] == "hello"
         assert (await status_of(url, origin="https://imu.example.org"))["type"] == "hello"
-        for origin in ("http://evil.example", f"{own}.evil.example", f"https://127.0.0.1:{gw.port}",
-                       "http://127.0.0.1", "null", "https://imu.example.org.evil", f"http://localhost:{gw.port}"):
+        assert (await status_of(url, origin=f"https://127.0.0.1:{gw.port}"))["type"] == "hello"  # behind TLS
+        for origin in ("http://evil.example", f"{own}.evil.example", f"http://127.0.0.1:{gw.port + 1}",
+                       "http://127.0.0.1", "null", "https://imu.example.org.evil", f"http://localhost:{gw.port}",
+                       f"http://evil.example/{own}"):
             assert await status_of(url, origin=origin) == 403, origin
 
 

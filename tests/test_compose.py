@@ -48,3 +48,15 @@ def test_the_dockerfile_runs_the_gateway_on_all_interfaces_inside_the_container(
     text = (ROOT / "Dockerfile").read_text()
     assert 'ENTRYPOINT ["python", "-m", "gateway", "--host", "0.0.0.0", "--port", "8080"]' in text
     assert "npm ci" in text and "requirements.lock" in text
+
+
+def test_the_proxy_profile_puts_nginx_with_our_template_in_front_of_a_shared_gateway():
+    result = compose_config("--profile", "proxy")
+    assert result.returncode == 0, result.stderr
+    services = json.loads(result.stdout)["services"]
+    assert "--share" in services["shared"]["command"]
+    proxy = services["proxy"]
+    assert proxy["image"].startswith("nginx:")
+    assert proxy["environment"]["GATEWAY_UPSTREAM"] == "shared:8080"
+    template = [v for v in proxy["volumes"] if v["target"] == "/etc/nginx/templates/default.conf.template"]
+    assert template and template[0]["source"] == str(ROOT / "deploy/nginx/imuscope.conf.template")
