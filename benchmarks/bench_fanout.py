@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
-CLIENT_PROCESSES = 4
+CLIENT_PROCESSES = 2
 
 
 def _proc_cpu_s(pid: int) -> float:
@@ -29,7 +29,8 @@ def _proc_rss_kib(pid: int) -> int:
 
 
 def start_gateway(rate_hz: float) -> tuple[subprocess.Popen, str]:
-    proc = subprocess.Popen([sys.executable, "-m", "gateway", "--source", f"sim:motion@{rate_hz:g}", "--port", "0"],
+    proc = subprocess.Popen([sys.executable, "-m", "gateway", "--source", f"sim:motion@{rate_hz:g}", "--port", "0",
+                             "--max-viewers", "5000"],
                             cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     for line in proc.stdout:
         if "dashboard at" in line:

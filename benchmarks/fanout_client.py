@@ -26,14 +26,20 @@ async def viewer(url: str, duration_s: float, stats: dict) -> None:
             except asyncio.TimeoutError:
                 break
             now = time.time()
-            m = json.loads(raw)
-            batch = m["samples"] if m["type"] == "samples" else [m] if m["type"] == "sample" else []
+            if raw.startswith('{"type":"sample",'):
+                # the harness must not be the bottleneck: read seq without parsing, parse 1 in 10
+                i = raw.find('"seq":') + 6
+                seq = int(raw[i:raw.find(",", i)])
+                batch = [json.loads(raw)] if seq % 10 == 0 else [{"seq": seq}]
+            else:
+                m = json.loads(raw)
+                batch = m["samples"] if m["type"] == "samples" else []
             for s in batch:
                 if first is None:
                     first = s["seq"]
                 last = s["seq"]
                 received += 1
-                if received % 10 == 0:  # sample the latency; every message would slow the harness
+                if "rx" in s and s["seq"] % 10 == 0:  # sample the latency
                     stats["latency_ms"].append((now - s["rx"]) * 1000.0)
         if first is not None:
             stats["expected"] += last - first + 1

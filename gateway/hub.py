@@ -10,7 +10,8 @@ send first looks at the viewer's transport write buffer:
 
 Samples are batched: the flusher sends whatever accumulated at most every `batch_interval_s`,
 one sample as a `sample` message, several as one `samples` message. At 100 Hz that is one sample
-a message; above it, batches.
+a message; above it, batches. Above MANY_VIEWERS viewers the interval doubles (20 ms), halving the
+sends per second.
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ BATCH_INTERVAL_S = 0.01
 BUFFER_CAP_BYTES = 64 * 1024
 STALL_TIMEOUT_S = 2.0
 PENDING_LIMIT = 4096
+MANY_VIEWERS = 200  # above this the batch interval doubles
 
 
 @dataclass
@@ -81,7 +83,9 @@ class Hub:
             self._wake.clear()
             started = time.monotonic()
             self._flush()
-            await asyncio.sleep(max(0.0, self.batch_interval_s - (time.monotonic() - started)))
+            # many viewers: fewer, larger messages (every send costs ~10 us per viewer)
+            interval = self.batch_interval_s * (2 if len(self.viewers) > MANY_VIEWERS else 1)
+            await asyncio.sleep(max(0.0, interval - (time.monotonic() - started)))
 
     def _flush(self) -> None:
         if not self._pending:
