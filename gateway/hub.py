@@ -64,6 +64,10 @@ class Hub:
     def remove(self, connection: ServerConnection) -> None:
         self.viewers.pop(connection, None)
 
+    def pending_from_seq(self) -> int | None:
+        """The seq of the oldest sample not yet sent (None: nothing waiting)."""
+        return self._pending[0]["seq"] if self._pending else None
+
     def publish_sample(self, message: dict[str, Any]) -> None:
         if len(self._pending) >= PENDING_LIMIT:  # the flusher is starved: keep the newest
             self._pending.popleft()

@@ -160,9 +160,12 @@ class Gateway:
         role = self.roles.get(connection, VIEWER)
         hello = {**self.hello(), "role": role, "shared": self.access.share}
         await connection.send(json.dumps(hello, separators=(",", ":")))
-        # a late joiner's charts fill at once: the recent samples (decimated), the newest last
-        await connection.send(json.dumps({"type": "history", "samples": list(self.history)}, separators=(",", ":")))
+        # a late joiner's charts fill at once: the recent samples (decimated), the newest last; those
+        # still waiting in the hub reach it live (it is added before the next flush)
+        waiting = self.hub.pending_from_seq()
+        history = [m for m in self.history if waiting is None or m["seq"] < waiting]
         self.hub.add(connection)
+        await connection.send(json.dumps({"type": "history", "samples": history}, separators=(",", ":")))
         limiter = RateLimiter(CONTROL_RATE_PER_S, CONTROL_BURST)
         try:
             async for message in connection:
