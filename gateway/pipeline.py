@@ -122,6 +122,3 @@ class Pipeline:
     @property
     def tare_yaw_deg(self) -> float:
         return math.degrees(self.tare_yaw_rad)
-
-    def describe_filter(self) -> dict[str, Any] | None:
-        return None if self.fused_upstream else self.filter.describe()

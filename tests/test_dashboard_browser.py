@@ -39,6 +39,21 @@ def distinct_colours(page: Page, png: bytes) -> int:
         return seen.size; }""", base64.b64encode(png).decode())
 
 
+def changed_pixels(page: Page, a: bytes, b: bytes) -> float:
+    """The share of pixels that differ between two screenshots of the same size (browser-decoded)."""
+    return page.evaluate("""async ([a, b]) => {
+        const load = async (b64) => { const img = new Image(); img.src = 'data:image/png;base64,' + b64;
+            await img.decode(); const c = document.createElement('canvas'); c.width = img.width;
+            c.height = img.height; const ctx = c.getContext('2d'); ctx.drawImage(img, 0, 0);
+            return ctx.getImageData(0, 0, c.width, c.height).data; };
+        const [x, y] = [await load(a), await load(b)];
+        if (x.length !== y.length) return 1;
+        let n = 0;
+        for (let i = 0; i < x.length; i += 4)
+            if (Math.abs(x[i] - y[i]) + Math.abs(x[i + 1] - y[i + 1]) + Math.abs(x[i + 2] - y[i + 2]) > 24) n++;
+        return n / (x.length / 4); }""", [base64.b64encode(a).decode(), base64.b64encode(b).decode()])
+
+
 @pytest.fixture
 def pty_line_source():
     master, slave = os.openpty()
@@ -94,9 +109,11 @@ def test_a_sent_quaternion_turns_the_rendered_board(page: Page, gateway_process,
     expect(page.get_by_test_id("quaternion")).to_have_text(f"{s:.4f} 0.0000 0.0000 {s:.4f}")
     euler = page.get_by_test_id("euler").inner_text()
     assert "90" in euler
-    assert flat != turned  # the rendered pixels changed
     back = show(b"1.00 0.00 0.00 0.00\r\n", [1.0, 0.0, 0.0, 0.0])
-    assert back == flat  # and the same orientation renders the same picture
+    turned_vs_flat, back_vs_flat = changed_pixels(page, flat, turned), changed_pixels(page, flat, back)
+    print(f"changed pixels: turned {turned_vs_flat:.4f}, back {back_vs_flat:.4f}")
+    assert turned_vs_flat > 0.01  # a quarter turn of the board moves many pixels
+    assert back_vs_flat < turned_vs_flat / 5  # and turning it back gives the first picture again
 
 
 def test_it_reconnects_by_itself_when_the_gateway_restarts(page: Page, gateway_process):

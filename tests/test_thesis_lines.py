@@ -2,7 +2,7 @@
 
 import math
 
-from gateway.decoders.thesis_lines import ThesisLineDecoder, looks_like_thesis_lines, parse_line
+from gateway.decoders.thesis_lines import ThesisLineDecoder, parse_line
 
 
 def test_lines_decode_normalized_in_any_chunking():
@@ -40,8 +40,6 @@ def test_non_finite_and_wrong_counts():
     assert parse_line(b"inf 0 0 0") is None
     assert parse_line(b"1 0 0") is None
     assert parse_line(b"1 0 0 0 0") is None
-    assert looks_like_thesis_lines(b"noise\n0.94 0.17 -0.26 -0.15\r\n")
-    assert not looks_like_thesis_lines(b"\x00\x13\x55\x00")
 
 
 def test_comment_lines_are_kept_not_counted_as_errors():

@@ -67,7 +67,3 @@ def parse_line(line: bytes) -> Quaternion | None:
         return None
     return normalize((w, x, y, z))
 
-
-def looks_like_thesis_lines(data: bytes) -> bool:
-    """True when a chunk of the stream contains at least one valid `w x y z` line."""
-    return any(parse_line(line) is not None for line in data.split(b"\n")[:-1])
