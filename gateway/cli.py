@@ -48,7 +48,9 @@ def gateway_parser() -> Parser:
                "                                (see `calibrate --help`)\n",
     )
     p.add_argument("--version", action="version", version=f"imuscope {__version__}")
-    p.add_argument("--source", default="auto", metavar="SPEC", help="where samples come from (default: auto)")
+    p.add_argument("--source", action="append", metavar="[NAME=]SPEC",
+                   help="where samples come from (default: auto); repeat it for several devices at once, each a "
+                        "named stream (/ws?stream=NAME; default names from the source kind)")
     p.add_argument("--host", default=None,
                    help="address to listen on (default: 127.0.0.1, this machine only; with --share: 0.0.0.0)")
     p.add_argument("--port", type=_port, default=8080, help="port to listen on; 0 picks a free one (default: 8080)")
@@ -104,7 +106,7 @@ def run_gateway(argv: list[str]) -> int:
     from .hub import Hub
     from .live_calibration import LiveCalibration
     from .pipeline import Pipeline
-    from .server import WEB_ROOT, Gateway
+    from .server import WEB_ROOT, Gateway, serve_streams
     from .sources import SourceError, open_source
 
     parser = gateway_parser()
@@ -126,6 +128,13 @@ def run_gateway(argv: list[str]) -> int:
     for origin in args.allow_origin:
         if not origin.startswith(("http://", "https://")) or origin.count("/") != 2:
             parser.error(f"--allow-origin {origin!r}: give scheme://host[:port], e.g. https://imu.example.org")
+    specs = args.source or ["auto"]
+    if len(specs) > 1:
+        for option, value in (("--record", args.record), ("--record-raw", args.record_raw),
+                              ("--calibration", args.calibration), ("--device", args.device)):
+            if value is not None:
+                parser.error(f"{option} works with one --source; several were given")
+    named = _stream_names(specs, parser)
     raw_capture = None
     if args.record_raw is not None:
         try:
@@ -134,36 +143,44 @@ def run_gateway(argv: list[str]) -> int:
             parser.error(f"--record-raw: {args.record_raw}: already exists; not overwriting it (pass --force)")
         except OSError as exc:
             parser.error(f"--record-raw: {args.record_raw}: {exc.strerror}")
-    try:
-        source, choice = open_source(args.source, raw_capture=raw_capture)
-    except SourceError as exc:
+    sources = []
+    for name, spec in named:
+        try:
+            source, choice = open_source(spec, raw_capture=raw_capture)
+        except SourceError as exc:
+            _discard_empty(raw_capture)
+            for opened, _ in sources:
+                opened.close()
+            parser.error(str(exc))
+        sources.append((source, choice))
+    if raw_capture is not None and sources[0][0].kind != "serial":
         _discard_empty(raw_capture)
-        parser.error(str(exc))
-    if raw_capture is not None and source.kind != "serial":
-        _discard_empty(raw_capture)
-        parser.error(f"--record-raw needs a serial source; {args.source!r} gave {source.kind!r}")
+        parser.error(f"--record-raw needs a serial source; {specs[0]!r} gave {sources[0][0].kind!r}")
     recorder = None
     if args.record is not None:
         try:
             recorder = CsvRecorder(args.record, overwrite=args.force)
         except RecordingError as exc:
             parser.error(f"--record: {exc}")
-    print(f"imuscope: {choice}", flush=True)
     if not (WEB_ROOT / "node_modules" / "three").is_dir():
         print(f"imuscope: warning: the dashboard's packages are missing: run `npm ci --prefix {WEB_ROOT}` "
               "(make run does it)", flush=True)
-    hub = Hub()
-    try:
-        calibration = LiveCalibration.load(args.device or default_device(source), args.calibration, hub.publish)
-    except CalibrationError as exc:
-        source.close()
-        parser.error(f"calibration: {exc}")
-    cal = calibration.calibration
-    print(f"imuscope: calibration of device {calibration.device!r}: "
-          f"{', '.join(cal.parts) if cal is not None and cal.parts else 'none (uncalibrated)'}", flush=True)
     access = AccessPolicy(share=args.share, allowed_origins=tuple(args.allow_origin))
-    gateway = Gateway(source, Pipeline(make_filter(args.filter), recorder), hub=hub, calibration=calibration,
-                      access=access, max_viewers=args.max_viewers)
+    gateways = []
+    for (name, _), (source, choice) in zip(named, sources):
+        print(f"imuscope: {choice}" if len(named) == 1 else f"imuscope: stream {name!r}: {choice}", flush=True)
+        hub = Hub()
+        try:
+            calibration = LiveCalibration.load(args.device or default_device(source), args.calibration, hub.publish)
+        except CalibrationError as exc:
+            for opened, _ in sources:
+                opened.close()
+            parser.error(f"calibration: {exc}")
+        cal = calibration.calibration
+        print(f"imuscope: calibration of device {calibration.device!r}: "
+              f"{', '.join(cal.parts) if cal is not None and cal.parts else 'none (uncalibrated)'}", flush=True)
+        gateways.append(Gateway(source, Pipeline(make_filter(args.filter), recorder), hub=hub,
+                                calibration=calibration, access=access, max_viewers=args.max_viewers, name=name))
     if not args.share and not is_loopback(args.host) and args.host != "localhost":
         print(f"imuscope: warning: listening on {args.host} without --share: anyone who reaches this port "
               "controls the gateway", flush=True)
@@ -179,6 +196,9 @@ def run_gateway(argv: list[str]) -> int:
                   flush=True)
             print(f"imuscope: operator link (full control; keep it private): "
                   f"{scheme}://{public}:{port}/?token={access.operator_token}", flush=True)
+        if len(gateways) > 1:
+            print(f"imuscope: streams: {', '.join(g.name for g in gateways)} (/?stream=NAME; side by side: "
+                  f"{scheme}://{host}:{port}/side-by-side.html)", flush=True)
         if recorder is not None:
             print(f"imuscope: recording to {recorder.path}", flush=True)
 
@@ -187,7 +207,7 @@ def run_gateway(argv: list[str]) -> int:
         loop = asyncio.get_running_loop()
         for sig in (signal.SIGTERM, signal.SIGINT):
             loop.add_signal_handler(sig, task.cancel)
-        await gateway.run(args.host, args.port, on_ready=ready, ssl_context=ssl_context)
+        await serve_streams(gateways, args.host, args.port, on_ready=ready, ssl_context=ssl_context)
 
     try:
         asyncio.run(run())
@@ -197,13 +217,34 @@ def run_gateway(argv: list[str]) -> int:
         print(f"imuscope: error: cannot listen on {args.host}:{args.port}: {exc.strerror or exc}", file=sys.stderr)
         return EXIT_RUNTIME
     finally:
-        source.close()
+        for source, _ in sources:
+            source.close()
         if recorder is not None:
             recorder.close()
         if raw_capture is not None:
             raw_capture.close()
-    print(f"imuscope: stopped after {gateway.pipeline.samples} samples", flush=True)
+    print(f"imuscope: stopped after {sum(g.pipeline.samples for g in gateways)} samples", flush=True)
     return 0
+
+
+def _stream_names(specs: list[str], parser) -> list[tuple[str, str]]:
+    """[(name, spec)]: `NAME=SPEC` names a stream; otherwise one source is "main" and several are
+    named after their kinds (sim, serial, sim-2...)."""
+    import re
+    named, seen = [], set()
+    for spec in specs:
+        m = re.fullmatch(r"([A-Za-z][A-Za-z0-9_-]{0,31})=(.+)", spec)
+        name, spec = (m.group(1), m.group(2)) if m else (None, spec)
+        if name is None:
+            base = "main" if len(specs) == 1 else re.split(r"[:@]", spec, maxsplit=1)[0] or "stream"
+            name, n = base, 2
+            while name in seen:
+                name, n = f"{base}-{n}", n + 1
+        elif name in seen:
+            parser.error(f"--source {name}=...: the name {name!r} is used twice")
+        seen.add(name)
+        named.append((name, spec))
+    return named
 
 
 def default_device(source) -> str:

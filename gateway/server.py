@@ -13,6 +13,7 @@ import mimetypes
 import time
 import weakref
 from collections import deque
+from urllib.parse import parse_qs, urlsplit
 from pathlib import Path
 from typing import Any
 
@@ -68,7 +69,9 @@ class RateMeter:
 class Gateway:
     def __init__(self, source: Source, pipeline: Pipeline, hub: Hub | None = None,
                  web_root: Path = WEB_ROOT, calibration: LiveCalibration | None = None,
-                 access: AccessPolicy | None = None, max_viewers: int = MAX_VIEWERS) -> None:
+                 access: AccessPolicy | None = None, max_viewers: int = MAX_VIEWERS, name: str = "main") -> None:
+        self.name = name  # the stream's name (?stream=NAME) when one gateway serves several devices
+        self.peers: list[Gateway] = [self]  # every stream on this port (set by serve_streams)
         self.source = source
         self.access = access or AccessPolicy()
         self.max_viewers = max_viewers
@@ -134,6 +137,8 @@ class Gateway:
             "type": "hello",
             "protocol": PROTOCOL_VERSION,
             "gateway": f"imuscope {__version__}",
+            "stream": self.name,
+            "streams": self.streams(),
             "source": self.source.describe(),
             "state": self.source_state,
             **self.config(),
@@ -144,6 +149,9 @@ class Gateway:
             "units": UNITS,
             "tare_yaw_deg": round(self.pipeline.tare_yaw_deg, 3),
         }
+
+    def streams(self) -> list[dict[str, Any]]:
+        return [{"name": g.name, **g.source.describe(), "state": g.source_state} for g in self.peers]
 
     def config(self) -> dict[str, Any]:
         """What the pipeline runs now: filter, comparison filter, calibration."""
@@ -230,9 +238,10 @@ class Gateway:
     def rotate_viewer_token(self) -> dict[str, Any]:
         """A new viewer token; viewers holding the old one are disconnected (policy close)."""
         token = self.access.rotate_viewer_token()
-        for connection, role in list(self.roles.items()):
-            if role == VIEWER:
-                asyncio.ensure_future(connection.close(1008, "viewer token rotated"))
+        for gateway in self.peers:  # the token is the same for every stream
+            for connection, role in list(gateway.roles.items()):
+                if role == VIEWER:
+                    asyncio.ensure_future(connection.close(1008, "viewer token rotated"))
         return {"type": "ack", "request": "rotate_viewer_token", "viewer_token": token}
 
     def process_request(self, connection: ServerConnection, request: Request) -> Response | None:
@@ -272,6 +281,8 @@ class Gateway:
             "recording": None if self.pipeline.recorder is None else str(self.pipeline.recorder.path),
             "recording_error": self.recording_error,
             "uptime_s": round(now - self.started, 3),
+            "stream": self.name,
+            "streams": [g.name for g in self.peers],
         }
 
     def _static(self, path: str) -> Response:
@@ -305,19 +316,46 @@ class Gateway:
             await asyncio.sleep(STATS_INTERVAL_S)
             self.hub.publish(self.stats_message())
 
-    async def run(self, host: str, port: int, on_ready=None, ssl_context=None) -> None:
+    async def tasks(self) -> None:
+        """What keeps this stream going: the source pump, the hub's flusher, the stats."""
         if self.source.rate_hz:
             self._history_every = max(1, round(self.source.rate_hz / HISTORY_RATE_HZ))
-        async with serve(self.handle_viewer, host, port, process_request=self.process_request,
-                         compression=None, max_size=MAX_CLIENT_MESSAGE_BYTES, ssl=ssl_context,
-                         close_timeout=CLOSE_TIMEOUT_S) as server:
-            bound_port = server.sockets[0].getsockname()[1]
-            if on_ready is not None:
-                on_ready(bound_port)
-            async with asyncio.TaskGroup() as tasks:
-                tasks.create_task(self.hub.run())
-                tasks.create_task(self.pump())
-                tasks.create_task(self.publish_stats())
+        async with asyncio.TaskGroup() as tasks:
+            tasks.create_task(self.hub.run())
+            tasks.create_task(self.pump())
+            tasks.create_task(self.publish_stats())
+
+    async def run(self, host: str, port: int, on_ready=None, ssl_context=None) -> None:
+        await serve_streams([self], host, port, on_ready=on_ready, ssl_context=ssl_context)
+
+
+async def serve_streams(gateways: list[Gateway], host: str, port: int, on_ready=None, ssl_context=None) -> None:
+    """One port for one or several streams (devices): `/ws?stream=NAME` picks one (default: the
+    first); the dashboard, /healthz and every other path are the same for all."""
+    by_name = {g.name: g for g in gateways}
+    for g in gateways:
+        g.peers = gateways
+    chosen: weakref.WeakKeyDictionary[ServerConnection, Gateway] = weakref.WeakKeyDictionary()
+
+    def process_request(connection: ServerConnection, request: Request) -> Response | None:
+        names = parse_qs(urlsplit(request.path).query).get("stream")
+        gateway = by_name.get(names[0]) if names else gateways[0]
+        if gateway is None:
+            return _response(http.HTTPStatus.NOT_FOUND, "text/plain; charset=utf-8",
+                             f"no stream {names[0][:40]!r}; streams: {', '.join(by_name)}\n".encode())
+        chosen[connection] = gateway
+        return gateway.process_request(connection, request)
+
+    async def handler(connection: ServerConnection) -> None:
+        await chosen[connection].handle_viewer(connection)
+
+    async with serve(handler, host, port, process_request=process_request, compression=None,
+                     max_size=MAX_CLIENT_MESSAGE_BYTES, ssl=ssl_context, close_timeout=CLOSE_TIMEOUT_S) as server:
+        if on_ready is not None:
+            on_ready(server.sockets[0].getsockname()[1])
+        async with asyncio.TaskGroup() as tasks:
+            for g in gateways:
+                tasks.create_task(g.tasks())
 
 
 def _error(code: str, detail: str) -> dict[str, Any]:

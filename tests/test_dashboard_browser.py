@@ -211,3 +211,20 @@ def test_calibration_from_the_page_shows_progress_and_the_sweep_cloud(page: Page
     page.wait_for_function("window.imuscope.calibrationPoints() > 10", timeout=timeout_s(30) * 1000)
     expect(page.get_by_test_id("calibration-cloud")).to_be_visible()
     page.get_by_test_id("calibrate-cancel").click()
+
+
+def test_several_streams_can_be_picked_and_seen_side_by_side(page: Page, gateway_process):
+    g = gateway_process("--source", "a=sim:rest", "--source", "b=sim:motion")
+    page.goto(g.http_url + "/?stream=b")
+    expect(page.get_by_test_id("connection")).to_have_text("connected", timeout=timeout_s(15) * 1000)
+    expect(page.get_by_test_id("stream-picker")).to_be_visible()
+    expect(page.get_by_test_id("source")).to_contain_text("motion")
+    page.get_by_test_id("stream-select").select_option("a")
+    expect(page.get_by_test_id("source")).to_contain_text("rest", timeout=timeout_s(15) * 1000)
+    page.get_by_test_id("side-by-side").click()
+    frames = page.locator("iframe")
+    expect(frames).to_have_count(2, timeout=timeout_s(10) * 1000)
+    for name, scenario in (("a", "rest"), ("b", "motion")):
+        inner = page.frame_locator(f'iframe[data-stream="{name}"]')
+        expect(inner.get_by_test_id("connection")).to_have_text("connected", timeout=timeout_s(20) * 1000)
+        expect(inner.get_by_test_id("source")).to_contain_text(scenario)

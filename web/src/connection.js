@@ -4,11 +4,14 @@
 const BACKOFF_MIN_MS = 500;
 const BACKOFF_MAX_MS = 5000;
 
-/** ws(s)://<host>/ws, carrying the page's ?token=... along. */
+/** ws(s)://<host>/ws, carrying the page's ?token=... and ?stream=... along. */
 export function defaultWsUrl(loc = window.location) {
   const scheme = loc.protocol === 'https:' ? 'wss:' : 'ws:';
-  const token = new URLSearchParams(loc.search).get('token');
-  return `${scheme}//${loc.host}/ws${token !== null ? `?token=${encodeURIComponent(token)}` : ''}`;
+  const page = new URLSearchParams(loc.search);
+  const query = new URLSearchParams();
+  for (const key of ['token', 'stream']) if (page.get(key) !== null) query.set(key, page.get(key));
+  const q = query.toString();
+  return `${scheme}//${loc.host}/ws${q ? `?${q}` : ''}`;
 }
 
 export class Connection {

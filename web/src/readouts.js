@@ -38,6 +38,9 @@ export class Readouts {
       sourceState: el('source-state'),
       link: el('link'),
       sharedBadge: el('shared-badge'),
+      streamPicker: el('stream-picker'),
+      streamSelect: el('stream-select'),
+      sideBySide: el('side-by-side'),
       compareAngle: el('compare-angle'),
       messages: el('messages'),
     };
@@ -87,10 +90,42 @@ export class Readouts {
       this._set('link', linkText(st.link));
       if (document.body.dataset.role !== (st.role || 'operator')) document.body.dataset.role = st.role || 'operator';
       if (this.el.sharedBadge) this.el.sharedBadge.hidden = st.role !== 'viewer';
+      this._renderStreams(st);
       this._renderMessages(nowMs);
     } else if (this.shownMessages > 0 && nowMs - this._newestShownMs > MESSAGE_SHOW_MS) {
       this._renderMessages(nowMs);
     }
+  }
+
+  /** Several streams on this gateway: a picker (reloads the page on the chosen one) and a link to
+   *  see them side by side; both keep the page's token. */
+  _renderStreams(st) {
+    const streams = (st.hello && Array.isArray(st.hello.streams)) ? st.hello.streams : [];
+    const picker = this.el.streamPicker;
+    if (!picker) return;
+    picker.hidden = streams.length < 2;
+    if (streams.length < 2) return;
+    const select = this.el.streamSelect;
+    const names = streams.map((s) => String(s.name));
+    if (select.dataset.names !== names.join(',')) {
+      select.dataset.names = names.join(',');
+      select.replaceChildren(...streams.map((s) => {
+        const o = document.createElement('option');
+        o.value = String(s.name);
+        o.textContent = `${s.name}: ${s.description || s.kind || ''}`;
+        return o;
+      }));
+      select.onchange = () => {
+        const params = new URLSearchParams(window.location.search);
+        params.set('stream', select.value);
+        window.location.search = params.toString();
+      };
+    }
+    select.value = String(st.hello.stream);
+    const token = new URLSearchParams(window.location.search).get('token');
+    const query = new URLSearchParams({ streams: names.join(',') });
+    if (token !== null) query.set('token', token);
+    this.el.sideBySide.href = `/side-by-side.html?${query}`;
   }
 
   _renderMessages(nowMs) {
