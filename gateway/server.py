@@ -107,9 +107,9 @@ class Gateway:
 
     def _on_sample(self, sample: ImuSample) -> None:
         if self.source.sends_fused_quaternions != self._announced_fused:
-            # the serial format became known with the first bytes: tell viewers what the stream is now
+            # the serial format became known with the first bytes: tell viewers whether a filter runs
             self._announced_fused = self.source.sends_fused_quaternions
-            self.hub.publish(self.hello())
+            self._publish_config()
         try:
             message = self.pipeline.process(sample, time.time())
         except OSError as exc:  # the recording failed (disk full...): keep streaming, keep the file

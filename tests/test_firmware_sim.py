@@ -33,7 +33,7 @@ async def _run_until(source, sim_seconds, recorder=None, timeout=120):
                     m = json.loads(await ws.recv())
                     if m["type"] == "status":
                         statuses.append(m)
-                    elif m["type"] == "hello":
+                    elif m["type"] in ("hello", "config"):  # config: the format became known
                         hellos.append(m)
                     samples += samples_of(m)
             health = gw.health()

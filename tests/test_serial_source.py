@@ -41,15 +41,15 @@ async def test_thesis_lines_reach_a_websocket_client_unchanged(pty_pair):
             hello = json.loads(await ws.recv())
             assert hello["source"]["kind"] == "serial"
             os.write(master, b"boot noise\r\n" + b"".join(LINES))
-            got, hellos = [], []
+            got, configs = [], []
             async with asyncio.timeout(5):
                 while len(got) < len(LINES):
                     message = json.loads(await ws.recv())
-                    if message["type"] == "hello":
-                        hellos.append(message)
+                    if message["type"] == "config":
+                        configs.append(message)
                     got += samples_of(message)
-    # once the format is known, a new hello says no filter runs: the quaternions come fused
-    assert len(hellos) == 1 and hellos[0]["filter"] is None
+    # once the format is known, a config message says no filter runs: the quaternions come fused
+    assert len(configs) == 1 and configs[0]["filter"] is None
     expected = [parse_line(line.strip()) for line in LINES]
     for sample, q in zip(got, expected):
         assert [sample["q"][k] for k in "wxyz"] == pytest.approx(q, abs=1e-6)
