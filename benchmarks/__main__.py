@@ -43,7 +43,7 @@ def main(names: list[str]) -> None:
             _print_table("simulator speed (1 h at 400 Hz)", bench_simulator.run())
         elif name == "fanout":
             from benchmarks import bench_fanout
-            _print_table("fan-out (viewers in 4 client processes, 10 s, latency from rx)", bench_fanout.run())
+            _print_table("fan-out (viewers in 2 client processes, 10 s, latency from rx after 2 s of warm-up)", bench_fanout.run())
         elif name == "dashboard":
             from benchmarks import bench_dashboard
             _print_table("dashboard fps in headless Chromium", bench_dashboard.run())

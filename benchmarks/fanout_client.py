@@ -1,12 +1,13 @@
 """One load-generating process: K WebSocket viewers for D seconds; prints a JSON summary.
 
-    python -m benchmarks.fanout_client URL K DURATION_S
+    python -m benchmarks.fanout_client URL K DURATION_S [WARMUP_S]
 
 The harness must cost less than what it measures: each viewer does the opening handshake with
 websockets' sans-I/O client protocol and then reads the server's (unmasked, unfragmented) text
 frames straight off an asyncio stream, parsing one message in ten fully for the latency sample
 (receive time minus the gateway's `rx` stamp; same machine, same clock) and only the `seq`
-of the others.
+of the others. Latency samples start after WARMUP_S (default 2 s): the steady state, not the storm
+of connections opening.
 """
 
 from __future__ import annotations
@@ -64,7 +65,7 @@ async def read_frame(reader: asyncio.StreamReader, pending: bytearray) -> bytes:
     return payload
 
 
-async def viewer(url: str, duration_s: float, stats: dict) -> None:
+async def viewer(url: str, duration_s: float, stats: dict, measure_from: float) -> None:
     reader, writer, rest = await open_viewer(url)
     pending = bytearray(rest)
     try:
@@ -91,7 +92,7 @@ async def viewer(url: str, duration_s: float, stats: dict) -> None:
                     first = s["seq"]
                 last = s["seq"]
                 received += 1
-                if "rx" in s and s["seq"] % 10 == 0:
+                if "rx" in s and s["seq"] % 10 == 0 and now >= measure_from:
                     stats["latency_ms"].append((now - s["rx"]) * 1000.0)
         if first is not None:
             stats["expected"] += last - first + 1
@@ -100,12 +101,15 @@ async def viewer(url: str, duration_s: float, stats: dict) -> None:
         writer.close()
 
 
-async def main(url: str, k: int, duration_s: float) -> None:
+async def main(url: str, k: int, duration_s: float, warmup_s: float) -> None:
     stats = {"latency_ms": [], "expected": 0, "received": 0, "failed": 0}
-    results = await asyncio.gather(*(viewer(url, duration_s, stats) for _ in range(k)), return_exceptions=True)
+    measure_from = time.time() + warmup_s
+    results = await asyncio.gather(*(viewer(url, duration_s, stats, measure_from) for _ in range(k)),
+                                   return_exceptions=True)
     stats["failed"] = sum(1 for r in results if isinstance(r, BaseException))
     print(json.dumps(stats))
 
 
 if __name__ == "__main__":
-    asyncio.run(main(sys.argv[1], int(sys.argv[2]), float(sys.argv[3])))
+    asyncio.run(main(sys.argv[1], int(sys.argv[2]), float(sys.argv[3]),
+                     float(sys.argv[4]) if len(sys.argv) > 4 else 2.0))

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import gc
 import os
 import signal
 import socket
@@ -209,6 +210,11 @@ def run_gateway(argv: list[str]) -> int:
             loop.add_signal_handler(sig, task.cancel)
         await serve_streams(gateways, args.host, args.port, on_ready=ready, ssl_context=ssl_context)
 
+    # Python's cyclic GC: with 500 viewers a full collection stalled the loop long enough to lift the
+    # p99 latency from ~35 ms to ~100 ms (python -m benchmarks fanout). The objects built so far live
+    # as long as the gateway (frozen: never scanned again), and collections come less often.
+    gc.freeze()
+    gc.set_threshold(50_000, 50, 100)
     try:
         asyncio.run(run())
     except asyncio.CancelledError:
