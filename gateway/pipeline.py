@@ -19,9 +19,6 @@ from .calibration.apply import Calibration
 from .recording import CsvRecorder
 from .sample import ImuSample, Quaternion
 
-# the per-sample health flags (the full health, with estimates, goes out once a second in `stats`)
-HEALTH_FLAGS = ("mode", "accel_rejected", "mag_disturbed", "at_rest")
-
 
 def _vec(v, digits: int):
     return None if v is None else [round(v[0], digits), round(v[1], digits), round(v[2], digits)]
@@ -68,8 +65,7 @@ class Pipeline:
         elif sample.has_raw:
             q = self.filter.update(sample.t_s, sample.gyro_radps, sample.accel_mps2, sample.mag_uT)
             self.fused_upstream = False
-            h = self.filter.health()
-            health = {k: h[k] for k in HEALTH_FLAGS if k in h}
+            health = self.filter.health_flags()  # the full health goes out once a second in `stats`
             if self.compare_filter is not None:
                 q2 = self.compare_filter.update(sample.t_s, sample.gyro_radps, sample.accel_mps2, sample.mag_uT)
         elif sample.accel_mps2 is not None and any(sample.accel_mps2):

@@ -34,6 +34,8 @@ from .sources import Source, SourceStatus
 PROTOCOL_VERSION = 1
 WEB_ROOT = Path(__file__).resolve().parent.parent / "web"
 VENDOR = {"/vendor/three/": "node_modules/three/", "/vendor/uplot/": "node_modules/uplot/"}
+# every filter a viewer may choose, with its default parameters (the same for every hello)
+FILTER_CATALOG = [{"name": name, "params": make_filter(name).describe()["params"]} for name in FILTERS]
 MAX_CLIENT_MESSAGE_BYTES = 4096
 CLOSE_TIMEOUT_S = 2.0  # a closing handshake that takes longer (a peer that does not read) is cut
 MAX_VIEWERS = 200  # connections beyond this get 503 (--max-viewers)
@@ -142,7 +144,7 @@ class Gateway:
             "source": self.source.describe(),
             "state": self.source_state,
             **self.config(),
-            "filters": [{"name": name, "params": make_filter(name).describe()["params"]} for name in FILTERS],
+            "filters": FILTER_CATALOG,
             "sample_rate_hz": self.source.rate_hz,
             "frame": "ENU",
             "quaternion": "w,x,y,z; rotates sensor-frame vectors into the world frame",

@@ -9,6 +9,8 @@ from typing import Any, ClassVar
 from ..quaternion import IDENTITY, from_accel
 from ..sample import Quaternion, Vector3
 
+HEALTH_FLAGS = ("mode", "accel_rejected", "mag_disturbed", "at_rest")
+
 # A gap in sensor time longer than this is not integrated (a pause, a replug, a clock jump).
 MAX_STEP_S = 0.5
 # A filter stays in 9D mode while its last accepted magnetometer reading is at most this old (s):
@@ -40,6 +42,12 @@ class OrientationFilter(abc.ABC):
     def health(self) -> dict[str, Any]:
         """Internal state a dashboard can show (flags, estimates). Plain JSON types only."""
         return {}
+
+    def health_flags(self) -> dict[str, Any]:
+        """The cheap part of `health`, sent with every sample: mode, accel_rejected, mag_disturbed,
+        at_rest (whichever the filter has). Filters whose estimates cost something to read override it."""
+        h = self.health()
+        return {k: h[k] for k in HEALTH_FLAGS if k in h}
 
     def describe(self) -> dict[str, Any]:
         return {"name": self.name, "params": dataclasses.asdict(self.params)}

@@ -183,21 +183,22 @@ class VQFFilter(OrientationFilter):
             self._mag, self._mag_t_s = m[last].copy(), float(t[last])
         return held, has
 
-    def health(self) -> dict:
+    def health_flags(self) -> dict:
         if self._vqf is None:
-            return {"mode": "6D", "at_rest": False, "accel_rejected": False, "mag_disturbed": False,
-                    "gyro_bias_radps": [0.0, 0.0, 0.0]}
+            return {"mode": "6D", "at_rest": False, "accel_rejected": False, "mag_disturbed": False}
         disturbed = bool(self._vqf.getMagDistDetected())
         recent = (self._mag_t_s is not None and self._last_t_s is not None
                   and self._last_t_s - self._mag_t_s <= self.params.mag_hold_s)
-        bias = self._vqf.getBiasEstimate()[0]
         return {
             "mode": "9D" if recent and not disturbed else "6D",
             "at_rest": bool(self._vqf.getRestDetected()),
             "accel_rejected": False,  # VQF low-pass filters the accelerometer instead of gating it
             "mag_disturbed": disturbed and recent,
-            "gyro_bias_radps": [float(b) for b in bias],
         }
+
+    def health(self) -> dict:
+        bias = [0.0, 0.0, 0.0] if self._vqf is None else [float(b) for b in self._vqf.getBiasEstimate()[0]]
+        return {**self.health_flags(), "gyro_bias_radps": bias}
 
 
 def _rotate_about_up(q6: np.ndarray, half_angle: float) -> np.ndarray:

@@ -34,6 +34,14 @@ def _number(text: str, what: str, spec: str, kind=float):
     return value
 
 
+def _file_and_speed(rest: str, spec: str, example: str) -> tuple[str, float]:
+    """FILE[@SPEED] of a playback spec (speed 1 by default)."""
+    path, speed = _split_at(rest)
+    if not path:
+        raise SourceError(f"--source {spec!r}: give a file, e.g. {example}")
+    return path, _number(speed, "SPEED", spec) if speed is not None else 1.0
+
+
 def open_source(spec: str, raw_capture=None) -> tuple[Source, str]:
     """The source for a SPEC, and a sentence saying what was chosen (for the console).
 
@@ -66,10 +74,7 @@ def open_source(spec: str, raw_capture=None) -> tuple[Source, str]:
         return src, f"source {spec}: {src.description}"
     if kind == "replay":
         from .replay import ReplaySource
-        path, speed = _split_at(rest)
-        if not path:
-            raise SourceError(f"--source {spec!r}: give a file, e.g. replay:session.csv@2")
-        src = ReplaySource(path, _number(speed, "SPEED", spec) if speed is not None else 1.0, spec=spec)
+        src = ReplaySource(*_file_and_speed(rest, spec, "replay:session.csv@2"), spec=spec)
         return src, f"source {spec}: {src.description}"
     if kind == "firmware-sim":
         from .firmware_sim import FirmwareSimSource
@@ -84,10 +89,7 @@ def open_source(spec: str, raw_capture=None) -> tuple[Source, str]:
         return src, f"source {src.spec}: {src.description} (token not shown)"
     if kind == "raw":
         from .raw_replay import RawReplaySource
-        path, speed = _split_at(rest)
-        if not path:
-            raise SourceError(f"--source {spec!r}: give a file, e.g. raw:capture.bin")
-        src = RawReplaySource(path, _number(speed, "SPEED", spec) if speed is not None else 1.0, spec=spec)
+        src = RawReplaySource(*_file_and_speed(rest, spec, "raw:capture.bin"), spec=spec)
         return src, f"source {spec}: {src.description}"
     raise SourceError(f"--source {spec!r}: unknown source; use auto, sim[:SCENARIO][@RATE_HZ], "
                       "serial:PATH[@BAUD], replay:FILE[@SPEED], raw:FILE[@SPEED] or firmware-sim")
