@@ -183,10 +183,10 @@ BROAD_LIMITS = {
 TRIALS = list(BROAD_LIMITS["vqf"])
 
 
-@pytest.mark.skipif(not BROAD.is_dir(), reason="BROAD data not present")
 @pytest.mark.parametrize("name", FUSING)
 @pytest.mark.parametrize("trial", TRIALS)
 def test_broad_accuracy_regression(name, trial):
+    assert BROAD.is_dir(), f"the BROAD recordings are expected at {BROAD} (../shared beside the checkout)"
     d = load_broad(str(BROAD / f"{trial}.mat"))
     limits = BROAD_LIMITS[name][trial]
     r9 = rmse(quat_errors_deg(run_over_arrays(make_filter(name), d["t"], d["gyr"], d["acc"], d["mag"]), d["truth"]),
