@@ -5,6 +5,10 @@
 
 and records what came in (raw, before calibration, with the primary filter's orientation).
 One Pipeline per source.
+
+A message never holds NaN or Infinity, whatever the sample: the filters always return a finite unit
+quaternion, an unusable fused quaternion or accelerometer reading holds the last orientation, and a
+non-finite sensor vector is sent as null (a non-finite time as the last finite one).
 """
 
 from __future__ import annotations
@@ -13,15 +17,33 @@ import math
 from typing import Any, Callable
 
 from .filters import OrientationFilter, make_filter
-from .quaternion import (IDENTITY, angle_between_deg, from_accel, multiply, normalize, to_euler_deg, yaw_rad,
-                         yaw_rotation)
+from .quaternion import (IDENTITY, QuaternionError, angle_between_deg, from_accel, multiply, normalize, to_euler_deg,
+                         yaw_rad, yaw_rotation)
 from .calibration.apply import Calibration
 from .recording import CsvRecorder
 from .sample import ImuSample, Quaternion
 
 
 def _vec(v, digits: int):
-    return None if v is None else [round(v[0], digits), round(v[1], digits), round(v[2], digits)]
+    """The vector rounded for the wire; None if absent or not finite (the sum is inf or NaN then)."""
+    if v is None or not math.isfinite(v[0] + v[1] + v[2]):
+        return None
+    return [round(v[0], digits), round(v[1], digits), round(v[2], digits)]
+
+
+def _orientation_of(sample: ImuSample) -> Quaternion | None:
+    """The orientation a sample without a filter run tells: its fused quaternion, else the tilt of its
+    accelerometer; None if it tells none (nothing there, or nothing usable)."""
+    try:
+        if sample.quat is not None:
+            return normalize(sample.quat)
+        if sample.accel_mps2 is not None and any(sample.accel_mps2):
+            return from_accel(sample.accel_mps2)  # no gyro (not found, or failing): tilt from gravity alone
+    except QuaternionError:
+        pass
+    except ValueError:  # from_accel: a reading of zero or not finite
+        pass
+    return None
 
 
 def _wire_q(q: Quaternion) -> dict[str, float]:
@@ -41,6 +63,7 @@ class Pipeline:
         self.samples = 0
         self.next_seq = 0  # the seq of the next sample (a tare applies from there on)
         self.fused_upstream = False  # the last sample came already fused (no filter ran)
+        self._last_t_s = 0.0  # the last finite sensor time (sent in place of a non-finite one)
 
     def set_filter(self, name: str) -> None:
         """Switch the primary filter (a fresh instance: it starts from the next sample's tilt)."""
@@ -59,19 +82,16 @@ class Pipeline:
         if cal is not None:
             sample = cal.apply(sample)
         health = q2 = None
-        if sample.quat is not None:  # fused upstream (the board, another gateway): passed on as it is
-            q = normalize(sample.quat)
-            self.fused_upstream = True
-        elif sample.has_raw:
+        if sample.quat is None and sample.has_raw:
             q = self.filter.update(sample.t_s, sample.gyro_radps, sample.accel_mps2, sample.mag_uT)
             self.fused_upstream = False
             health = self.filter.health_flags()  # the full health goes out once a second in `stats`
             if self.compare_filter is not None:
                 q2 = self.compare_filter.update(sample.t_s, sample.gyro_radps, sample.accel_mps2, sample.mag_uT)
-        elif sample.accel_mps2 is not None and any(sample.accel_mps2):
-            q = from_accel(sample.accel_mps2)  # no gyro (not found, or failing): tilt from gravity alone
-        else:
-            q = None  # nothing to tell the orientation by (no accel): hold the last one
+        else:  # fused upstream (the board, another gateway): passed on as it is; or tilt only
+            q = _orientation_of(sample)  # None: nothing usable to tell the orientation by
+            if sample.quat is not None:
+                self.fused_upstream = True
         if q is None:
             q = self.q
         elif cal is not None:
@@ -87,10 +107,12 @@ class Pipeline:
             q = self._tared(q)
             q2 = None if q2 is None else self._tared(q2)
         roll, pitch, yaw = to_euler_deg(q)
+        if math.isfinite(sample.t_s):
+            self._last_t_s = sample.t_s
         message = {
             "type": "sample",
             "seq": seq,
-            "t": round(sample.t_s, 6),
+            "t": round(self._last_t_s, 6),
             "rx": round(rx, 6),
             "q": _wire_q(q),
             "euler_deg": {"roll": round(roll, 3), "pitch": round(pitch, 3), "yaw": round(yaw, 3)},

@@ -14,6 +14,11 @@ from .sample import Quaternion, Vector3
 IDENTITY: Quaternion = (1.0, 0.0, 0.0, 0.0)
 
 
+class QuaternionError(ValueError):
+    """A quaternion that cannot be normalized (zero, or not finite): no orientation. Callers that
+    take quaternions from outside (a source, a filter's state) catch it and hold the last one."""
+
+
 def to_xyzw(q: Quaternion) -> tuple[float, float, float, float]:
     """(w, x, y, z) -> (x, y, z, w), the order of scipy's Rotation and three.js."""
     w, x, y, z = q
@@ -33,11 +38,11 @@ def norm(q: Quaternion) -> float:
 
 def normalize(q: Quaternion) -> Quaternion:
     """Unit quaternion. The sign is kept (q and -q are the same rotation) so that a stream stays
-    continuous. Raises ValueError for a zero or non-finite quaternion.
+    continuous. Raises QuaternionError (a ValueError) for a zero or non-finite quaternion.
     """
     n = norm(q)
     if not math.isfinite(n) or n == 0.0:
-        raise ValueError(f"cannot normalize quaternion {q!r}")
+        raise QuaternionError(f"cannot normalize quaternion {q!r}"[:120])
     w, x, y, z = q
     return (w / n, x / n, y / n, z / n)
 

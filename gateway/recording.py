@@ -8,9 +8,10 @@ Values are written with Python's shortest round-trip repr, so a replay gets the 
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -20,6 +21,8 @@ SENSOR_COLUMNS = ("t", "ax", "ay", "az", "gx", "gy", "gz", "mx", "my", "mz")
 QUAT_COLUMNS = ("qw", "qx", "qy", "qz")
 HEADER = ",".join(SENSOR_COLUMNS + QUAT_COLUMNS)
 FLUSH_INTERVAL_S = 1.0
+MAX_LINE_BYTES = 4096  # a row is ~200 bytes; a longer line is no recording (and is not read whole)
+BOM = b"\xef\xbb\xbf"  # a UTF-8 byte order mark, which some editors put first: skipped
 
 
 class RecordingError(ValueError):
@@ -49,7 +52,12 @@ class CsvRecorder:
                                  "(choose another name, or pass --force)") from None
         except OSError as exc:
             raise RecordingError(f"{self.path}: cannot create: {exc.strerror}") from None
-        self._file.write(HEADER + "\n")
+        try:
+            self._file.write(HEADER + "\n")
+        except OSError as exc:  # a full disk (/dev/full)
+            with contextlib.suppress(OSError):
+                self._file.close()  # (its flush fails the same way; the file is closed all the same)
+            raise RecordingError(f"{self.path}: cannot write: {exc.strerror or exc}") from None
         self.rows = 0
 
     def write(self, sample: ImuSample, q: Quaternion | None) -> None:
@@ -89,10 +97,7 @@ def read_arrays(path: str | os.PathLike) -> RecordingArrays:
     import numpy as np
 
     path = Path(path)
-    try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise RecordingError(f"{path}: cannot open: {exc.strerror}") from None
+    data = _read_short_lines(path).removeprefix(BOM)
     first_newline = data.find(b"\n")
     header = data[:first_newline if first_newline >= 0 else len(data)].decode("ascii", "replace").strip().split(",")
     width = len(header)
@@ -118,13 +123,37 @@ def read_arrays(path: str | os.PathLike) -> RecordingArrays:
                            mag_uT=table[:, 7:10], quat=table[:, 10:14] if width == 14 else None)
 
 
+def _read_short_lines(path: Path, chunk_bytes: int = 1 << 20) -> bytes:
+    """The whole file, read in chunks; RecordingError naming the line as soon as one is longer
+    than MAX_LINE_BYTES (so a huge file without newlines is refused at its first MiB)."""
+    import numpy as np
+
+    chunks, line, tail = [], 1, 0  # tail: bytes since the last newline
+    try:
+        with open(path, "rb") as f:
+            while chunk := f.read(chunk_bytes):
+                newlines = np.flatnonzero(np.frombuffer(chunk, dtype=np.uint8) == 10)
+                starts = np.concatenate(([-tail - 1], newlines))
+                ends = np.concatenate((newlines, [len(chunk)]))
+                too_long = np.flatnonzero(ends - starts - 1 > MAX_LINE_BYTES)
+                if len(too_long):
+                    raise RecordingError(f"{path}:{line + int(too_long[0])}: line longer than {MAX_LINE_BYTES} "
+                                         "bytes: not an imuscope recording")
+                line += len(newlines)
+                tail = len(chunk) - 1 - int(newlines[-1]) if len(newlines) else tail + len(chunk)
+                chunks.append(chunk)
+    except OSError as exc:
+        raise RecordingError(f"{path}: cannot open: {exc.strerror}") from None
+    return b"".join(chunks)
+
+
 def _parse_float(cell: str, where: str, column: str) -> float:
     try:
         value = float(cell)
     except ValueError:
-        raise RecordingError(f"{where}: column {column}: not a number: {cell!r}") from None
+        raise RecordingError(f"{where}: column {column}: not a number: {cell[:40]!r}") from None
     if not math.isfinite(value):
-        raise RecordingError(f"{where}: column {column}: not finite: {cell!r}")
+        raise RecordingError(f"{where}: column {column}: not finite: {cell[:40]!r}")
     return value
 
 
@@ -136,47 +165,73 @@ def _parse_vector(cells: list[str], names: tuple[str, ...], where: str):
     return tuple(_parse_float(c, where, n) for c, n in zip(cells, names))
 
 
-def read_recording(path: str | os.PathLike) -> Iterator[tuple[ImuSample, Quaternion | None]]:
+def read_recording(path: str | os.PathLike, on_bad_row: Callable[[RecordingError], None] | None = None
+                   ) -> Iterator[tuple[ImuSample, Quaternion | None]]:
     """Yields (sample, recorded quaternion or None) per row.
 
-    A last line cut short (no newline at the end: a recording killed mid-write) is skipped;
-    any other malformed line raises RecordingError naming the file, line and column.
+    A last line cut short (no newline at the end: a recording killed mid-write) is skipped. A
+    malformed row (not ASCII, wrong columns, not a number, time not finite or going backwards)
+    raises RecordingError naming the file, line and column; with `on_bad_row`, that error is passed
+    to it instead and the row skipped. A bad header, or a line longer than MAX_LINE_BYTES, always
+    raises. A UTF-8 byte order mark before the header is skipped.
     """
     path = Path(path)
     try:
-        f = open(path, encoding="ascii", newline="")
+        f = open(path, "rb")
     except OSError as exc:
         raise RecordingError(f"{path}: cannot open: {exc.strerror}") from None
     with f:
-        header = f.readline().strip().split(",")
+        header = _short_line(f, path, 1).removeprefix(BOM).decode("ascii", "replace").strip().split(",")
         if tuple(header[:len(SENSOR_COLUMNS)]) != SENSOR_COLUMNS or len(header) not in (10, 14) or (
                 len(header) == 14 and tuple(header[10:]) != QUAT_COLUMNS):
             raise RecordingError(f"{path}:1: not an imuscope recording (CSV v1): the header must be "
                                  f"{','.join(SENSOR_COLUMNS)}[,{','.join(QUAT_COLUMNS)}]")
         width = len(header)
         last_t = -math.inf
-        for number, line in enumerate(f, start=2):
-            where = f"{path}:{number}"
-            if not line.endswith("\n"):
+        number = 1
+        while raw := _short_line(f, path, number + 1):
+            number += 1
+            if not raw.endswith(b"\n"):
                 return  # cut short by a crash: everything before it is intact
-            line = line.rstrip("\r\n")
-            if not line:
+            try:
+                sample, q = _parse_row(raw, width, f"{path}:{number}", last_t)
+            except RecordingError as exc:
+                if on_bad_row is None:
+                    raise
+                on_bad_row(exc)
                 continue
-            cells = line.split(",")
-            if len(cells) != width:
-                raise RecordingError(f"{where}: expected {width} columns, got {len(cells)}")
-            t = _parse_float(cells[0], where, "t")
-            if t < last_t:
-                raise RecordingError(f"{where}: time goes backwards ({t} s after {last_t} s)")
-            last_t = t
-            accel = _parse_vector(cells[1:4], SENSOR_COLUMNS[1:4], where)
-            gyro = _parse_vector(cells[4:7], SENSOR_COLUMNS[4:7], where)
-            mag = _parse_vector(cells[7:10], SENSOR_COLUMNS[7:10], where)
-            q = _parse_vector(cells[10:14], QUAT_COLUMNS, where) if width == 14 else None
-            if (accel is None) != (gyro is None):
-                raise RecordingError(f"{where}: accelerometer and gyro must both be present or both empty")
-            if accel is None and q is None:
-                raise RecordingError(f"{where}: a row needs sensor values or a quaternion")
-            sample = ImuSample(t_s=t, accel_mps2=accel, gyro_radps=gyro, mag_uT=mag,
-                               quat=q if accel is None else None)
-            yield sample, q
+            if sample is not None:
+                last_t = sample.t_s
+                yield sample, q
+
+
+def _short_line(f, path: Path, number: int) -> bytes:
+    line = f.readline(MAX_LINE_BYTES + 1)
+    if len(line) > MAX_LINE_BYTES:
+        raise RecordingError(f"{path}:{number}: line longer than {MAX_LINE_BYTES} bytes: not an imuscope recording")
+    return line
+
+
+def _parse_row(raw: bytes, width: int, where: str, last_t: float) -> tuple[ImuSample | None, Quaternion | None]:
+    """One row as (sample, recorded q); (None, None) for a blank line."""
+    try:
+        line = raw.decode("ascii").rstrip("\r\n")
+    except UnicodeDecodeError:
+        raise RecordingError(f"{where}: not ASCII text (binary data?)") from None
+    if not line:
+        return None, None
+    cells = line.split(",")
+    if len(cells) != width:
+        raise RecordingError(f"{where}: expected {width} columns, got {len(cells)}")
+    t = _parse_float(cells[0], where, "t")
+    accel = _parse_vector(cells[1:4], SENSOR_COLUMNS[1:4], where)
+    gyro = _parse_vector(cells[4:7], SENSOR_COLUMNS[4:7], where)
+    mag = _parse_vector(cells[7:10], SENSOR_COLUMNS[7:10], where)
+    q = _parse_vector(cells[10:14], QUAT_COLUMNS, where) if width == 14 else None
+    if (accel is None) != (gyro is None):
+        raise RecordingError(f"{where}: accelerometer and gyro must both be present or both empty")
+    if accel is None and q is None:
+        raise RecordingError(f"{where}: a row needs sensor values or a quaternion")
+    if t < last_t:
+        raise RecordingError(f"{where}: time goes backwards ({t} s after {last_t} s)")
+    return ImuSample(t_s=t, accel_mps2=accel, gyro_radps=gyro, mag_uT=mag, quat=q if accel is None else None), q

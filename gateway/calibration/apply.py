@@ -32,20 +32,44 @@ import math
 import time
 from dataclasses import dataclass, field
 
-from ..sample import ImuSample, Quaternion
+from ..sample import ACCEL_FULL_SCALE_MPS2, GYRO_FULL_SCALE_RADPS, MAG_FULL_SCALE_UT, ImuSample, Quaternion
 from . import mounting as _m
 from .errors import CalibrationError
 
 FORMAT_VERSION = 1
+# Plausibility of a loaded calibration: an offset beyond the sensor's full scale cannot have been
+# measured; a scale or matrix far from magnitude 1 (any singular value outside this band) is no
+# calibration of these chips (the six-position fit itself refuses scales outside 0.5..1.5).
+GAIN_MIN, GAIN_MAX = 0.5, 2.0
+FIELD_MAX_UT = MAG_FULL_SCALE_UT
+
+
+def _offset(value, what: str, full_scale: float, unit: str) -> tuple[float, float, float]:
+    v = _vec(value, what)
+    if max(abs(c) for c in v) > full_scale:
+        raise CalibrationError(f"{what}: {[float(f'{c:.4g}') for c in v]} is beyond the sensor's full scale "
+                               f"(+-{full_scale:.4g} {unit}): not a calibration of this board")
+    return v
+
+
+def _gains_plausible(gains, what: str) -> None:
+    if not all(GAIN_MIN <= abs(g) <= GAIN_MAX for g in gains):
+        raise CalibrationError(f"{what}: gains {[float(f'{g:.4g}') for g in gains]} are not within "
+                               f"{GAIN_MIN}..{GAIN_MAX}: not a calibration of this board")
+
+
+def _singular_values(m) -> list[float]:
+    import numpy as np
+    return [float(v) for v in np.linalg.svd(np.asarray(m, dtype=float), compute_uv=False)]
 
 
 def _vec(value, what: str) -> tuple[float, float, float]:
     try:
         out = tuple(float(v) for v in value)
     except (TypeError, ValueError):
-        raise CalibrationError(f"{what}: expected 3 numbers, got {value!r}") from None
+        raise CalibrationError(f"{what}: expected 3 numbers, got {value!r:.60}") from None
     if len(out) != 3 or not all(math.isfinite(v) for v in out):
-        raise CalibrationError(f"{what}: expected 3 finite numbers, got {value!r}")
+        raise CalibrationError(f"{what}: expected 3 finite numbers, got {value!r:.60}")
     return out
 
 
@@ -210,30 +234,32 @@ class Calibration:
         if not isinstance(d, dict) or "version" not in d or "device" not in d:
             raise CalibrationError("not an imuscope calibration file (no version / device)")
         if d["version"] != FORMAT_VERSION:
-            raise CalibrationError(f"calibration format version {d['version']!r} is not supported "
+            raise CalibrationError(f"calibration format version {d['version']!r:.40} is not supported "
                                    f"(this gateway reads version {FORMAT_VERSION})")
         if not isinstance(d["device"], str) or not d["device"]:
             raise CalibrationError("device must be a non-empty string")
         kw: dict = {"device": d["device"]}
         created = d.get("created_unix_s", 0.0)
         if not isinstance(created, (int, float)) or isinstance(created, bool) or not math.isfinite(created):
-            raise CalibrationError(f"created_unix_s must be a number, got {created!r}")
+            raise CalibrationError(f"created_unix_s must be a number, got {created!r:.40}")
         kw["created_unix_s"] = float(created)
         if d.get("gyro_offset_radps") is not None:
-            kw["gyro_offset_radps"] = _vec(d["gyro_offset_radps"], "gyro_offset_radps")
+            kw["gyro_offset_radps"] = _offset(d["gyro_offset_radps"], "gyro_offset_radps", GYRO_FULL_SCALE_RADPS, "rad/s")
         accel = d.get("accel")
         if accel is not None:
             if not isinstance(accel, dict) or "offset_mps2" not in accel:
                 raise CalibrationError("accel must be an object with offset_mps2 and scale or matrix")
-            kw["accel_offset_mps2"] = _vec(accel["offset_mps2"], "accel.offset_mps2")
+            kw["accel_offset_mps2"] = _offset(accel["offset_mps2"], "accel.offset_mps2", ACCEL_FULL_SCALE_MPS2, "m/s^2")
             if "matrix" in accel:
                 kw["accel_matrix"] = _mat(accel["matrix"], "accel.matrix")
                 if abs(_det3(kw["accel_matrix"])) < 1e-6:
                     raise CalibrationError("accel.matrix is singular")
+                _gains_plausible(_singular_values(kw["accel_matrix"]), "accel.matrix")
             elif "scale" in accel:
                 kw["accel_scale"] = _vec(accel["scale"], "accel.scale")
                 if min(abs(v) for v in kw["accel_scale"]) < 1e-6:
                     raise CalibrationError("accel.scale must not be 0")
+                _gains_plausible(kw["accel_scale"], "accel.scale")
             else:
                 raise CalibrationError("accel needs scale or matrix")
             kw["accel_quality"] = accel.get("quality") if isinstance(accel.get("quality"), dict) else {}
@@ -241,13 +267,17 @@ class Calibration:
         if mag is not None:
             if not isinstance(mag, dict) or "hard_iron_uT" not in mag or "soft_iron" not in mag:
                 raise CalibrationError("mag must be an object with hard_iron_uT and soft_iron")
-            kw["mag_hard_iron_uT"] = _vec(mag["hard_iron_uT"], "mag.hard_iron_uT")
+            kw["mag_hard_iron_uT"] = _offset(mag["hard_iron_uT"], "mag.hard_iron_uT", MAG_FULL_SCALE_UT, "uT")
             kw["mag_soft_iron"] = _mat(mag["soft_iron"], "mag.soft_iron")
             if abs(_det3(kw["mag_soft_iron"])) < 1e-6:
                 raise CalibrationError("mag.soft_iron is singular")
+            _gains_plausible(_singular_values(kw["mag_soft_iron"]), "mag.soft_iron")
             b = mag.get("field_uT")
             if b is not None and (not isinstance(b, (int, float)) or isinstance(b, bool) or not math.isfinite(b)):
-                raise CalibrationError(f"mag.field_uT must be a number, got {b!r}")
+                raise CalibrationError(f"mag.field_uT must be a number, got {str(b)[:40]!r}")
+            if b is not None and not 0.0 < b <= FIELD_MAX_UT:
+                raise CalibrationError(f"mag.field_uT: {b:.4g} uT is not a field the magnetometer can measure "
+                                       f"(0..{FIELD_MAX_UT:g} uT)")
             kw["mag_field_uT"] = None if b is None else float(b)
             kw["mag_quality"] = mag.get("quality") if isinstance(mag.get("quality"), dict) else {}
         mnt = d.get("mounting") or {}

@@ -26,6 +26,7 @@ import re
 import tempfile
 from pathlib import Path
 
+from .. import wire
 from .apply import Calibration
 from .errors import CalibrationError
 
@@ -104,10 +105,9 @@ def load(path: str | os.PathLike, device: str | None = None) -> Calibration:
     except (OSError, UnicodeDecodeError) as exc:
         raise CalibrationError(f"{path}: cannot read: {getattr(exc, 'strerror', None) or exc}") from None
     try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise CalibrationError(f"{path}: not valid JSON (line {exc.lineno}): "
-                               "not an imuscope calibration file") from None
+        data = wire.loads(text)  # strict JSON (no NaN), bounded depth: a hostile file is one line too
+    except wire.WireError as exc:
+        raise CalibrationError(f"{path}: not valid JSON ({exc}): not an imuscope calibration file") from None
     try:
         cal = Calibration.from_json(data)
     except CalibrationError as exc:

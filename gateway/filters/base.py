@@ -9,6 +9,10 @@ from typing import Any, ClassVar
 from ..quaternion import IDENTITY, from_accel
 from ..sample import Quaternion, Vector3
 
+# What arithmetic on absurd floats raises (math domain error, overflow of `**`, x / 0): a filter's
+# update catches these and starts afresh (`_recover`) instead of passing them to the stream.
+NUMERIC_ERRORS = (ArithmeticError, ValueError)
+
 HEALTH_FLAGS = ("mode", "accel_rejected", "mag_disturbed", "at_rest")
 
 # A gap in sensor time longer than this is not integrated (a pause, a replug, a clock jump).
@@ -33,15 +37,32 @@ class OrientationFilter(abc.ABC):
         self.params = params if params is not None else self.Params()
         self.q: Quaternion = IDENTITY
         self._last_t_s: float | None = None
+        self.resets = 0  # times the filter started afresh from a non-finite or exploded state
+        self.last_reset: str | None = None  # why it did, the last time
 
     @abc.abstractmethod
     def update(self, t_s: float, gyro_radps: Vector3, accel_mps2: Vector3,
                mag_uT: Vector3 | None = None) -> Quaternion:
-        """Feed one sample; return the orientation estimate after it."""
+        """Feed one sample; return the orientation estimate after it: always a finite unit quaternion.
+
+        Never raises on any float input: a state that turns non-finite (or arithmetic that fails on an
+        absurd value) resets the filter (`_recover`)."""
+
+    def _recover(self, reason: str) -> Quaternion:
+        """Starts afresh (as a new filter: the next sample's tilt sets the orientation), counts it in
+        `resets`, and returns the last good orientation for the sample that broke the state."""
+        held = self.q if is_unit(self.q) else IDENTITY
+        resets = self.resets + 1
+        self.__init__(self.params)
+        self.q, self.resets, self.last_reset = held, resets, reason[:120]
+        return held
+
+    def _reset_health(self) -> dict[str, Any]:
+        return {"resets": self.resets, "last_reset": self.last_reset}
 
     def health(self) -> dict[str, Any]:
-        """Internal state a dashboard can show (flags, estimates). Plain JSON types only."""
-        return {}
+        """Internal state a dashboard can show (flags, estimates, `resets`). Plain JSON types only."""
+        return self._reset_health()
 
     def health_flags(self) -> dict[str, Any]:
         """The cheap part of `health`, sent with every sample: mode, accel_rejected, mag_disturbed,
@@ -91,3 +112,13 @@ class OrientationFilter(abc.ABC):
                     self.q = IDENTITY
             return None
         return t_s - last
+
+
+def is_unit(q) -> bool:
+    """A finite quaternion of unit length (to 1e-6): what every filter must return."""
+    w, x, y, z = q
+    return 0.999999 < w * w + x * x + y * y + z * z < 1.000001  # False for NaN and inf
+
+
+def error_reason(exc: BaseException) -> str:
+    return f"{type(exc).__name__}: {exc}"

@@ -38,7 +38,7 @@ from dataclasses import dataclass, field
 from ..quaternion import integrate_body_rate, multiply, normalize, rotate, rotate_inverse
 from ..rest_detector import RestDetector, RestParams
 from ..sample import Quaternion, Vector3
-from .base import OrientationFilter
+from .base import NUMERIC_ERRORS, OrientationFilter, error_reason
 
 G_MPS2 = 9.80665
 
@@ -129,6 +129,13 @@ class ComplementaryFilter(OrientationFilter):
 
     def update(self, t_s: float, gyro_radps: Vector3, accel_mps2: Vector3,
                mag_uT: Vector3 | None = None) -> Quaternion:
+        # every assignment of self.q goes through normalize: it is unit, or the update raised
+        try:
+            return self._update(t_s, gyro_radps, accel_mps2, mag_uT)
+        except NUMERIC_ERRORS as exc:
+            return self._recover(error_reason(exc))
+
+    def _update(self, t_s: float, gyro_radps: Vector3, accel_mps2: Vector3, mag_uT: Vector3 | None) -> Quaternion:
         dt = self._step(t_s, accel_mps2)
         if dt is None:
             if mag_uT is not None and self._last_t_s is not None:
@@ -280,4 +287,5 @@ class ComplementaryFilter(OrientationFilter):
             "gyro_bias_radps": list(self.bias_radps),
             "tilt_error_deg": self.tilt_error_deg,
             "heading_error_deg": self.heading_error_deg,
+            **self._reset_health(),
         }

@@ -22,10 +22,17 @@ import numpy as np
 
 from ..quaternion import normalize
 from ..sample import Quaternion, Vector3
-from .base import MAG_HOLD_S, OrientationFilter
+from .base import MAG_HOLD_S, NUMERIC_ERRORS, OrientationFilter, error_reason, is_unit
 
 G_MPS2 = 9.80665
 _DEG = 180.0 / math.pi
+_FLOAT32_SAFE = 1e30  # Fusion computes in float32 (max ~3.4e38): larger inputs cannot even be cast
+
+
+def _castable(v: Vector3) -> bool:
+    """Finite and small enough for Fusion's float32 (in any of the units it gets)."""
+    x, y, z = v
+    return -_FLOAT32_SAFE < x < _FLOAT32_SAFE and -_FLOAT32_SAFE < y < _FLOAT32_SAFE and -_FLOAT32_SAFE < z < _FLOAT32_SAFE
 
 
 def _to_fusion(gyro_radps, accel_mps2) -> tuple[np.ndarray, np.ndarray]:
@@ -106,14 +113,24 @@ class FusionFilter(OrientationFilter):
 
     def update(self, t_s: float, gyro_radps: Vector3, accel_mps2: Vector3,
                mag_uT: Vector3 | None = None) -> Quaternion:
-        if mag_uT is not None and all(math.isfinite(v) for v in mag_uT) and any(mag_uT):
+        try:
+            q = self._update(t_s, gyro_radps, accel_mps2, mag_uT)
+        except NUMERIC_ERRORS as exc:
+            return self._recover(error_reason(exc))
+        if not is_unit(q):
+            return self._recover("Fusion's state is no longer finite")
+        self.q = q
+        return q
+
+    def _update(self, t_s: float, gyro_radps: Vector3, accel_mps2: Vector3, mag_uT) -> Quaternion:
+        if mag_uT is not None and _castable(mag_uT) and any(mag_uT):
             self._mag, self._mag_t_s = np.array(mag_uT, dtype=float), t_s
         dt = self._step(t_s, accel_mps2)
         if dt is None:
             return self.q
+        if not (_castable(gyro_radps) and _castable(accel_mps2)):
+            return self.q  # no reading (a NaN, or beyond float32): held, as VQF does
         gyro, accel = _to_fusion(gyro_radps, accel_mps2)
-        if not (np.isfinite(gyro).all() and np.isfinite(accel).all()):
-            return self.q
         if self._ahrs is None:
             self._make(1.0 / dt)
         if self._bias is not None:
@@ -125,12 +142,8 @@ class FusionFilter(OrientationFilter):
             self._ahrs.update(gyro, accel, self._mag)
         else:
             self._ahrs.update_no_magnetometer(gyro, accel)
-        q = self._ahrs.get_quaternion()
-        try:
-            self.q = normalize((float(q[0]), float(q[1]), float(q[2]), float(q[3])))
-        except ValueError:
-            pass
-        return self.q
+        q = self._ahrs.get_quaternion()  # float32: normalized again in double (QuaternionError if not finite)
+        return normalize((float(q[0]), float(q[1]), float(q[2]), float(q[3])))
 
     def _mag_recent(self) -> bool:
         return (self._mag_t_s is not None and self._last_t_s is not None
@@ -139,11 +152,13 @@ class FusionFilter(OrientationFilter):
     def health(self) -> dict:
         if self._ahrs is None:
             return {"mode": "6D", "at_rest": False, "accel_rejected": False, "mag_disturbed": False,
-                    "gyro_bias_radps": [0.0, 0.0, 0.0], "startup": True}
+                    "gyro_bias_radps": [0.0, 0.0, 0.0], "startup": True, **self._reset_health()}
         states = self._ahrs.get_internal_states()
         flags = self._ahrs.get_flags()
         recent = self._mag_recent()
         bias = self._bias.get_offset() / _DEG if self._bias is not None else np.zeros(3)
+        if not np.isfinite(bias).all():  # (the next update sees the state and recovers)
+            bias = np.zeros(3)
         return {
             "mode": "9D" if recent and not states.magnetometer_ignored else "6D",
             "at_rest": False,  # Fusion does not report it
@@ -151,4 +166,5 @@ class FusionFilter(OrientationFilter):
             "mag_disturbed": bool(recent and states.magnetometer_ignored),
             "gyro_bias_radps": [float(b) for b in bias],
             "startup": bool(flags.startup),
+            **self._reset_health(),
         }

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 from ..quaternion import integrate_body_rate
 from ..sample import Quaternion, Vector3
-from .base import OrientationFilter
+from .base import NUMERIC_ERRORS, OrientationFilter, error_reason
 
 
 @dataclass(frozen=True)
@@ -20,7 +20,10 @@ class GyroIntegrationFilter(OrientationFilter):
 
     def update(self, t_s: float, gyro_radps: Vector3, accel_mps2: Vector3,
                mag_uT: Vector3 | None = None) -> Quaternion:
-        dt = self._step(t_s, accel_mps2)
-        if dt is not None:
-            self.q = integrate_body_rate(self.q, gyro_radps, dt)
+        try:
+            dt = self._step(t_s, accel_mps2)
+            if dt is not None:
+                self.q = integrate_body_rate(self.q, gyro_radps, dt)  # unit, or QuaternionError
+        except NUMERIC_ERRORS as exc:
+            return self._recover(error_reason(exc))
         return self.q

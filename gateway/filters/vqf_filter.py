@@ -23,9 +23,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..quaternion import IDENTITY, from_accel, normalize
+from ..quaternion import IDENTITY, from_accel
 from ..sample import Quaternion, Vector3
-from .base import MAG_HOLD_S, OrientationFilter
+from .base import MAG_HOLD_S, NUMERIC_ERRORS, OrientationFilter, error_reason, is_unit
 
 
 @dataclass(frozen=True)
@@ -81,12 +81,11 @@ class VQFFilter(OrientationFilter):
         else:
             self._vqf.update(gyro, accel, mag)
 
-    def _current(self) -> Quaternion:
+    def _current(self) -> Quaternion | None:
+        """VQF's 9D quaternion, or None when its state is no longer finite (VQF keeps it unit)."""
         q = self._vqf.getQuat9D()
-        try:
-            return normalize((float(q[0]), float(q[1]), float(q[2]), float(q[3])))
-        except ValueError:
-            return self.q
+        q = (float(q[0]), float(q[1]), float(q[2]), float(q[3]))
+        return q if is_unit(q) else None
 
     def _held_mag(self, t_s: float, mag_uT) -> np.ndarray | None:
         if mag_uT is not None:
@@ -101,6 +100,16 @@ class VQFFilter(OrientationFilter):
 
     def update(self, t_s: float, gyro_radps: Vector3, accel_mps2: Vector3,
                mag_uT: Vector3 | None = None) -> Quaternion:
+        try:
+            q = self._update(t_s, gyro_radps, accel_mps2, mag_uT)
+        except NUMERIC_ERRORS as exc:
+            return self._recover(error_reason(exc))
+        if q is None:
+            return self._recover("VQF's state is no longer finite")
+        self.q = q
+        return q
+
+    def _update(self, t_s: float, gyro_radps: Vector3, accel_mps2: Vector3, mag_uT) -> Quaternion | None:
         last = self._last_t_s
         self._last_t_s = t_s
         mag = self._held_mag(t_s, mag_uT)
@@ -118,8 +127,7 @@ class VQFFilter(OrientationFilter):
                 self._step_init(accel_mps2)
                 return self.q
         self._feed(gyro, accel, mag)
-        self.q = self._current()
-        return self.q
+        return self._current()
 
     def _step_init(self, accel_mps2: Vector3) -> None:
         try:
@@ -157,7 +165,15 @@ class VQFFilter(OrientationFilter):
                 half = 0.5 * float(self._vqf.getDelta())
                 out[lo:hi] = _rotate_about_up(res["quat6D"], half)
         self._last_t_s = float(t[-1])
-        self.q = self._current()
+        bad = ~np.isfinite(out).all(axis=1)
+        if bad.any():  # the state broke at some row: from there on, per sample (each update recovers)
+            i = int(np.flatnonzero(bad)[0])
+            self.q = _unit_row(out[i - 1]) if i > 0 else self.q
+            self._recover(f"VQF's state is no longer finite (batch row {i})")
+            m = None if mag_uT is None else np.asarray(mag_uT, dtype=float)[i:]
+            out[i:] = OrientationFilter.run_batch(self, t[i:], gyr[i:], acc[i:], m)
+            return out
+        self.q = self._current() or self.q
         return out
 
     def _batch_mag(self, t: np.ndarray, mag_uT) -> tuple[np.ndarray, np.ndarray]:
@@ -198,7 +214,14 @@ class VQFFilter(OrientationFilter):
 
     def health(self) -> dict:
         bias = [0.0, 0.0, 0.0] if self._vqf is None else [float(b) for b in self._vqf.getBiasEstimate()[0]]
-        return {**self.health_flags(), "gyro_bias_radps": bias}
+        if not all(math.isfinite(b) for b in bias):  # (the next update sees the state and recovers)
+            bias = [0.0, 0.0, 0.0]
+        return {**self.health_flags(), "gyro_bias_radps": bias, **self._reset_health()}
+
+
+def _unit_row(q: np.ndarray) -> Quaternion:
+    w, x, y, z = (float(v) for v in q)
+    return (w, x, y, z) if is_unit((w, x, y, z)) else IDENTITY
 
 
 def _rotate_about_up(q6: np.ndarray, half_angle: float) -> np.ndarray:

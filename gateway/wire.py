@@ -1,0 +1,123 @@
+"""JSON on the wire, in and out: strict JSON only, with bounds.
+
+- `dumps` writes compact JSON and never writes NaN or Infinity (a browser's JSON.parse refuses
+  them and drops the whole message): a non-finite float becomes null, and `sanitized` counts it.
+- `loads` reads a message from a network peer: at most `max_depth` levels of nesting (a deeply
+  nested message would otherwise raise RecursionError, or cost a deep recursion later), and the
+  constants NaN / Infinity / -Infinity, which Python's json accepts but JSON does not, are refused.
+  Every failure is a `WireError` with a short reason.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+from itertools import accumulate
+from typing import Any
+
+PROTOCOL_VERSION = 1
+MAX_DEPTH = 32  # our deepest message ({"samples": [{"q": {...}}]}) has 3 levels
+
+
+class WireError(ValueError):
+    """A message that is not strict, bounded JSON."""
+
+
+class _Counter:
+    sanitized = 0  # messages in which a non-finite number was replaced by null
+
+
+counters = _Counter()
+
+
+def _finite(value: Any) -> Any:
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite(v) for v in value]
+    return value
+
+
+def dumps(message: Any) -> str:
+    """Compact strict JSON; a NaN or infinite float anywhere in `message` is written as null."""
+    try:
+        return json.dumps(message, separators=(",", ":"), allow_nan=False)
+    except ValueError:  # a non-finite float somewhere: rare, so only then walk the message
+        counters.sanitized += 1
+        return json.dumps(_finite(message), separators=(",", ":"), allow_nan=False)
+
+
+COMPACT_FIELDS = ("seq", "t", "rx", "q", "q2")  # a sample for `?fields=q`: the orientation and its time
+
+
+def compact_sample(sample: dict[str, Any]) -> dict[str, Any]:
+    """The orientation-only form of a sample message (same type, fewer fields, same order)."""
+    out = {"type": sample["type"]}
+    for key in COMPACT_FIELDS:
+        if key in sample:
+            out[key] = sample[key]
+    return out
+
+
+def _refuse_constant(name: str) -> Any:
+    raise WireError(f"{name} is not JSON")
+
+
+def nesting_depth(text: str | bytes) -> int:
+    """The deepest nesting of [ and { in a JSON text, brackets inside strings not counted."""
+    if isinstance(text, bytes):
+        text = text.decode("utf-8", "replace")
+    if "[" not in text and "{" not in text:
+        return 0
+    depth = deepest = 0
+    in_string = escaped = False
+    for ch in text:
+        if in_string:
+            if escaped:
+                escaped = False
+            elif ch == "\\":
+                escaped = True
+            elif ch == '"':
+                in_string = False
+        elif ch == '"':
+            in_string = True
+        elif ch in "[{":
+            depth += 1
+            if depth > deepest:
+                deepest = depth
+        elif ch in "]}":
+            depth -= 1
+    return deepest
+
+
+_NOT_BRACKETS = re.compile(r"[^\[\]{}]+")
+_STEP = {"[": 1, "{": 1, "]": -1, "}": -1}
+
+
+def _finite_float(text: str) -> float:
+    value = float(text)
+    if not math.isfinite(value):
+        raise WireError(f"{text[:20]} is out of range")
+    return value
+
+
+def loads(text: str | bytes, max_depth: int = MAX_DEPTH) -> Any:
+    """Parses a message from a peer; raises WireError when it is not strict JSON within bounds."""
+    as_text = text if isinstance(text, str) else bytes(text).decode("utf-8", "replace")
+    brackets = _NOT_BRACKETS.sub("", as_text)
+    # a cheap screen at C speed (brackets counted as if no string held one: an upper bound); the
+    # exact count, which skips strings, only when the screen says too deep
+    if len(brackets) > 2 * max_depth and max(accumulate(map(_STEP.__getitem__, brackets))) > max_depth:
+        if nesting_depth(as_text) > max_depth:
+            raise WireError(f"nested deeper than {max_depth} levels")
+    try:
+        return json.loads(as_text, parse_constant=_refuse_constant, parse_float=_finite_float)
+    except WireError:
+        raise
+    except RecursionError:
+        raise WireError(f"nested deeper than {max_depth} levels") from None
+    except ValueError as exc:
+        raise WireError(f"not valid JSON ({str(exc)[:80]})") from None
