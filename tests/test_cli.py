@@ -36,6 +36,27 @@ def test_bad_arguments_give_one_line_and_status_2(args):
     assert "Traceback" not in result.stderr
 
 
+@pytest.mark.parametrize("baud", ["99999999999999", "2147483648", "0", "-1", "1.5", "fast", "", "9_600", "9" * 5000])
+def test_a_baud_out_of_range_or_not_a_whole_number_gives_one_line_naming_the_range(baud):
+    result = gateway("--source", f"serial:/dev/ttyS0@{baud}", "--port", "0")
+    assert result.returncode == 2, result
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and "BAUD must be a number from 1 to 2147483647" in lines[0]
+    assert len(lines[0]) < 300 and "Traceback" not in result.stderr
+
+
+@pytest.mark.parametrize("what, make", [
+    ("a device that is not a terminal", lambda tmp: "/dev/null"),
+    ("a regular file", lambda tmp: (tmp / "f.txt").write_text("x") and str(tmp / "f.txt")),
+    ("a directory", lambda tmp: str(tmp)),
+])
+def test_a_path_that_is_no_serial_port_gives_one_line_saying_what_it_is(tmp_path, what, make):
+    result = gateway("--source", f"serial:{make(tmp_path)}@9600", "--port", "0")
+    assert result.returncode == 2, result
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and what in lines[0] and "Traceback" not in result.stderr
+
+
 def test_record_refuses_to_overwrite(tmp_path):
     existing = tmp_path / "old.csv"
     existing.write_text("keep me\n")

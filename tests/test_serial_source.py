@@ -97,3 +97,9 @@ def test_spec_parsing_errors_are_one_liners():
 def test_pyserial_urls_work_too():
     source, _ = open_source("serial:loop://@9600")
     assert source.url == "loop://" and source.baud == 9600
+
+
+@pytest.mark.parametrize("baud", [0, -1, 2**31, 1.5, True, "9600"])
+def test_a_serial_source_refuses_a_baud_pyserial_cannot_set(baud):
+    with pytest.raises(SourceError, match="from 1 to 2147483647"):
+        SerialSource("loop://", baud)

@@ -19,12 +19,22 @@ Formats:
   number, non-ASCII, a line over 256 bytes, time going backwards) is a malformed line: counted in
   `lines_rejected` and skipped, never raised. Blank lines, comments and headers are skipped.
 
-Detection (`detect_format`): the first complete unit that is valid for one format decides it:
-a delimited block that decodes as a protocol v1 frame with a good CRC, a `w x y z` line with
-norm near 1, or a CSV header / sample line. Text never contains 0x00 and the line formats differ
-in their separators (spaces vs commas), so one valid unit is unambiguous. Until then it returns
-None (not enough data yet); `AutoDecoder` keeps buffering (bounded: the newest DETECT_WINDOW
-bytes) and then replays the whole buffer into the chosen decoder.
+Detection (`detect_format`): a format is chosen once it proves itself with a run of valid units of
+its own: delimited blocks that decode as protocol v1 frames (COBS, exact length and CRC-16 checked),
+`w x y z` lines with norm near 1, or CSV sample lines of 7 or 10 finite numbers. Comments, blank
+lines and `t,` headers neither count nor break a run (line noise such as `t,\x93` must not decide).
+Text never contains 0x00 and the line formats differ in their separators (spaces vs commas), so such
+a run is unambiguous. The first format needs START_PROOF_UNITS (one: the boot INFO or the first line
+is used at once); leaving a format that worked needs SWITCH_PROOF_UNITS in a row. Until a format has
+proved itself, detection returns None and `AutoDecoder` keeps buffering (bounded: the newest
+DETECT_WINDOW bytes), then replays the whole buffer into the chosen decoder.
+
+After that, `AutoDecoder` keeps watching: while the chosen decoder completes no valid unit, the bytes
+from its last good chunk on are kept (bounded: STALL_WINDOW); once STALL_BYTES have gathered,
+detection runs on them, and if another format proves itself there (the board was reflashed, or a
+valid-looking line in the noise misled the first choice) the stream switches to it
+(`format_switches` in the stats) and those bytes are replayed into the new decoder. A forced format
+never switches.
 """
 
 from __future__ import annotations
@@ -32,6 +42,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
+from operator import attrgetter
 
 from ..sample import ImuSample
 from .protocol_v1 import FrameDecoder, FrameError, ProtocolV1Decoder, decode_block
@@ -42,6 +53,10 @@ THESIS_LINES = "thesis_lines"
 CSV = "csv"
 FORMATS = (PROTOCOL_V1, THESIS_LINES, CSV)
 DETECT_WINDOW = 4096
+START_PROOF_UNITS = 1  # valid frames / lines in a row that decide the first format
+SWITCH_PROOF_UNITS = 2  # ... that make the stream leave a format that worked for another one
+STALL_BYTES = 256  # bytes without a valid unit of the current format before another one is looked for
+STALL_WINDOW = 2 * DETECT_WINDOW
 MAX_CSV_LINE = 256
 
 
@@ -137,36 +152,53 @@ class CsvTextDecoder:
 # detection
 
 
-def _has_valid_frame(data: bytes) -> bool:
-    blocks = data.split(b"\x00")[:-1]  # complete blocks only (the first may be cut: it just fails)
-    for block in blocks:
-        if not block:
+def _has_frame_run(data: bytes, units: int) -> bool:
+    """`units` consecutive complete blocks that decode as frames (the first may be cut: it fails)."""
+    run = 0
+    for block in data.split(b"\x00")[:-1]:
+        if not block:  # idle line
             continue
         try:
             decode_block(block)
-            return True
         except FrameError:
+            run = 0
             continue
+        run += 1
+        if run >= units:
+            return True
     return False
 
 
-def _text_format(data: bytes) -> str | None:
-    for line in data.split(b"\n")[:-1]:
-        if _is_skippable_line(line):
-            continue
-        if _is_csv_header(line) or parse_csv_line(line) is not None:
-            return CSV
-        if parse_line(line) is not None:
-            return THESIS_LINES
+def _line_format(line: bytes) -> str | None:
+    if parse_csv_line(line) is not None:
+        return CSV
+    if parse_line(line) is not None:
+        return THESIS_LINES
     return None
 
 
-def detect_format(first_bytes: bytes) -> str | None:
-    """"protocol_v1" | "thesis_lines" | "csv", or None while the bytes do not decide yet."""
+def _text_format(data: bytes, among: tuple[str, ...], units: int) -> str | None:
+    """The first line format of `among` with `units` consecutive valid lines, if any."""
+    previous, run = None, 0
+    for line in data.split(b"\n")[:-1]:
+        if _is_skippable_line(line) or _is_csv_header(line):
+            continue
+        fmt = _line_format(line)
+        run = run + 1 if fmt is not None and fmt == previous else int(fmt is not None)
+        previous = fmt
+        if fmt in among and run >= units:
+            return fmt
+    return None
+
+
+def detect_format(first_bytes: bytes, among: tuple[str, ...] = FORMATS,
+                  units: int = START_PROOF_UNITS) -> str | None:
+    """The format of `among` ("protocol_v1" | "thesis_lines" | "csv") with `units` valid frames or
+    lines in a row in the bytes, or None while none has."""
     data = bytes(first_bytes)
-    if b"\x00" in data and _has_valid_frame(data):
+    if PROTOCOL_V1 in among and b"\x00" in data and _has_frame_run(data, units):
         return PROTOCOL_V1
-    return _text_format(data)
+    return _text_format(data, among, units)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -179,6 +211,8 @@ class AutoDecoder:
     `feed(data, t_s=arrival_time)`: t_s is used for formats without device time (thesis lines);
     if omitted, `clock()` is read (time.monotonic by default). Protocol v1 samples carry device
     time (widened t_us) and the widened seq; CSV samples carry the line's t.
+    Switches format when another one proves itself in bytes the current decoder cannot decode
+    (module docstring); a new decoder starts afresh (counters, seq and time widening).
     Never raises for any input bytes. `data_to_send()` returns bytes to write to the device
     (protocol v1's GET_INFO when SAMPLEs arrive before any INFO).
     """
@@ -191,6 +225,10 @@ class AutoDecoder:
         self.decoder: ProtocolV1Decoder | ThesisLineDecoder | CsvTextDecoder | None = None
         self._pending = bytearray()
         self.undetected_bytes_dropped = 0
+        self.format_switches = 0
+        self._watching = force_format is None
+        self._last_good_chunk = b""  # the latest chunk that completed a valid unit of the current format
+        self._stalled = bytearray()  # from that chunk on, while nothing more decodes
         if force_format is not None:
             self._select(force_format)
 
@@ -198,24 +236,67 @@ class AutoDecoder:
         self.format = fmt
         self.decoder = {PROTOCOL_V1: ProtocolV1Decoder, THESIS_LINES: ThesisLineDecoder,
                         CSV: CsvTextDecoder}[fmt]()
+        # decoder -> the valid frames or lines it has completed
+        self._units_ok = attrgetter("frames.frames_ok" if fmt == PROTOCOL_V1 else "lines_ok")
+        self._last_good_chunk = b""
+        self._stalled.clear()
 
     def feed(self, data: bytes, t_s: float | None = None) -> list[ImuSample]:
         if self.decoder is None:
-            self._pending += data
-            fmt = detect_format(self._pending)
-            if fmt is None:
-                if len(self._pending) > DETECT_WINDOW:
-                    cut = len(self._pending) - DETECT_WINDOW
-                    self.undetected_bytes_dropped += cut
-                    del self._pending[:cut]
+            data = self._detect(data)
+            if data is None:
                 return []
-            self._select(fmt)
-            data = bytes(self._pending)
-            self._pending.clear()
+        if not self._watching:
+            return self._decode(data, t_s)
+        before = self._units_ok(self.decoder)
+        out = self._decode(data, t_s)
+        if self._units_ok(self.decoder) == before:
+            return out + self._switch_if_another_format_proves_itself(data, t_s)
+        self._last_good_chunk = data
+        if self._stalled:
+            self._stalled.clear()
+        return out
+
+    def _detect(self, data: bytes) -> bytes | None:
+        """Everything buffered once a format is chosen (the decoder is then set), else None."""
+        self._pending += data
+        fmt = detect_format(self._pending)
+        if fmt is None:
+            if len(self._pending) > DETECT_WINDOW:
+                cut = len(self._pending) - DETECT_WINDOW
+                self.undetected_bytes_dropped += cut
+                del self._pending[:cut]
+            return None
+        self._select(fmt)
+        data = bytes(self._pending)
+        self._pending.clear()
+        return data
+
+    def _decode(self, data: bytes, t_s: float | None) -> list[ImuSample]:
         if self.format == THESIS_LINES:
             t = self.clock() if t_s is None else t_s
             return [ImuSample(t_s=t, quat=q) for q in self.decoder.feed(data)]
         return self.decoder.feed(data)
+
+    def _switch_if_another_format_proves_itself(self, data: bytes, t_s: float | None) -> list[ImuSample]:
+        """Gathers the bytes the current decoder cannot use; replays them into a format proven there."""
+        if not self._stalled:
+            self._stalled += self._last_good_chunk  # a new format may have begun right after a good unit
+        self._stalled += data
+        if len(self._stalled) > STALL_WINDOW:
+            del self._stalled[:len(self._stalled) - STALL_WINDOW]
+        if len(self._stalled) < STALL_BYTES:
+            return []
+        others = tuple(f for f in FORMATS if f != self.format)
+        fmt = detect_format(self._stalled, among=others, units=SWITCH_PROOF_UNITS)
+        if fmt is None:
+            return []
+        stalled = bytes(self._stalled)
+        if self.format == PROTOCOL_V1:  # text has no 0x00: it began after the last one
+            stalled = stalled[stalled.rfind(b"\x00") + 1:]
+        self._select(fmt)
+        self.format_switches += 1
+        return self.feed(stalled, t_s)
 
     def data_to_send(self) -> bytes:
         if isinstance(self.decoder, ProtocolV1Decoder):
@@ -229,13 +310,15 @@ class AutoDecoder:
 
     def stats(self) -> dict[str, int]:
         d = self.decoder
+        counters = {"undetected_bytes_dropped": self.undetected_bytes_dropped,
+                    "format_switches": self.format_switches}
         if d is None:
-            return {"undetected_bytes_dropped": self.undetected_bytes_dropped}
+            return counters
         if isinstance(d, ThesisLineDecoder):
             base = {"lines_ok": d.lines_ok, "lines_rejected": d.lines_rejected}
         else:
             base = d.stats()
-        return base | {"undetected_bytes_dropped": self.undetected_bytes_dropped}
+        return base | counters
 
 
 __all__ = ["AutoDecoder", "CsvTextDecoder", "detect_format", "parse_csv_line", "FORMATS", "PROTOCOL_V1",

@@ -34,6 +34,16 @@ def _number(text: str, what: str, spec: str, kind=float):
     return value
 
 
+def _baud(text: str, spec: str) -> int:
+    """The BAUD of a spec: decimal digits only, from 1 to the most pyserial can set (MAX_BAUD)."""
+    from .serial_port import MAX_BAUD
+    if not (text.isascii() and text.isdigit() and len(text) <= len(str(MAX_BAUD))
+            and 1 <= int(text) <= MAX_BAUD):
+        raise SourceError(f"--source {spec[:80]!r}: BAUD must be a number from 1 to {MAX_BAUD} "
+                          f"(whole baud), got {text[:20]!r}")
+    return int(text)
+
+
 def _file_and_speed(rest: str, spec: str, example: str) -> tuple[str, float]:
     """FILE[@SPEED] of a playback spec (speed 1 by default)."""
     path, speed = _split_at(rest)
@@ -69,7 +79,7 @@ def open_source(spec: str, raw_capture=None) -> tuple[Source, str]:
         path, baud = _split_at(rest)
         if not path:
             raise SourceError(f"--source {spec!r}: give a port, e.g. serial:/dev/ttyACM0@115200")
-        baud_rate = _number(baud, "BAUD", spec, int) if baud is not None else DEFAULT_BAUD
+        baud_rate = _baud(baud, spec) if baud is not None else DEFAULT_BAUD
         src = SerialSource(path, baud_rate, spec=spec, raw_capture=raw_capture)
         return src, f"source {spec}: {src.description}"
     if kind == "replay":
@@ -80,7 +90,7 @@ def open_source(spec: str, raw_capture=None) -> tuple[Source, str]:
         from .firmware_sim import FirmwareSimSource
         body, baud = _split_at(rest)
         scenario, *options = (body or "motion").split(",")
-        baud_rate = _number(baud, "BAUD", spec, int) if baud is not None else DEFAULT_BAUD
+        baud_rate = _baud(baud, spec) if baud is not None else DEFAULT_BAUD
         src = FirmwareSimSource(scenario or "motion", tuple(options), baud_rate, spec=spec)
         return src, f"source {spec}: {src.description}"
     if kind in ("ws", "wss"):

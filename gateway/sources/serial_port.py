@@ -16,6 +16,8 @@ events reach asyncio through a queue.
 from __future__ import annotations
 
 import asyncio
+import os
+import stat
 import threading
 import time
 from collections.abc import AsyncIterator
@@ -31,6 +33,7 @@ READ_TIMEOUT_S = 0.1
 BACKOFF_START_S = 0.25
 BACKOFF_MAX_S = 2.0
 QUEUE_LIMIT = 10_000
+MAX_BAUD = 2**31 - 1  # pyserial hands a rate off the standard list to Linux's termios2 as a C int
 
 
 def open_port(url: str, baud: int) -> serial.SerialBase:
@@ -38,6 +41,34 @@ def open_port(url: str, baud: int) -> serial.SerialBase:
     if "://" in url:
         return serial.serial_for_url(url, baudrate=baud, timeout=READ_TIMEOUT_S)
     return serial.Serial(url, baudrate=baud, timeout=READ_TIMEOUT_S, exclusive=True)
+
+
+def why_not_opened(url: str, exc: Exception) -> str:
+    """The reason a port did not open, in words: a path that is no serial port says what it is."""
+    if "://" in url:
+        return str(exc)
+    try:
+        mode = os.stat(url).st_mode
+    except OSError:
+        return str(exc)
+    if stat.S_ISREG(mode):
+        return "a regular file, not a serial port"
+    if stat.S_ISDIR(mode):
+        return "a directory, not a serial port"
+    if stat.S_ISCHR(mode) and not _is_tty(url):
+        return "a device that is not a terminal (tty), so not a serial port"
+    return str(exc)
+
+
+def _is_tty(path: str) -> bool:
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_NOCTTY)
+    except OSError:
+        return True  # cannot tell: keep pyserial's own reason
+    try:
+        return os.isatty(fd)
+    finally:
+        os.close(fd)
 
 
 def device_summary(info: InfoFrame | None) -> dict | None:
@@ -72,6 +103,8 @@ class SerialSource(Source):
 
     def __init__(self, url: str, baud: int = 115200, spec: str = "", description: str = "",
                  raw_capture: BinaryIO | None = None) -> None:
+        if isinstance(baud, bool) or not isinstance(baud, int) or not 1 <= baud <= MAX_BAUD:
+            raise SourceError(f"serial: the baud rate must be a whole number from 1 to {MAX_BAUD}, got {baud!r}")
         self.url = url
         self.baud = baud
         self.spec = spec or f"serial:{url}@{baud}"
@@ -83,8 +116,8 @@ class SerialSource(Source):
         self.dropped_events = 0
         try:
             self._port: serial.SerialBase | None = open_port(url, baud)
-        except (serial.SerialException, OSError, ValueError) as exc:
-            raise SourceError(f"serial: cannot open {url}: {exc}") from None
+        except (serial.SerialException, OSError, ValueError, OverflowError) as exc:
+            raise SourceError(f"serial: cannot open {url}: {why_not_opened(url, exc)}") from None
 
     @property
     def sends_fused_quaternions(self) -> bool | None:
@@ -135,7 +168,7 @@ class SerialSource(Source):
             if port is None:
                 try:
                     port = open_port(self.url, self.baud)
-                except (serial.SerialException, OSError):
+                except (serial.SerialException, OSError, ValueError):  # (a replugged device may refuse the baud)
                     stop.wait(backoff)
                     backoff = min(BACKOFF_MAX_S, backoff * 2)
                     continue
