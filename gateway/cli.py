@@ -7,6 +7,7 @@ import argparse
 import asyncio
 import gc
 import os
+import re
 import signal
 import socket
 import sys
@@ -46,7 +47,10 @@ def gateway_parser() -> Parser:
                "\nsubcommands:\n  python -m gateway filter IN.csv -o OUT.csv [--filter NAME]\n"
                "                                runs a filter over a recording (see `filter --help`)\n"
                "  python -m gateway calibrate ...  calibrates gyro, accelerometer, magnetometer, mounting\n"
-               "                                (see `calibrate --help`)\n",
+               "                                (see `calibrate --help`)\n"
+               "  python -m gateway flash [--port PATH] [--legacy] [--baud N]\n"
+               "                                builds the firmware, uploads it with avrdude, reads its INFO\n"
+               "                                (see `flash --help`)\n",
     )
     p.add_argument("--version", action="version", version=f"imuscope {__version__}")
     p.add_argument("--source", action="append", metavar="[NAME=]SPEC",
@@ -66,8 +70,17 @@ def gateway_parser() -> Parser:
                         "only the operator (operator link, or this machine) controls the gateway")
     p.add_argument("--allow-origin", action="append", default=[], metavar="ORIGIN",
                    help="another web origin allowed to open the WebSocket (repeatable), e.g. https://imu.example.org")
+    p.add_argument("--allow-host", action="append", default=[], metavar="NAME",
+                   help="another host name this gateway answers to (repeatable; IP addresses, localhost and this "
+                        "machine's names always work), e.g. the name a reverse proxy passes on; '*' for any")
     p.add_argument("--max-viewers", type=int, default=200, metavar="N",
-                   help="connections beyond N are refused with 503 (default: 200)")
+                   help="viewer connections beyond N are refused with 503 (default: 200); the operator has a "
+                        "reserve of its own")
+    p.add_argument("--max-per-client", type=int, default=None, metavar="N",
+                   help="WebSocket connections one client address may hold (default: 16 with --share or a "
+                        "non-loopback --host, else no cap)")
+    p.add_argument("--trusted-proxy", action="append", default=[], metavar="ADDRESS",
+                   help="a reverse proxy (address or network) whose X-Forwarded-For names the client; repeatable")
     p.add_argument("--tls-cert", type=Path, metavar="PEM", help="serve https/wss with this certificate chain")
     p.add_argument("--tls-key", type=Path, metavar="PEM", help="the private key of --tls-cert")
     p.add_argument("--device", metavar="NAME",
@@ -98,11 +111,15 @@ def main(argv: list[str] | None = None) -> int:
     if argv and argv[0] == "calibrate":
         from .calibrate_cli import run_calibrate
         return run_calibrate(argv[1:])
+    if argv and argv[0] == "flash":
+        from .flash import run_flash
+        return run_flash(argv[1:])
     return run_gateway(argv)
 
 
 def run_gateway(argv: list[str]) -> int:
     from .access import AccessPolicy, is_loopback
+    from .admission import Admission, Limits, parse_networks
     from .calibration.errors import CalibrationError
     from .hub import Hub
     from .live_calibration import LiveCalibration
@@ -116,6 +133,15 @@ def run_gateway(argv: list[str]) -> int:
         args.host = "0.0.0.0" if args.share else "127.0.0.1"
     if args.max_viewers < 1:
         parser.error("--max-viewers must be at least 1")
+    if args.max_per_client is not None and args.max_per_client < 1:
+        parser.error("--max-per-client must be at least 1")
+    try:
+        trusted_proxies = parse_networks(args.trusted_proxy)
+    except ValueError as exc:
+        parser.error(f"--trusted-proxy: {exc}")
+    for name in args.allow_host:
+        if name != "*" and not re.fullmatch(r"[A-Za-z0-9._-]{1,253}", name):
+            parser.error(f"--allow-host {name!r}: give a host name such as imu.example.org (no scheme, no port)")
     ssl_context = None
     if (args.tls_cert is None) != (args.tls_key is None):
         parser.error("--tls-cert and --tls-key go together")
@@ -136,37 +162,38 @@ def run_gateway(argv: list[str]) -> int:
             if value is not None:
                 parser.error(f"{option} works with one --source; several were given")
     named = _stream_names(specs, parser)
-    raw_capture = None
-    if args.record_raw is not None:
-        try:
-            raw_capture = open(args.record_raw, "wb" if args.force else "xb")
-        except FileExistsError:
-            parser.error(f"--record-raw: {args.record_raw}: already exists; not overwriting it (pass --force)")
-        except OSError as exc:
-            parser.error(f"--record-raw: {args.record_raw}: {exc.strerror}")
+    # the files are only checked here; they are opened once the port is bound (a gateway that fails on
+    # a busy port leaves no file behind to block the retry)
+    for option, path in (("--record", args.record), ("--record-raw", args.record_raw)):
+        if path is not None and path.exists() and not args.force:
+            parser.error(f"{option}: {path}: already exists; not overwriting it (pass --force)")
+        if path is not None and not path.parent.is_dir():
+            parser.error(f"{option}: {path}: no such directory: {path.parent}")
     sources = []
     for name, spec in named:
         try:
-            source, choice = open_source(spec, raw_capture=raw_capture)
+            source, choice = open_source(spec)
         except SourceError as exc:
-            _discard_empty(raw_capture)
             for opened, _ in sources:
                 opened.close()
             parser.error(str(exc))
         sources.append((source, choice))
-    if raw_capture is not None and sources[0][0].kind != "serial":
-        _discard_empty(raw_capture)
-        parser.error(f"--record-raw needs a serial source; {specs[0]!r} gave {sources[0][0].kind!r}")
-    recorder = None
-    if args.record is not None:
-        try:
-            recorder = CsvRecorder(args.record, overwrite=args.force)
-        except RecordingError as exc:
-            parser.error(f"--record: {exc}")
+    from .sources.serial_port import SerialSource
+    if args.record_raw is not None and not isinstance(sources[0][0], SerialSource):
+        for opened, _ in sources:
+            opened.close()
+        parser.error(f"--record-raw needs a byte-stream source (serial, firmware-sim); "
+                     f"{specs[0]!r} gave {sources[0][0].kind!r}")
+    recorder = raw_capture = None
     if not (WEB_ROOT / "node_modules" / "three").is_dir():
         print(f"imuscope: warning: the dashboard's packages are missing: run `npm ci --prefix {WEB_ROOT}` "
               "(make run does it)", flush=True)
-    access = AccessPolicy(share=args.share, allowed_origins=tuple(args.allow_origin))
+    access = AccessPolicy(share=args.share, allowed_origins=tuple(args.allow_origin),
+                          allowed_hosts=tuple(args.allow_host))
+    exposed = args.share or not (is_loopback(args.host) or args.host == "localhost")
+    per_client = args.max_per_client if args.max_per_client is not None else (16 if exposed else None)
+    admission = Admission(Limits(max_viewers=args.max_viewers, per_client=per_client,
+                                 per_peer=4 * per_client if per_client else None, trusted_proxies=trusted_proxies))
     gateways = []
     for (name, _), (source, choice) in zip(named, sources):
         print(f"imuscope: {choice}" if len(named) == 1 else f"imuscope: stream {name!r}: {choice}", flush=True)
@@ -180,22 +207,36 @@ def run_gateway(argv: list[str]) -> int:
         cal = calibration.calibration
         print(f"imuscope: calibration of device {calibration.device!r}: "
               f"{', '.join(cal.parts) if cal is not None and cal.parts else 'none (uncalibrated)'}", flush=True)
-        gateways.append(Gateway(source, Pipeline(make_filter(args.filter), recorder), hub=hub,
-                                calibration=calibration, access=access, max_viewers=args.max_viewers, name=name))
+        gateways.append(Gateway(source, Pipeline(make_filter(args.filter)), hub=hub, calibration=calibration,
+                                access=access, name=name, admission=admission))
     if not args.share and not is_loopback(args.host) and args.host != "localhost":
         print(f"imuscope: warning: listening on {args.host} without --share: anyone who reaches this port "
               "controls the gateway", flush=True)
 
     scheme = "https" if ssl_context else "http"
 
+    def open_recordings() -> None:
+        """Once the port is bound: the recording and the raw capture (RecordingError if not)."""
+        nonlocal recorder, raw_capture
+        if args.record is not None:
+            recorder = CsvRecorder(args.record, overwrite=args.force)
+            gateways[0].recorder = recorder
+        if args.record_raw is not None:
+            try:
+                raw_capture = open(args.record_raw, "wb" if args.force else "xb")
+            except OSError as exc:
+                raise RecordingError(f"{args.record_raw}: {exc.strerror or exc}") from None
+            sources[0][0].raw_capture = raw_capture
+
     def ready(port: int) -> None:
+        open_recordings()
         host = f"[{args.host}]" if ":" in args.host else args.host
         print(f"imuscope: dashboard at {scheme}://{host}:{port}/  (WebSocket /ws, health /healthz)", flush=True)
         if args.share:
             public = socket.gethostname() if args.host in ("0.0.0.0", "::") else host
             print(f"imuscope: viewer link (read-only): {scheme}://{public}:{port}/?token={access.viewer_token}",
                   flush=True)
-            print(f"imuscope: operator link (full control; keep it private): "
+            print(f"imuscope: operator link (full control; keep it private; open this one yourself): "
                   f"{scheme}://{public}:{port}/?token={access.operator_token}", flush=True)
         if len(gateways) > 1:
             print(f"imuscope: streams: {', '.join(g.name for g in gateways)} (/?stream=NAME; side by side: "
@@ -219,6 +260,9 @@ def run_gateway(argv: list[str]) -> int:
         asyncio.run(run())
     except asyncio.CancelledError:
         pass
+    except RecordingError as exc:
+        print(f"imuscope: error: cannot record: {exc}", file=sys.stderr)
+        return EXIT_RUNTIME
     except OSError as exc:
         print(f"imuscope: error: cannot listen on {args.host}:{args.port}: {exc.strerror or exc}", file=sys.stderr)
         return EXIT_RUNTIME
@@ -260,19 +304,11 @@ def default_device(source) -> str:
     return source.kind
 
 
-def _discard_empty(capture) -> None:
-    """Removes a raw capture file this run created and never wrote to."""
-    if capture is not None:
-        capture.close()
-        path = Path(capture.name)
-        if path.stat().st_size == 0:
-            path.unlink()
-
-
 def run_filter(argv: list[str]) -> int:
     import numpy as np
 
     from .recording import read_arrays
+    from .sample import first_bad_row
 
     parser = filter_parser()
     args = parser.parse_args(argv)
@@ -287,6 +323,9 @@ def run_filter(argv: list[str]) -> int:
         missing = np.flatnonzero(~np.isfinite(rec.accel_mps2).all(axis=1) | ~np.isfinite(rec.gyro_radps).all(axis=1))
         if len(missing):
             raise RecordingError(f"{args.input}:{missing[0] + 2}: no accelerometer/gyro values to filter")
+        bad = first_bad_row(rec.t_s, rec.accel_mps2, rec.gyro_radps, rec.mag_uT)
+        if bad is not None:  # a value no sensor of the board can read: refused, never filtered into NaN
+            raise RecordingError(f"{args.input}:{bad[0] + 2}: {bad[1]} (beyond the sensors' limits)")
         q = orientation_filter.run_batch(rec.t_s, rec.gyro_radps, rec.accel_mps2, rec.mag_uT)
         with open(partial, "w", encoding="ascii", newline="") as out:
             out.write("t," + ",".join(QUAT_COLUMNS) + "\n")

@@ -8,8 +8,7 @@ from __future__ import annotations
 
 import asyncio
 import http
-import json
-import mimetypes
+import sys
 import time
 import weakref
 from collections import deque
@@ -22,21 +21,24 @@ from websockets.datastructures import Headers
 from websockets.exceptions import ConnectionClosed
 from websockets.http11 import Request, Response
 
-from . import __version__
+from . import __version__, wire
 from .filters import FILTERS, make_filter
 from .access import OPERATOR, VIEWER, AccessPolicy, RateLimiter, token_of
-from .hub import Hub
+from .admission import OPEN_TIMEOUT_S, Admission, Limits, connection_factory
+from .redact import public_source, public_text
+from .http_routes import static_response
+from .hub import FULL, Hub, Subscription
 from .live_calibration import LiveCalibration, wire_summary
 from .pipeline import Pipeline
-from .sample import ImuSample
+from .sample import ImuSample, sample_problem
 from .sources import Source, SourceStatus
 
-PROTOCOL_VERSION = 1
+PROTOCOL_VERSION = wire.PROTOCOL_VERSION
 WEB_ROOT = Path(__file__).resolve().parent.parent / "web"
-VENDOR = {"/vendor/three/": "node_modules/three/", "/vendor/uplot/": "node_modules/uplot/"}
 # every filter a viewer may choose, with its default parameters (the same for every hello)
 FILTER_CATALOG = [{"name": name, "params": make_filter(name).describe()["params"]} for name in FILTERS]
 MAX_CLIENT_MESSAGE_BYTES = 4096
+CLIENT_MESSAGE_MAX_DEPTH = 8  # control messages are flat objects
 CLOSE_TIMEOUT_S = 2.0  # a closing handshake that takes longer (a peer that does not read) is cut
 MAX_VIEWERS = 200  # connections beyond this get 503 (--max-viewers)
 CONTROL_RATE_PER_S, CONTROL_BURST = 5.0, 10.0  # client messages per connection
@@ -44,10 +46,10 @@ CONTROL_ABUSE_LIMIT = 50  # refused messages before the connection is closed (10
 HISTORY_RATE_HZ, HISTORY_S = 50.0, 10.0  # what a late joiner gets: 10 s at up to 50 samples/s
 HISTORY_SAMPLES = int(HISTORY_RATE_HZ * HISTORY_S)
 STATS_INTERVAL_S = 1.0
+PUMP_BACKOFF_START_S, PUMP_BACKOFF_MAX_S = 0.5, 10.0  # a source that failed is restarted after this
+ERROR_LOG_EVERY_S = 10.0  # one console line per failure episode
 UNITS = {"t": "s", "rx": "s (unix time)", "accel_mps2": "m/s^2", "gyro_radps": "rad/s",
          "mag_uT": "uT", "euler_deg": "deg"}
-mimetypes.add_type("text/javascript", ".js")
-mimetypes.add_type("text/javascript", ".mjs")
 
 
 class RateMeter:
@@ -71,13 +73,15 @@ class RateMeter:
 class Gateway:
     def __init__(self, source: Source, pipeline: Pipeline, hub: Hub | None = None,
                  web_root: Path = WEB_ROOT, calibration: LiveCalibration | None = None,
-                 access: AccessPolicy | None = None, max_viewers: int = MAX_VIEWERS, name: str = "main") -> None:
+                 access: AccessPolicy | None = None, max_viewers: int = MAX_VIEWERS, name: str = "main",
+                 admission: Admission | None = None, recorder=None) -> None:
         self.name = name  # the stream's name (?stream=NAME) when one gateway serves several devices
         self.peers: list[Gateway] = [self]  # every stream on this port (set by serve_streams)
         self.source = source
         self.access = access or AccessPolicy()
-        self.max_viewers = max_viewers
+        self.admission = admission or Admission(Limits(max_viewers=max_viewers))  # shared by the port's streams
         self.roles: weakref.WeakKeyDictionary[ServerConnection, str] = weakref.WeakKeyDictionary()  # at handshake
+        self.subscriptions: weakref.WeakKeyDictionary[ServerConnection, Subscription] = weakref.WeakKeyDictionary()
         self.history: deque[dict[str, Any]] = deque(maxlen=HISTORY_SAMPLES)
         self._history_every = 1
         self.pipeline = pipeline
@@ -91,57 +95,120 @@ class Gateway:
         self.source_detail = ""
         self.started = time.monotonic()
         self.rate = RateMeter()
+        self.recorder = recorder  # CsvRecorder (or another with write(raw, q), close(), path); set once bound
         self.recording_error: str | None = None
         self._announced_fused = source.sends_fused_quaternions
+        self.out_of_range = 0  # samples refused at the boundary (values no sensor of this kind gives)
+        self.last_out_of_range: str | None = None
+        self.sample_errors = 0  # samples whose processing failed (the filter was reset)
+        self.source_failures = 0  # times the source itself failed and was restarted
+        self._last_error_log = -ERROR_LOG_EVERY_S
 
     # -- the source side -------------------------------------------------------------------
     async def pump(self) -> None:
-        async for event in self.source.events():
-            if isinstance(event, SourceStatus):
-                self._on_status(event)
-            else:
-                self._on_sample(event)
+        """Feeds the source's events to the pipeline until the source ends. A source that fails
+        (a bug, an input nobody foresaw) is reported as `error` and restarted with back-off: it
+        never ends the gateway."""
+        backoff = PUMP_BACKOFF_START_S
+        while True:
+            try:
+                async for event in self.source.events():
+                    if isinstance(event, SourceStatus):
+                        self._on_status(event)
+                        if event.state in ("connected", "reconnected"):
+                            backoff = PUMP_BACKOFF_START_S
+                    else:
+                        self._on_sample_guarded(event)
+                return
+            except Exception as exc:  # noqa: BLE001 - whatever it was, the stream goes on
+                self.source_failures += 1
+                self._log_error(f"source {self.source.spec}: {type(exc).__name__}: {exc}")
+                self._on_status(SourceStatus("error", f"the source failed ({type(exc).__name__}); "
+                                                      f"restarting in {backoff:g} s"))
+            await asyncio.sleep(backoff)
+            backoff = min(PUMP_BACKOFF_MAX_S, backoff * 2)
+
+    def _log_error(self, text: str) -> None:
+        now = time.monotonic()
+        if now - self._last_error_log >= ERROR_LOG_EVERY_S:
+            self._last_error_log = now
+            print(f"imuscope: error: {public_text(text, 300)}", file=sys.stderr, flush=True)
 
     def _on_status(self, status: SourceStatus) -> None:
-        self.source_state, self.source_detail = status.state, status.detail
-        self.hub.publish({"type": "status", "state": status.state, "detail": status.detail,
+        self.source_state, self.source_detail = status.state, status.detail[:2000]
+        # viewers get a bounded detail without paths; the operator sees the whole one in /healthz
+        self.hub.publish({"type": "status", "state": status.state, "detail": public_text(status.detail),
                           "rx": round(time.time(), 6)})
+
+    def _on_sample_guarded(self, sample: ImuSample) -> None:
+        """One sample, checked at the boundary; a failure while processing it costs that sample
+        (and a filter restart), never the stream."""
+        problem = sample_problem(sample)
+        if problem is not None:
+            self.out_of_range += 1
+            self.last_out_of_range = problem
+            return
+        try:
+            self._on_sample(sample)
+        except Exception as exc:  # noqa: BLE001
+            self.sample_errors += 1
+            self._log_error(f"stream {self.name}: a sample failed ({type(exc).__name__}: {exc}); "
+                            "the filter restarts")
+            self.pipeline.set_filter(self.pipeline.filter.name)
+            if self.pipeline.compare_filter is not None:
+                self.pipeline.set_compare(self.pipeline.compare_filter.name)
+
+    def link_stats(self) -> dict[str, Any]:
+        """The source's link counters and the boundary's."""
+        return {**self.source.stats(), "out_of_range": self.out_of_range, "sample_errors": self.sample_errors,
+                "source_failures": self.source_failures}
 
     def _on_sample(self, sample: ImuSample) -> None:
         if self.source.sends_fused_quaternions != self._announced_fused:
             # the serial format became known with the first bytes: tell viewers whether a filter runs
             self._announced_fused = self.source.sends_fused_quaternions
             self._publish_config()
-        try:
-            message = self.pipeline.process(sample, time.time())
-        except OSError as exc:  # the recording failed (disk full...): keep streaming, keep the file
-            self._stop_recording(exc)
-            message = self.pipeline.process(sample, time.time())
+        message = self.pipeline.process(sample, time.time())
+        self._record(sample)
         self.rate.tick(time.monotonic())
         self.hub.publish_sample(message)
         if message["seq"] % self._history_every == 0:
             self.history.append(message)
 
+    def _record(self, raw: ImuSample) -> None:
+        """The recording is an output beside the viewers: what came in (before calibration) with the
+        orientation shown. It fails on its own (disk full...): the sample was processed once, and
+        every row written so far is kept."""
+        if self.recorder is None:
+            return
+        try:
+            self.recorder.write(raw, self.pipeline.q)
+        except OSError as exc:
+            self._stop_recording(exc)
+
     def _stop_recording(self, exc: OSError) -> None:
-        recorder, self.pipeline.recorder = self.pipeline.recorder, None
+        recorder, self.recorder = self.recorder, None
         self.recording_error = f"recording to {recorder.path} stopped: {exc}"
         print(f"imuscope: {self.recording_error}; the rows written so far are kept", flush=True)
         try:
             recorder.close()
         except OSError:
             pass
-        self.hub.publish({"type": "status", "state": self.source_state, "detail": self.recording_error,
+        reason = exc.strerror or type(exc).__name__  # viewers: what happened, not where
+        self.hub.publish({"type": "status", "state": self.source_state, "detail": f"recording stopped: {reason}",
                           "rx": round(time.time(), 6)})
 
     # -- the viewer side -------------------------------------------------------------------
-    def hello(self) -> dict[str, Any]:
+    def hello(self, role: str = OPERATOR) -> dict[str, Any]:
+        """What a viewer needs to start; a viewer (shared view) gets names, not paths."""
+        source = self.source.describe()
         return {
             "type": "hello",
             "protocol": PROTOCOL_VERSION,
             "gateway": f"imuscope {__version__}",
             "stream": self.name,
-            "streams": self.streams(),
-            "source": self.source.describe(),
+            "streams": self.streams() if role == OPERATOR else [public_source(s) for s in self.streams()],
+            "source": source if role == OPERATOR else public_source(source),
             "state": self.source_state,
             **self.config(),
             "filters": FILTER_CATALOG,
@@ -168,16 +235,17 @@ class Gateway:
 
     async def handle_viewer(self, connection: ServerConnection) -> None:
         role = self.roles.get(connection, VIEWER)
-        hello = {**self.hello(), "role": role, "shared": self.access.share}
-        await connection.send(json.dumps(hello, separators=(",", ":")))
-        # a late joiner's charts fill at once: the recent samples (decimated), the newest last; those
-        # still waiting in the hub reach it live (it is added before the next flush)
-        waiting = self.hub.pending_from_seq()
-        history = [m for m in self.history if waiting is None or m["seq"] < waiting]
-        self.hub.add(connection)
-        await connection.send(json.dumps({"type": "history", "samples": history}, separators=(",", ":")))
         limiter = RateLimiter(CONTROL_RATE_PER_S, CONTROL_BURST)
-        try:
+        try:  # everything inside: a peer that resets at any point leaves no trace in the hub
+            hello = {**self.hello(role), "role": role, "shared": self.access.share}
+            await connection.send(wire.dumps(hello))
+            # a late joiner's charts fill at once: the recent samples (decimated), the newest last; those
+            # still waiting in the hub reach it live (it is added before the next flush)
+            waiting = self.hub.pending_from_seq()
+            subscription = self.subscriptions.get(connection, FULL)
+            history = [subscription.shape(m) for m in self.history if waiting is None or m["seq"] < waiting]
+            self.hub.add(connection, subscription)
+            await connection.send(wire.dumps({"type": "history", "samples": history}))
             async for message in connection:
                 if not limiter.allow(time.monotonic()):
                     if limiter.refused > CONTROL_ABUSE_LIMIT:
@@ -186,7 +254,7 @@ class Gateway:
                     reply = _error("rate-limited", f"at most {CONTROL_RATE_PER_S:g} messages a second")
                 else:
                     reply = self.handle_client_message(message, role)
-                await connection.send(json.dumps(reply, separators=(",", ":")))
+                await connection.send(wire.dumps(reply))
         except ConnectionClosed:
             pass
         finally:
@@ -198,9 +266,9 @@ class Gateway:
         if isinstance(message, bytes):
             return _error("bad-message", "send JSON text messages, not binary")
         try:
-            request = json.loads(message)
-        except ValueError:
-            return _error("bad-json", "the message is not valid JSON")
+            request = wire.loads(message, max_depth=CLIENT_MESSAGE_MAX_DEPTH)
+        except wire.WireError as exc:
+            return _error("bad-json", f"the message is not valid JSON: {exc}")
         if not isinstance(request, dict) or not isinstance(request.get("type"), str):
             return _error("bad-message", 'expected an object with a "type" string')
         kind = request["type"]
@@ -247,24 +315,43 @@ class Gateway:
         return {"type": "ack", "request": "rotate_viewer_token", "viewer_token": token}
 
     def process_request(self, connection: ServerConnection, request: Request) -> Response | None:
+        """Every request: the Host first (DNS rebinding), then the path. /ws: Origin, token, a slot."""
         path = request.path.split("?", 1)[0]
-        peer = connection.remote_address[0] if connection.remote_address else None
-        role = self.access.role(token_of(request.path), peer)
+        refused = host_refusal(self.access, request)
+        if refused is not None:
+            return refused
+        role = self.access.role(token_of(request.path))
         if path == "/ws":
             if not self.access.origin_allowed(request.headers.get("Origin"), request.headers.get("Host")):
                 return _response(http.HTTPStatus.FORBIDDEN, "text/plain; charset=utf-8", b"origin not allowed\n")
             if role is None:
                 return _response(http.HTTPStatus.UNAUTHORIZED, "text/plain; charset=utf-8",
                                  b"a valid token is needed: open the link the operator shared\n")
-            if len(self.hub.viewers) >= self.max_viewers:
+            try:
+                subscription = Subscription.from_query(parse_qs(urlsplit(request.path).query))
+            except ValueError as exc:
+                return _response(http.HTTPStatus.BAD_REQUEST, "text/plain; charset=utf-8", f"{exc}\n".encode())
+            # not shared, everyone is the desk user: one pool; shared, the operator has a reserve
+            slot = OPERATOR if self.access.share and role == OPERATOR else VIEWER
+            peer = connection.remote_address[0] if connection.remote_address else None
+            client = self.admission.client_of(peer, request.headers.get("X-Forwarded-For"))
+            refusal = self.admission.admit(connection, slot, client)
+            if refusal is not None:
                 return _response(http.HTTPStatus.SERVICE_UNAVAILABLE, "text/plain; charset=utf-8",
-                                 b"too many viewers; try again later\n")
+                                 f"{refusal}\n".encode())
             self.roles[connection] = role
+            self.subscriptions[connection] = subscription
             return None  # continue with the WebSocket handshake
         if path == "/healthz":
+            if request.method not in ("GET", "HEAD"):
+                return _response(http.HTTPStatus.METHOD_NOT_ALLOWED, "text/plain; charset=utf-8",
+                                 b"GET or HEAD only\n", allow="GET, HEAD")
             body = self.health() if role == OPERATOR else {"status": "ok"}
-            return _response(http.HTTPStatus.OK, "application/json", json.dumps(body).encode())
-        return self._static(path)
+            response = _response(http.HTTPStatus.OK, "application/json", wire.dumps(body).encode())
+            if request.method == "HEAD":
+                response.body = b""
+            return response
+        return static_response(self.web_root, request.method, path, request.headers)
 
     def health(self) -> dict[str, Any]:
         now = time.monotonic()
@@ -277,38 +364,22 @@ class Gateway:
             "calibration": wire_summary(self.pipeline.calibration),
             "samples": self.pipeline.samples,
             "rate_hz": round(self.rate.rate_hz(now), 2),
-            "link": self.source.stats(),
+            "link": self.link_stats(),
+            "last_out_of_range": self.last_out_of_range,
             "viewers": len(self.hub.viewers),
             "hub": vars(self.hub.stats),
-            "recording": None if self.pipeline.recorder is None else str(self.pipeline.recorder.path),
+            "connections": self.admission.snapshot(),
+            "recording": None if self.recorder is None else str(self.recorder.path),
             "recording_error": self.recording_error,
             "uptime_s": round(now - self.started, 3),
             "stream": self.name,
             "streams": [g.name for g in self.peers],
         }
 
-    def _static(self, path: str) -> Response:
-        if path == "/":
-            path = "/index.html"
-        for prefix, folder in VENDOR.items():
-            if path.startswith(prefix):
-                base = (self.web_root / folder).resolve()
-                relative = path[len(prefix):]
-                break
-        else:
-            base, relative = self.web_root.resolve(), path.lstrip("/")
-            if relative.startswith("node_modules"):
-                return _not_found(path)
-        target = (base / relative).resolve()
-        if not target.is_relative_to(base) or not target.is_file():
-            return _not_found(path)
-        content_type = mimetypes.guess_type(target.name)[0] or "application/octet-stream"
-        return _response(http.HTTPStatus.OK, content_type, target.read_bytes())
-
     def stats_message(self) -> dict[str, Any]:
         fused = self.pipeline.fused_upstream
         return {"type": "stats", "rate_hz": round(self.rate.rate_hz(time.monotonic()), 2),
-                "samples": self.pipeline.samples, "viewers": len(self.hub.viewers), "link": self.source.stats(),
+                "samples": self.pipeline.samples, "viewers": len(self.hub.viewers), "link": self.link_stats(),
                 "filter_health": None if fused else self.pipeline.filter.health(),
                 "calibration": wire_summary(self.pipeline.calibration)}
 
@@ -343,16 +414,28 @@ async def serve_streams(gateways: list[Gateway], host: str, port: int, on_ready=
         names = parse_qs(urlsplit(request.path).query).get("stream")
         gateway = by_name.get(names[0]) if names else gateways[0]
         if gateway is None:
+            refused = host_refusal(gateways[0].access, request)
+            if refused is not None:
+                return refused
+            # the names are the operator's to know
+            known = (f"; streams: {', '.join(by_name)}"
+                     if gateways[0].access.role(token_of(request.path)) == OPERATOR else "")
             return _response(http.HTTPStatus.NOT_FOUND, "text/plain; charset=utf-8",
-                             f"no stream {names[0][:40]!r}; streams: {', '.join(by_name)}\n".encode())
+                             f"no stream {public_text(names[0], 40)!r}{known}\n".encode())
         chosen[connection] = gateway
         return gateway.process_request(connection, request)
 
     async def handler(connection: ServerConnection) -> None:
         await chosen[connection].handle_viewer(connection)
 
+    admission = gateways[0].admission
+    for g in gateways:
+        g.admission = admission  # one port, one set of slots
+    loop = asyncio.get_running_loop()
+    loop.set_exception_handler(admission.exception_handler(loop.get_exception_handler()))
     async with serve(handler, host, port, process_request=process_request, compression=None,
-                     max_size=MAX_CLIENT_MESSAGE_BYTES, ssl=ssl_context, close_timeout=CLOSE_TIMEOUT_S) as server:
+                     max_size=MAX_CLIENT_MESSAGE_BYTES, ssl=ssl_context, close_timeout=CLOSE_TIMEOUT_S,
+                     open_timeout=OPEN_TIMEOUT_S, create_connection=connection_factory(admission)) as server:
         if on_ready is not None:
             on_ready(server.sockets[0].getsockname()[1])
         async with asyncio.TaskGroup() as tasks:
@@ -360,15 +443,23 @@ async def serve_streams(gateways: list[Gateway], host: str, port: int, on_ready=
                 tasks.create_task(g.tasks())
 
 
+def host_refusal(access: AccessPolicy, request: Request) -> Response | None:
+    """421 for a Host that does not name this gateway (DNS rebinding), else None."""
+    host = request.headers.get("Host")
+    if access.host_allowed(host):
+        return None
+    return _response(http.HTTPStatus.MISDIRECTED_REQUEST, "text/plain; charset=utf-8",
+                     f"this gateway does not answer to the host {public_text(host or '', 60)!r}; "
+                     "its operator can allow it with --allow-host NAME\n".encode())
+
+
 def _error(code: str, detail: str) -> dict[str, Any]:
     return {"type": "error", "error": code, "detail": detail}
 
 
-def _response(status: http.HTTPStatus, content_type: str, body: bytes) -> Response:
+def _response(status: http.HTTPStatus, content_type: str, body: bytes, allow: str | None = None) -> Response:
     headers = Headers([("Content-Type", content_type), ("Content-Length", str(len(body))),
                        ("Cache-Control", "no-cache"), ("X-Content-Type-Options", "nosniff")])
+    if allow is not None:
+        headers["Allow"] = allow
     return Response(status.value, status.phrase, headers, body)
-
-
-def _not_found(path: str) -> Response:
-    return _response(http.HTTPStatus.NOT_FOUND, "text/plain; charset=utf-8", f"not found: {path}\n".encode())

@@ -18,14 +18,14 @@ from gateway.server import Gateway
 
 @contextlib.asynccontextmanager
 async def running_gateway(source, filter_name="complementary", recorder=None, hub=None, calibration_dir=None,
-                          access=None, max_viewers=200, ssl_context=None):
+                          access=None, max_viewers=200, ssl_context=None, admission=None):
     """calibration_dir: run with live calibration, its files in that directory (device "test")."""
     hub = hub or Hub()
     calibration = None
     if calibration_dir is not None:
         calibration = LiveCalibration("test", Path(calibration_dir) / "test.json", None, hub.publish)
-    gateway = Gateway(source, Pipeline(make_filter(filter_name), recorder), hub=hub, calibration=calibration,
-                      access=access, max_viewers=max_viewers)
+    gateway = Gateway(source, Pipeline(make_filter(filter_name)), hub=hub, calibration=calibration, recorder=recorder,
+                      access=access, max_viewers=max_viewers, admission=admission)
     ready: asyncio.Future[int] = asyncio.get_running_loop().create_future()
     task = asyncio.create_task(gateway.run("127.0.0.1", 0, on_ready=ready.set_result, ssl_context=ssl_context))
     try:

@@ -20,7 +20,7 @@ from gateway_harness import running_gateway
 
 
 def shared():
-    return AccessPolicy(share=True, loopback_is_operator=False)
+    return AccessPolicy(share=True)
 
 
 async def status_of(url, **kw):
@@ -68,7 +68,7 @@ async def test_a_viewer_cannot_control_the_operator_can():
 
 
 async def test_foreign_and_look_alike_origins_get_403():
-    access = AccessPolicy(share=True, loopback_is_operator=False, allowed_origins=("https://imu.example.org",))
+    access = AccessPolicy(share=True, allowed_origins=("https://imu.example.org",))
     async with running_gateway(SimulatorSource("rest", 100.0), access=access) as gw:
         url = gw.url + "?token=" + access.viewer_token
         own = f"http://127.0.0.1:{gw.port}"

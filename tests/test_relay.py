@@ -28,7 +28,7 @@ async def _samples(url, count, timeout=15):
 
 
 async def test_a_relay_of_a_relay_passes_the_orientation_on_unchanged():
-    access = AccessPolicy(share=True, loopback_is_operator=False)
+    access = AccessPolicy(share=True)
     async with running_gateway(SimulatorSource("motion", 100.0), access=access) as a:
         upstream = f"{a.url}?token={access.viewer_token}"
         async with running_gateway(RelaySource(upstream)) as b:

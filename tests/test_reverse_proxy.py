@@ -72,11 +72,16 @@ def test_viewers_connect_through_nginx_and_tokens_stay_out_of_its_log(nginx_in_f
         with pytest.raises(InvalidStatus) as refused:
             async with connect(f"{ws_url}?token=wrong", ssl=context):
                 pass
-        return hello, refused.value.response.status_code
+        # the proxy runs on this host, so every visitor reaches the gateway from 127.0.0.1: a
+        # visitor without a token must still get no role (it once got the operator's)
+        with pytest.raises(InvalidStatus) as anonymous:
+            async with connect(ws_url, ssl=context, origin=https_url):
+                pass
+        return hello, refused.value.response.status_code, anonymous.value.response.status_code
 
-    hello, refused = asyncio.run(go())
+    hello, refused, anonymous = asyncio.run(go())
     assert hello["type"] == "hello" and hello["role"] == "viewer"
-    assert refused == 401
+    assert refused == 401 and anonymous == 401
     page = urllib.request.urlopen(https_url + "/", context=context, timeout=5).read()
     assert b"<html" in page.lower()
     log = (logs / "access.log").read_text()

@@ -11,7 +11,7 @@ from typing import Literal
 
 from ..sample import ImuSample
 
-SourceState = Literal["connected", "lost", "reconnected", "ended"]
+SourceState = Literal["connected", "lost", "reconnected", "ended", "error"]  # error: failed, restarting
 
 
 @dataclass(frozen=True)

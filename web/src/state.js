@@ -85,7 +85,7 @@ export class DashboardState {
     // connecting | connected | reconnecting | lost | disconnected
     this.connection = 'connecting';
     this.wsOpen = false;
-    this.sourceState = null; // connected | lost | reconnected | ended (from hello / status)
+    this.sourceState = null; // connected | lost | reconnected | ended | error (from hello / status)
     this.sourceDetail = '';
     this.link = null; // serial link counters from the gateway's `stats` messages
     this.hello = null;
@@ -305,7 +305,8 @@ export class DashboardState {
   applySourceState(state, detail) {
     this.sourceState = state;
     this.sourceDetail = detail || '';
-    if (this.wsOpen) this.setConnection(state === 'lost' || state === 'ended' ? 'lost' : 'connected');
+    const down = state === 'lost' || state === 'ended' || state === 'error'; // error: the source restarts
+    if (this.wsOpen) this.setConnection(down ? 'lost' : 'connected');
     this.uiVersion++;
   }
 
