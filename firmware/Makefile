@@ -138,3 +138,24 @@ $(BUILD)/imuscope_$(SIM_FAST_BAUD).elf: $(SKETCH_SRC) $(SKETCH_HDR) $(SKETCH)/$(
 	cp $(BUILD)/baud$(SIM_FAST_BAUD)/imuscope.elf $@
 sim-check: sim
 	python3 sim/check_sim.py --sim $(BUILD)/imuscope_sim
+
+# --- flashing a board, and the simulated board that proves it (sim/README.md, "Flashing") ---
+#   make flash [PORT=/dev/ttyACM0] [LEGACY=1] [BAUD=N]   python -m gateway flash: build, avrdude, read INFO
+#   make sim-boot     build/imuscope_sim (with --boot) + the UNO's Optiboot, built from Debian's source
+# Debian's prebuilt optiboot_atmega328.hex (arduino-core-avr 1.8.7+dfsg-1~deb12u1) is 532 bytes: it runs past
+# the 512-byte boot section (code at 0x8000-0x8013, beyond the flash) and its version word overwrites an
+# instruction of watchdogConfig(). The same source built with these flags is 494 bytes and fits.
+OPTIBOOT_SRC ?= $(ARDUINO_DIR)/bootloaders/optiboot
+OPTIBOOT_FLAGS := -Os -fno-inline-small-functions -fno-split-wide-types -mshort-calls \
+                  -fno-inline -fno-tree-loop-optimize -fno-move-loop-invariants
+OPTIBOOT_HEX := $(BUILD)/optiboot/optiboot_atmega328.hex
+PYTHON_FOR_FLASH := $(if $(wildcard ../.venv/bin/python),.venv/bin/python,python3)
+.PHONY: sim-boot flash
+sim-boot: $(BUILD)/imuscope_sim $(OPTIBOOT_HEX) $(BUILD)/imuscope.hex $(BUILD)/imuscope_legacy.hex
+$(OPTIBOOT_HEX): $(OPTIBOOT_SRC)/optiboot.c $(OPTIBOOT_SRC)/Makefile
+	rm -rf $(BUILD)/optiboot && mkdir -p $(BUILD)/optiboot
+	cp $(OPTIBOOT_SRC)/*.c $(OPTIBOOT_SRC)/*.h $(OPTIBOOT_SRC)/Makefile $(BUILD)/optiboot/
+	$(MAKE) --no-print-directory -s -C $(BUILD)/optiboot atmega328 OPTIMIZE="$(OPTIBOOT_FLAGS)" >/dev/null
+flash:
+	cd .. && $(PYTHON_FOR_FLASH) -m gateway flash $(if $(PORT),--port $(PORT)) $(if $(LEGACY),--legacy) \
+	  $(if $(BAUD),--baud $(BAUD))

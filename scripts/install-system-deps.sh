@@ -1,17 +1,19 @@
 #!/usr/bin/env bash
 # Installs the system packages the test suite needs: Debian's chromium (browser tests), the AVR
-# toolchain, simavr and GoogleTest (firmware), node/npm (dashboard packages), python3-venv.
+# toolchain, simavr and GoogleTest (firmware), avrdude (flashing, and its test on the simulated bootloader),
+# node/npm (dashboard packages), python3-venv.
 # As root on Debian it uses apt-get; elsewhere it says exactly what is missing and fails.
 set -euo pipefail
 
-packages=(chromium nginx-light openssl gcc-avr avr-libc arduino-core-avr simavr libsimavr-dev libelf-dev libgtest-dev g++ make nodejs npm python3-venv)
+packages=(chromium nginx-light openssl mosquitto nats-server gcc-avr avr-libc arduino-core-avr avrdude simavr libsimavr-dev libelf-dev libgtest-dev g++ make nodejs npm python3-venv)
 # a command or file per package: present means nothing to install
 declare -A probe=(
   [chromium]=/usr/lib/chromium/chromium [gcc-avr]=avr-gcc [avr-libc]=/usr/lib/avr/include/avr/io.h
   [arduino-core-avr]=/usr/share/arduino/hardware/arduino/avr/cores/arduino/Arduino.h
-  [simavr]=simavr [libsimavr-dev]=/usr/include/simavr/sim_avr.h [libelf-dev]=/usr/include/libelf.h
+  [avrdude]=avrdude [simavr]=simavr [libsimavr-dev]=/usr/include/simavr/sim_avr.h [libelf-dev]=/usr/include/libelf.h
   [libgtest-dev]=/usr/include/gtest/gtest.h [g++]=g++ [make]=make [nodejs]=node [npm]=npm
   [python3-venv]=python3-venv [nginx-light]=/usr/sbin/nginx [openssl]=openssl
+  [mosquitto]=/usr/sbin/mosquitto [nats-server]=/usr/sbin/nats-server
 )
 
 have() {

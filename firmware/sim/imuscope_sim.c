@@ -1,6 +1,8 @@
 // imuscope_sim: runs the imuscope firmware ELF on a simulated ATmega328P (16 MHz, Debian libsimavr)
 // with LSM303DLHC (accel 0x19, mag 0x1E) and L3GD20H (0x6B) I2C models driven by a ground-truth
-// motion, and UART0 bridged to a pty (with back-pressure) or a file. See firmware/sim/README.md.
+// motion, and UART0 bridged to a pty (with back-pressure) or a file. With --boot it starts from a
+// bootloader image instead (empty application flash) and resets the AVR whenever a program opens
+// the pty, as an UNO's DTR line does, so avrdude can upload through it. See firmware/sim/README.md.
 #define _GNU_SOURCE
 #include <errno.h>
 #include <fcntl.h>
@@ -19,6 +21,7 @@
 #include <simavr/sim_elf.h>
 #include <simavr/sim_io.h>
 
+#include "bootloader.h"
 #include "l3gd20h.h"
 #include "lsm303.h"
 #include "motion_input.h"
@@ -102,6 +105,33 @@ static int parse_hex(const char *s, uint8_t *out, size_t max) {
   return (int)n;
 }
 
+// Loaders run with stdout pointed away (libsimavr prints "Loaded ..." there).
+static avr_t *make_avr_from_elf(const char *elf_path) {
+  static elf_firmware_t fw;
+  memset(&fw, 0, sizeof fw);
+  if (elf_read_firmware(elf_path, &fw)) return NULL;
+  strcpy(fw.mmcu, "atmega328p");
+  fw.frequency = F_CPU_HZ;
+  avr_t *avr = avr_make_mcu_by_name(fw.mmcu);
+  if (!avr) return NULL;
+  avr_init(avr);
+  avr->log = LOG_ERROR;
+  avr_load_firmware(avr, &fw);
+  avr->frequency = F_CPU_HZ;
+  return avr;
+}
+
+static avr_t *make_avr_from_bootloader(const char *hex_path, uint8_t high_fuse, char *err, size_t err_len) {
+  avr_t *avr = avr_make_mcu_by_name("atmega328p");
+  if (!avr) { snprintf(err, err_len, "simavr has no atmega328p"); return NULL; }
+  avr_init(avr);
+  avr->log = LOG_ERROR;
+  avr->frequency = F_CPU_HZ;
+  if (bootloader_load(avr, hex_path, high_fuse, err, err_len)) return NULL;
+  board_power_on(avr);
+  return avr;
+}
+
 static void usage(FILE *f) {
   fprintf(f,
     "usage: imuscope_sim [options] [MOTION]\n"
@@ -115,6 +145,10 @@ static void usage(FILE *f) {
     "  --realtime / --fast   pace simulated time to wall time (default with --pty) or not (default with --out)\n"
     "  --duration-s S    simulated seconds to run (default 10 with --out, unlimited with --pty)\n"
     "  --elf PATH        firmware (default: imuscope.elf, or imuscope_BAUD.elf, next to this program)\n"
+    "  --boot HEX        instead of an ELF: this bootloader (e.g. Optiboot) in the boot section of an empty\n"
+    "                    flash, execution from its reset vector (BOOTRST); needs --pty. Every open() of the\n"
+    "                    pty by another program resets the AVR with EXTRF set (the UNO's DTR auto-reset)\n"
+    "  --hfuse 0xNN      high fuse for --boot: BOOTSZ / BOOTRST (default 0xDE, the UNO's)\n"
     "  --baud N          the firmware's compile-time baud (default 115200); paces host->AVR bytes\n"
     "  --no-accel, --no-mag, --no-gyro   leave that sensor off the bus (it never ACKs)\n"
     "  --gyro-addr 0x6B|0x6A|0x69|0x68   (default 0x6B)   --gyro-whoami 0xD7|0xD4|0xD3 (default 0xD7)\n"
@@ -125,23 +159,24 @@ static void usage(FILE *f) {
 }
 
 int main(int argc, char **argv) {
-  const char *out_path = NULL, *elf_path = NULL, *motion_spec = "rest", *pty_link = NULL;
+  const char *out_path = NULL, *elf_path = NULL, *boot_path = NULL, *motion_spec = "rest", *pty_link = NULL;
   int use_pty = 0, realtime = -1, quiet = 0, stats = 0, settle_ms = 300;
   int no_accel = 0, no_mag = 0, no_gyro = 0;
-  unsigned gyro_addr = 0x6B, gyro_whoami = 0xD7;
+  unsigned gyro_addr = 0x6B, gyro_whoami = 0xD7, high_fuse = UNO_HIGH_FUSE;
   unsigned long baud = 115200;
   double duration = -1;
   send_at_t sends[MAX_SENDS];
   int nsends = 0;
 
   enum { O_OUT = 256, O_PTY, O_PTY_LINK, O_SETTLE, O_RT, O_FAST, O_DUR, O_ELF, O_BAUD, O_NOA, O_NOM, O_NOG,
-         O_GADDR, O_GWHO, O_SEND, O_STATS, O_QUIET, O_HELP };
+         O_GADDR, O_GWHO, O_SEND, O_STATS, O_QUIET, O_HELP, O_BOOT, O_HFUSE };
   static const struct option opts[] = {
     {"out", 1, 0, O_OUT}, {"pty", 0, 0, O_PTY}, {"pty-link", 1, 0, O_PTY_LINK}, {"settle-ms", 1, 0, O_SETTLE},
     {"realtime", 0, 0, O_RT}, {"fast", 0, 0, O_FAST}, {"duration-s", 1, 0, O_DUR}, {"elf", 1, 0, O_ELF},
     {"baud", 1, 0, O_BAUD}, {"no-accel", 0, 0, O_NOA}, {"no-mag", 0, 0, O_NOM}, {"no-gyro", 0, 0, O_NOG},
     {"gyro-addr", 1, 0, O_GADDR}, {"gyro-whoami", 1, 0, O_GWHO}, {"send-at", 1, 0, O_SEND},
-    {"stats", 0, 0, O_STATS}, {"quiet", 0, 0, O_QUIET}, {"help", 0, 0, O_HELP}, {0, 0, 0, 0}};
+    {"stats", 0, 0, O_STATS}, {"quiet", 0, 0, O_QUIET}, {"help", 0, 0, O_HELP}, {"boot", 1, 0, O_BOOT},
+    {"hfuse", 1, 0, O_HFUSE}, {0, 0, 0, 0}};
   int c;
   while ((c = getopt_long(argc, argv, "h", opts, NULL)) != -1) {
     switch (c) {
@@ -153,6 +188,8 @@ int main(int argc, char **argv) {
       case O_FAST: realtime = 0; break;
       case O_DUR: duration = atof(optarg); break;
       case O_ELF: elf_path = optarg; break;
+      case O_BOOT: boot_path = optarg; break;
+      case O_HFUSE: high_fuse = (unsigned)strtoul(optarg, NULL, 0); break;
       case O_BAUD: baud = strtoul(optarg, NULL, 0); break;
       case O_NOA: no_accel = 1; break;
       case O_NOM: no_mag = 1; break;
@@ -182,12 +219,16 @@ int main(int argc, char **argv) {
     usage(stderr);
     return 2;
   }
+  if (boot_path && (!use_pty || elf_path)) {
+    fprintf(stderr, "imuscope_sim: --boot needs --pty and no --elf (the bootloader is what runs)\n");
+    return 2;
+  }
   if (realtime < 0) realtime = use_pty;
   if (duration < 0) duration = use_pty ? 0 : 10;
   if (out_path) stats = 1;
 
   char elf_default[PATH_MAX];
-  if (!elf_path) {
+  if (!elf_path && !boot_path) {
     char exe[PATH_MAX];
     ssize_t n = readlink("/proc/self/exe", exe, sizeof exe - 1);
     exe[n > 0 ? n : 0] = 0;
@@ -195,7 +236,7 @@ int main(int argc, char **argv) {
     else snprintf(elf_default, sizeof elf_default, "%s/imuscope_%lu.elf", dirname(exe), baud);
     elf_path = elf_default;
   }
-  if (access(elf_path, R_OK)) { fprintf(stderr, "imuscope_sim: %s: %s\n", elf_path, strerror(errno)); return 1; }
+  if (elf_path && access(elf_path, R_OK)) { fprintf(stderr, "imuscope_sim: %s: %s\n", elf_path, strerror(errno)); return 1; }
 
   motion_t *motion = calloc(1, sizeof *motion);
   if (motion_open(motion, motion_spec)) { fprintf(stderr, "imuscope_sim: %s: %s\n", motion_spec, strerror(errno)); return 1; }
@@ -210,26 +251,15 @@ int main(int argc, char **argv) {
   fflush(stdout);
   int saved = dup(1), devnull = open("/dev/null", O_WRONLY);
   dup2(devnull, 1);
-  static elf_firmware_t fw;
-  memset(&fw, 0, sizeof fw);
-  int elf_rc = elf_read_firmware(elf_path, &fw);
-  avr_t *avr = NULL;
-  if (!elf_rc) {
-    strcpy(fw.mmcu, "atmega328p");
-    fw.frequency = F_CPU_HZ;
-    avr = avr_make_mcu_by_name(fw.mmcu);
-    if (avr) {
-      avr_init(avr);
-      avr->log = LOG_ERROR;
-      avr_load_firmware(avr, &fw);
-      avr->frequency = F_CPU_HZ;
-    }
-  }
+  char boot_err[512] = "";
+  avr_t *avr = boot_path ? make_avr_from_bootloader(boot_path, (uint8_t)high_fuse, boot_err, sizeof boot_err)
+                         : make_avr_from_elf(elf_path);
   fflush(stdout);
   dup2(saved, 1);
   close(saved);
   close(devnull);
-  if (elf_rc || !avr) { fprintf(stderr, "imuscope_sim: cannot load %s\n", elf_path); return 1; }
+  if (!avr && boot_path) { fprintf(stderr, "imuscope_sim: %s\n", boot_err); return 1; }
+  if (!avr) { fprintf(stderr, "imuscope_sim: cannot load %s\n", elf_path); return 1; }
 
   static lsm303_accel_t accel;
   static lsm303_mag_t mag;
@@ -253,6 +283,7 @@ int main(int argc, char **argv) {
   uart.hook = probe_tx;
   uart.hook_ctx = &probe;
   probe.cycles_per_byte = uart.cycles_per_byte;
+  uart.follow_ubrr = boot_path != NULL;  // the bootloader and the firmware may run different rates
 
   struct sigaction sa;
   memset(&sa, 0, sizeof sa);
@@ -261,7 +292,16 @@ int main(int argc, char **argv) {
   sigaction(SIGTERM, &sa, NULL);
   signal(SIGPIPE, SIG_IGN);
 
-  if (use_pty) {
+  if (boot_path) {
+    if (uart_bridge_watch_opens(&uart)) return 1;
+    fprintf(stderr, "pty: %s\n", uart.slave_name);
+    if (pty_link) {
+      unlink(pty_link);
+      if (symlink(uart.slave_name, pty_link)) perror(pty_link);
+    }
+    if (!quiet) fprintf(stderr, "imuscope_sim: bootloader at 0x%04X, powered on; every open of %s resets the board\n",
+                        (unsigned)avr->reset_pc, uart.slave_name);
+  } else if (use_pty) {
     if (uart_bridge_watch_reader(&uart)) return 1;
     fprintf(stderr, "pty: %s\n", uart.slave_name);
     if (pty_link) {
@@ -280,9 +320,21 @@ int main(int argc, char **argv) {
   const avr_cycle_count_t service_every = F_CPU_HZ / 2000;  // 0.5 ms of simulated time
   avr_cycle_count_t next_service = 0, baud_check = F_CPU_HZ / 20;
   double wall0 = wall_now();
-  int state = cpu_Running;
+  int state = cpu_Running, opens_seen = 0;
+  unsigned long dtr_resets = 0;
   while (!g_stop) {
     if (end_cycle && avr->cycle >= end_cycle) break;
+    if (uart.opens != opens_seen) {  // --boot: a program opened the port, DTR pulses RESET low
+      opens_seen = uart.opens;
+      board_external_reset(avr);
+      uart_bridge_discard(&uart);
+      dtr_resets++;
+      if (!quiet) fprintf(stderr, "imuscope_sim: port opened at %.3f s: reset into the bootloader\n", sim_time_s(avr));
+    }
+    if (boot_path && avr->state == cpu_Crashed) {  // a hung board: only a reset (the next open) revives it
+      uart_bridge_service(&uart, 20);
+      continue;
+    }
     if (uart_bridge_must_stall(&uart)) {  // back-pressure: simulated time stands still
       uart.stall_polls++;
       uart_bridge_service(&uart, 20);
@@ -296,8 +348,10 @@ int main(int argc, char **argv) {
       if (uart_bridge_must_stall(&uart)) break;
     }
     if (state == cpu_Done || state == cpu_Crashed) {
-      fprintf(stderr, "imuscope_sim: AVR %s at %.6f s\n", state == cpu_Done ? "stopped" : "crashed", sim_time_s(avr));
-      break;
+      fprintf(stderr, "imuscope_sim: AVR %s at %.6f s%s\n", state == cpu_Done ? "stopped" : "crashed", sim_time_s(avr),
+              boot_path && state == cpu_Crashed ? " (it stays down until a program opens the port: DTR reset)" : "");
+      if (!boot_path || state == cpu_Done) break;
+      continue;
     }
     double t = sim_time_s(avr);
     for (int i = 0; i < nsends; ++i)
@@ -306,7 +360,7 @@ int main(int argc, char **argv) {
       next_service = avr->cycle + service_every;
       uart_bridge_service(&uart, 0);
     }
-    if (baud_check && avr->cycle >= baud_check) {  // compare the firmware's UBRR0 with --baud
+    if (baud_check && !boot_path && avr->cycle >= baud_check) {  // compare the firmware's UBRR0 with --baud
       baud_check = 0;
       unsigned ubrr = avr->data[0xC4] | (unsigned)(avr->data[0xC5] & 0x0F) << 8;
       int u2x = (avr->data[0xC0] >> 1) & 1;
@@ -317,6 +371,9 @@ int main(int argc, char **argv) {
     if (realtime) {
       double ahead = t - (wall_now() - wall0);
       if (ahead > 0.002) uart_bridge_service(&uart, (int)(ahead * 1000));  // sleep, but keep serving the pty
+      // --boot: never catch up on lost time (after a stall, or a slow stretch): a bootloader's 1 s window
+      // must last 1 s of wall time when avrdude opens the port, not pass in a burst
+      if (boot_path && ahead < -0.05) wall0 = wall_now() - t;
     }
   }
   uart_bridge_flush(&uart);
@@ -327,13 +384,13 @@ int main(int argc, char **argv) {
             "stats: sim_s=%.6f wall_s=%.3f speed=%.2f cycles=%llu tx_bytes=%llu rx_bytes=%llu stall_polls=%llu "
             "accel_conv=%u gyro_conv=%u mag_conv=%u twi_starts=%llu "
             "samples_probed=%llu loop_us_mean=%.1f loop_us_min=%.1f loop_us_max=%.1f "
-            "i2c_us_mean=%.1f i2c_us_min=%.1f i2c_us_max=%.1f\n",
+            "i2c_us_mean=%.1f i2c_us_min=%.1f i2c_us_max=%.1f dtr_resets=%lu\n",
             simt, wall, wall > 0 ? simt / wall : 0.0, (unsigned long long)avr->cycle,
             (unsigned long long)uart.tx_bytes, (unsigned long long)uart.rx_bytes,
             (unsigned long long)uart.stall_polls, accel.conversions, gyro.conversions, mag.conversions,
             (unsigned long long)probe.twi_starts, (unsigned long long)probe.n,
             probe.n ? probe.sum_loop / probe.n : 0.0, probe.min_loop, probe.max_loop,
-            probe.n ? probe.sum_i2c / probe.n : 0.0, probe.min_i2c, probe.max_i2c);
+            probe.n ? probe.sum_i2c / probe.n : 0.0, probe.min_i2c, probe.max_i2c, dtr_resets);
   }
   if (out_fd >= 0) close(out_fd);
   if (pty_link) unlink(pty_link);

@@ -41,6 +41,7 @@ int uart_bridge_init(uart_bridge_t *u, avr_t *avr, int fd_out, uint32_t baud) {
   u->high_water = 256;  // plus what the kernel's pty buffer holds
   u->xon = 1;
   u->slave_fd = -1;
+  u->inotify_fd = -1;
   // simavr charges 11 bit times a byte for TX; pace RX the same way
   u->cycles_per_byte = (avr_cycle_count_t)((uint64_t)avr->frequency * 11 / baud);
 
@@ -86,9 +87,38 @@ int uart_bridge_wait_reader(uart_bridge_t *u, int settle_ms) {
   char ev[4096];
   if (read(in, ev, sizeof ev) <= 0) { perror("inotify read"); close(in); return -1; }
   close(in);
+  u->inotify_fd = -1;
   struct timespec ts = {settle_ms / 1000, (long)(settle_ms % 1000) * 1000000L};
   nanosleep(&ts, NULL);  // let the reader finish open() (pyserial flushes its input there)
   return 0;
+}
+
+int uart_bridge_watch_opens(uart_bridge_t *u) {
+  u->inotify_fd = inotify_init1(IN_CLOEXEC | IN_NONBLOCK);
+  if (u->inotify_fd < 0 || inotify_add_watch(u->inotify_fd, u->slave_name, IN_OPEN) < 0) { perror("inotify"); return -1; }
+  return 0;
+}
+
+static void count_opens(uart_bridge_t *u) {
+  char ev[4096] __attribute__((aligned(__alignof__(struct inotify_event))));
+  ssize_t n;
+  while ((n = read(u->inotify_fd, ev, sizeof ev)) > 0)
+    for (char *p = ev; p < ev + n; p += sizeof(struct inotify_event) + ((struct inotify_event *)p)->len)
+      if (((struct inotify_event *)p)->mask & IN_OPEN) u->opens++;
+}
+
+void uart_bridge_discard(uart_bridge_t *u) {
+  u->len = 0;
+  u->rx_len = 0;
+  u->next_rx_cycle = 0;
+  if (u->slave_fd >= 0) tcflush(u->slave_fd, TCIFLUSH);
+}
+
+// bit times of one byte as simavr charges them (11), at the rate UBRR0 / U2X0 give
+static avr_cycle_count_t ubrr_cycles_per_byte(const avr_t *avr) {
+  unsigned ubrr = avr->data[0xC4] | (unsigned)(avr->data[0xC5] & 0x0F) << 8;
+  int u2x = (avr->data[0xC0] >> 1) & 1;
+  return (avr_cycle_count_t)(u2x ? 8 : 16) * (ubrr + 1) * 11;
 }
 
 void uart_bridge_queue_rx(uart_bridge_t *u, const uint8_t *p, size_t n) {
@@ -104,6 +134,7 @@ void uart_bridge_feed_slow(uart_bridge_t *u) {
   u->rx_head = (u->rx_head + 1) % sizeof u->rxq;
   u->rx_len--;
   u->rx_bytes++;
+  if (u->follow_ubrr) u->cycles_per_byte = ubrr_cycles_per_byte(u->avr);
   u->next_rx_cycle = u->avr->cycle + u->cycles_per_byte;
   avr_raise_irq(avr_io_getirq(u->avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_INPUT), b);
 }
@@ -131,8 +162,10 @@ void uart_bridge_service(uart_bridge_t *u, int timeout_ms) {
     if (u->len >= 65536) write_some(u);
     return;
   }
-  struct pollfd p = {u->fd, POLLIN | (u->len ? POLLOUT : 0), 0};
-  if (poll(&p, 1, timeout_ms) <= 0) return;
+  struct pollfd fds[2] = {{u->fd, POLLIN | (u->len ? POLLOUT : 0), 0}, {u->inotify_fd, POLLIN, 0}};
+  if (poll(fds, u->inotify_fd >= 0 ? 2 : 1, timeout_ms) <= 0) return;
+  if (fds[1].revents & POLLIN) count_opens(u);
+  struct pollfd p = fds[0];
   if (p.revents & POLLOUT) write_some(u);
   if (p.revents & POLLIN) {
     uint8_t in[512];

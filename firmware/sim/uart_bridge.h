@@ -17,7 +17,9 @@ typedef struct uart_bridge {
   avr_irq_t *irq;          // own IRQs: [0] byte from the AVR, [1] XON, [2] XOFF
   int fd;                  // output: file or pty master
   int is_pty;
-  int inotify_fd;          // watches the slave for a reader's open()
+  int inotify_fd;          // watches the slave for a reader's open() (-1: not watching)
+  int opens;               // opens of the slave seen by uart_bridge_service (uart_bridge_watch_opens)
+  int follow_ubrr;         // pace host -> AVR bytes at the UART's programmed rate, not the fixed baud
   int slave_fd;            // our own handle on the pty slave (kept open, raw)
   char slave_name[128];
   uint8_t *buf;            // output ring
@@ -39,6 +41,11 @@ int uart_bridge_init(uart_bridge_t *u, avr_t *avr, int fd_out, uint32_t baud);
 int uart_bridge_watch_reader(uart_bridge_t *u);
 // pty mode: block until some process opens the slave (inotify IN_OPEN), then wait settle_ms.
 int uart_bridge_wait_reader(uart_bridge_t *u, int settle_ms);
+// pty mode: keep noticing every open() of the slave while running (non-blocking; counted in `opens`
+// by uart_bridge_service): the USB-serial chip's DTR pulse that resets an UNO when a port opens.
+int uart_bridge_watch_opens(uart_bridge_t *u);
+// a new reader sees the board from now on: drop queued bytes both ways and the pty's unread input
+void uart_bridge_discard(uart_bridge_t *u);
 // queue host -> AVR bytes
 void uart_bridge_queue_rx(uart_bridge_t *u, const uint8_t *p, size_t n);
 // push at most one queued RX byte into the AVR if its time has come; cheap, call often
