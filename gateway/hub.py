@@ -12,18 +12,26 @@ Samples are batched: the flusher sends whatever accumulated at most every `batch
 one sample as a `sample` message, several as one `samples` message. At 100 Hz that is one sample
 a message; above it, batches. Above MANY_VIEWERS viewers the interval doubles (20 ms), halving the
 sends per second.
+
+Each viewer has a `Subscription` (from its URL: `?fields=q` for the orientation alone, `?rate=HZ`
+for a display rate): the message for a subscription is encoded and framed once, and the same
+bytes are written to the transport of every viewer that has it (websockets would frame it once
+per connection: a third of the fan-out's time at 500 viewers).
 """
 
 from __future__ import annotations
 
 import asyncio
-import json
 import time
 from collections import deque
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Callable
 
-from websockets.asyncio.server import ServerConnection, broadcast
+from websockets.asyncio.server import ServerConnection
+from websockets.frames import Frame, Opcode
+from websockets.protocol import State
+
+from . import wire
 
 BATCH_INTERVAL_S = 0.01
 BUFFER_CAP_BYTES = 64 * 1024
@@ -32,11 +40,64 @@ PENDING_LIMIT = 4096
 MANY_VIEWERS = 200  # above this the batch interval doubles
 
 
+@dataclass(frozen=True)
+class Subscription:
+    """What one viewer receives of the samples: every field or the orientation alone (`q`), at
+    the stream's rate or decimated to a display rate. Other messages reach every viewer."""
+
+    fields: str = "full"  # "full" | "q"
+    rate_hz: float | None = None  # None: every sample
+
+    FIELDS = ("full", "q")
+    MIN_RATE_HZ, MAX_RATE_HZ = 1.0, 1000.0
+
+    @classmethod
+    def from_query(cls, query: dict[str, list[str]]) -> Subscription:
+        """From a URL's query (`parse_qs`); raises ValueError with a sentence for a bad value."""
+        fields = (query.get("fields") or ["full"])[0]
+        if fields not in cls.FIELDS:
+            raise ValueError(f"fields must be one of {', '.join(cls.FIELDS)}")
+        rate = (query.get("rate") or [None])[0]
+        rate_hz = None
+        if rate is not None:
+            try:
+                rate_hz = float(rate)
+            except ValueError:
+                rate_hz = float("nan")
+            if not cls.MIN_RATE_HZ <= rate_hz <= cls.MAX_RATE_HZ:
+                raise ValueError(f"rate must be a number of Hz from {cls.MIN_RATE_HZ:g} to {cls.MAX_RATE_HZ:g}")
+        return cls(fields, rate_hz)
+
+    def shape(self, sample: dict[str, Any]) -> dict[str, Any]:
+        return wire.compact_sample(sample) if self.fields == "q" else sample
+
+
+FULL = Subscription()
+
+
 @dataclass
 class Viewer:
     connection: ServerConnection
+    subscription: Subscription = FULL
     over_cap_since: float | None = None
     skipped_messages: int = 0
+
+
+class _Decimator:
+    """Lets through the samples due at a display rate, by sensor time."""
+
+    def __init__(self, rate_hz: float) -> None:
+        self.period_s = 1.0 / rate_hz
+        self.next_t: float | None = None
+
+    def due(self, t: float) -> bool:
+        if self.next_t is not None and self.next_t <= t < self.next_t + self.period_s:
+            self.next_t += self.period_s  # on schedule: no drift
+            return True
+        if self.next_t is None or t >= self.next_t or t < self.next_t - 2 * self.period_s:
+            self.next_t = t + self.period_s  # the first, one after a gap, or time went back (a replay looped)
+            return True
+        return False
 
 
 @dataclass
@@ -57,9 +118,13 @@ class Hub:
         self.stats = HubStats()
         self._pending: deque[dict[str, Any]] = deque()
         self._wake = asyncio.Event()
+        # other outputs (an MQTT publisher...): each gets every message in order, and must not block
+        self.taps: list[Callable[[dict[str, Any]], None]] = []
+        self.tap_errors = 0
+        self._decimators: dict[Subscription, _Decimator] = {}
 
-    def add(self, connection: ServerConnection) -> None:
-        self.viewers[connection] = Viewer(connection)
+    def add(self, connection: ServerConnection, subscription: Subscription = FULL) -> None:
+        self.viewers[connection] = Viewer(connection, subscription)
 
     def remove(self, connection: ServerConnection) -> None:
         self.viewers.pop(connection, None)
@@ -74,11 +139,20 @@ class Hub:
             self.stats.pending_dropped += 1
         self._pending.append(message)
         self._wake.set()
+        self._tap(message)
 
     def publish(self, message: dict[str, Any]) -> None:
         """A non-sample message (status): sent at once, after the samples before it."""
         self._flush()
-        self.send_text(json.dumps(message, separators=(",", ":")))
+        self.send_text(wire.dumps(message))
+        self._tap(message)
+
+    def _tap(self, message: dict[str, Any]) -> None:
+        for tap in self.taps:
+            try:
+                tap(message)
+            except Exception:  # noqa: BLE001 - an output's failure is its own, never the viewers'
+                self.tap_errors += 1
 
     async def run(self) -> None:
         """The flusher: runs until cancelled."""
@@ -94,25 +168,39 @@ class Hub:
     def _flush(self) -> None:
         if not self._pending:
             return
-        if len(self._pending) == 1:
-            message = self._pending.popleft()
-        else:
-            batch = list(self._pending)
-            self._pending.clear()
-            message = {"type": "samples", "samples": batch}
-        self.send_text(json.dumps(message, separators=(",", ":")))
+        batch = list(self._pending)
+        self._pending.clear()
+        subscriptions = {viewer.subscription for viewer in self.viewers.values()}
+        for subscription in subscriptions:
+            samples = batch
+            if subscription.rate_hz is not None:
+                decimator = self._decimators.setdefault(subscription, _Decimator(subscription.rate_hz))
+                samples = [s for s in batch if decimator.due(s["t"])]
+            if not samples:
+                continue
+            shaped = [subscription.shape(s) for s in samples]
+            message = shaped[0] if len(shaped) == 1 else {"type": "samples", "samples": shaped}
+            self.send_text(wire.dumps(message), subscription if len(subscriptions) > 1 else None)
+        for gone in set(self._decimators) - subscriptions:
+            del self._decimators[gone]
 
-    def send_text(self, text: str) -> None:
-        """Writes one message to every viewer that keeps up; skips or cuts the others."""
+    def send_text(self, text: str, subscription: Subscription | None = None) -> None:
+        """Writes one message to every viewer (of `subscription`, if given) that keeps up; skips
+        or cuts the others. The frame is built once and its bytes written to every transport."""
+        frame = Frame(Opcode.TEXT, text.encode()).serialize(mask=False, extensions=[])
         now = time.monotonic()
-        ready = []
+        sent = 0
         for viewer in list(self.viewers.values()):
-            transport = viewer.connection.transport
-            if transport is None or transport.is_closing():
+            if subscription is not None and viewer.subscription != subscription:
+                continue
+            connection = viewer.connection
+            transport = connection.transport
+            if transport is None or transport.is_closing() or connection.protocol.state is not State.OPEN:
                 continue
             if transport.get_write_buffer_size() <= self.buffer_cap_bytes:
                 viewer.over_cap_since = None
-                ready.append(viewer.connection)
+                transport.write(frame)
+                sent += 1
                 continue
             viewer.skipped_messages += 1
             self.stats.messages_skipped += 1
@@ -122,6 +210,4 @@ class Hub:
                 transport.abort()  # close() would wait for a buffer that never drains
                 self.stats.viewers_cut += 1
                 self.remove(viewer.connection)
-        if ready:
-            broadcast(ready, text)
-            self.stats.messages_sent += len(ready)
+        self.stats.messages_sent += sent

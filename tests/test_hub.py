@@ -58,3 +58,72 @@ async def test_a_stalled_viewer_is_capped_then_cut_while_another_sees_every_samp
     # the good viewer missed nothing
     assert seqs == list(range(seqs[0], seqs[0] + len(seqs)))
     assert len(seqs) > 2000 * 8 * 0.6
+
+
+async def _live_samples(ws, count: int) -> list[dict]:
+    got = []
+    async with asyncio.timeout(10):
+        while len(got) < count:
+            got += samples_of(json.loads(await ws.recv()))
+    return got
+
+
+async def test_viewers_choose_fields_and_rate_and_the_full_stream_stays_whole():
+    async with running_gateway(SimulatorSource("motion", 200.0)) as gw:
+        async with connect(gw.url) as full, connect(gw.url + "?fields=q") as compact, \
+                connect(gw.url + "?fields=q&rate=20") as slow:
+            for ws in (full, compact, slow):
+                assert json.loads(await ws.recv())["type"] == "hello"
+                assert json.loads(await ws.recv())["type"] == "history"
+            full_samples = await _live_samples(full, 200)
+            compact_samples = await _live_samples(compact, 200)
+            slow_samples = await _live_samples(slow, 20)
+    assert all(b["seq"] == a["seq"] + 1 for a, b in zip(full_samples, full_samples[1:]))  # every sample
+    assert "accel_mps2" in full_samples[0] and "euler_deg" in full_samples[0]
+    assert set(compact_samples[0]) == {"type", "seq", "t", "rx", "q"}
+    assert all(b["seq"] == a["seq"] + 1 for a, b in zip(compact_samples, compact_samples[1:]))
+    gaps = [b["t"] - a["t"] for a, b in zip(slow_samples, slow_samples[1:])]
+    assert 0.045 <= sum(gaps) / len(gaps) <= 0.055  # 20 Hz of a 200 Hz stream, by sensor time
+
+
+async def test_a_bad_subscription_is_refused_at_the_handshake():
+    from websockets.exceptions import InvalidStatus
+    async with running_gateway(SimulatorSource("rest", 100.0)) as gw:
+        for query in ("?fields=everything", "?rate=0", "?rate=fast", "?rate=1e9"):
+            try:
+                async with connect(gw.url + query):
+                    raise AssertionError(f"{query} was accepted")
+            except InvalidStatus as exc:
+                assert exc.response.status_code == 400
+
+
+def test_one_frame_is_built_per_message_and_written_to_every_viewer():
+    """The same bytes reach every transport (no per-connection framing)."""
+    from websockets.protocol import State
+
+    class Transport:
+        def __init__(self):
+            self.written = []
+
+        def is_closing(self):
+            return False
+
+        def get_write_buffer_size(self):
+            return 0
+
+        def write(self, data):
+            self.written.append(data)
+
+    class Connection:
+        def __init__(self):
+            self.transport = Transport()
+            self.protocol = type("P", (), {"state": State.OPEN})()
+
+    hub = Hub()
+    viewers = [Connection() for _ in range(3)]
+    for v in viewers:
+        hub.add(v)
+    hub.publish({"type": "status", "state": "connected", "detail": "", "rx": 1.0})
+    frames = [v.transport.written[0] for v in viewers]
+    assert frames[0] is frames[1] is frames[2]
+    assert frames[0][0] == 0x81 and json.loads(frames[0][2:])["type"] == "status"

@@ -9,7 +9,7 @@ export function defaultWsUrl(loc = window.location) {
   const scheme = loc.protocol === 'https:' ? 'wss:' : 'ws:';
   const page = new URLSearchParams(loc.search);
   const query = new URLSearchParams();
-  for (const key of ['token', 'stream']) if (page.get(key) !== null) query.set(key, page.get(key));
+  for (const key of ['token', 'stream', 'fields', 'rate']) if (page.get(key) !== null) query.set(key, page.get(key));
   const q = query.toString();
   return `${scheme}//${loc.host}/ws${q ? `?${q}` : ''}`;
 }
@@ -113,6 +113,12 @@ export class Connection {
       return;
     }
     if (!msg || typeof msg !== 'object') return;
+    this.handleMessage(msg);
+  }
+
+  /** One parsed protocol v1 message into the state (also used by MqttConnection). */
+  handleMessage(msg) {
+    const st = this.state;
     switch (msg.type) {
       case 'sample':
         st.ingest(msg);
