@@ -60,3 +60,24 @@ def test_the_proxy_profile_puts_nginx_with_our_template_in_front_of_a_shared_gat
     assert proxy["environment"]["GATEWAY_UPSTREAM"] == "shared:8080"
     template = [v for v in proxy["volumes"] if v["target"] == "/etc/nginx/templates/default.conf.template"]
     assert template and template[0]["source"] == str(ROOT / "deploy/nginx/imuscope.conf.template")
+
+
+def test_the_broker_profile_runs_mosquitto_with_our_acl_and_a_gateway_publishing_to_it():
+    result = compose_config("--profile", "broker")
+    assert result.returncode == 0, result.stderr
+    config = json.loads(result.stdout)
+    broker, gateway = config["services"]["broker"], config["services"]["mqtt-gateway"]
+    assert broker["image"].startswith("eclipse-mosquitto:2.")
+    mounts = {v["target"]: v["source"] for v in broker["volumes"]}
+    assert mounts["/mosquitto/config/mosquitto.conf"] == str(ROOT / "deploy/mosquitto/mosquitto.conf")
+    assert mounts["/mosquitto/config/acl"] == str(ROOT / "deploy/mosquitto/acl")
+    conf = (ROOT / "deploy/mosquitto/mosquitto.conf").read_text().splitlines()
+    assert "protocol websockets" in conf and "acl_file /mosquitto/config/acl" in conf
+    assert {(p["host_ip"], p["target"]) for p in broker["ports"]} == {("127.0.0.1", 1883), ("127.0.0.1", 9001)}
+    command = gateway["command"]
+    assert command[command.index("--mqtt") + 1] == "mqtt://broker:1883/imuscope"
+    # the password comes from a secret file, never the command line
+    assert command[command.index("--mqtt-password-file") + 1] == "/run/secrets/mqtt_gateway"
+    assert [s["source"] for s in gateway["secrets"]] == [s["source"] for s in broker["secrets"]] == ["mqtt_gateway"]
+    assert "mosquitto_passwd -U" in " ".join(broker["command"])
+    assert gateway["ports"][0]["host_ip"] == "127.0.0.1" and gateway["ports"][0]["published"] == "8081"

@@ -26,7 +26,10 @@ const board = createBoardModel({ anisotropy: view.softwareRenderer ? 1 : 4 });
 view.addBoard(board);
 const charts = new Charts(document.getElementById('charts'), state);
 const readouts = new Readouts(document.body, state);
-const connection = new Connection(state);
+// ?mqtt=ws://BROKER:PORT: a read-only view through a broker (the mqtt package is loaded only then)
+const connection = params.has('mqtt')
+  ? (await import('./mqtt-connection.js')).mqttConnectionFromPage(state)
+  : new Connection(state);
 const ghost = new Ghost(board, view.enu, state, (shown) => view.frameOffset(shown ? GHOST_OFFSET_ENU : null));
 const controls = new Controls(document.body, state, connection, view);
 const health = new Health(document.querySelector('[data-testid="health"]'), state);

@@ -9,13 +9,28 @@ function fmt(v, digits) {
   return s === `-${(0).toFixed(digits)}` ? s.slice(1) : s; // no "-0.0000"
 }
 
-/** Serial link health in a few words: frames decoded, CRC errors, resyncs, sequence gaps. */
+/** Link health in a few words: frames decoded, CRC errors, resyncs, sequence gaps (serial), then what
+ * the gateway refused at its boundary (values out of range, rows rejected) and the broker's state. */
 function linkText(link) {
   if (!link) return '—';
+  let text = '—';
   if ('frames_ok' in link) {
-    return `${link.format || '?'}: frames ${link.frames_ok} · crc errors ${link.crc_errors} · `
+    text = `${link.format || '?'}: frames ${link.frames_ok} · crc errors ${link.crc_errors} · `
       + `resyncs ${link.bad_blocks} · gaps ${link.seq_gaps} (${link.frames_lost} lost)`;
+  } else if ('lines_ok' in link) {
+    text = `${link.format}: lines ${link.lines_ok} · rejected ${link.lines_rejected}`;
+  } else if (link.format) {
+    text = `${link.format}`;
+  } else if ('bytes_read' in link) {
+    text = `waiting for data (${link.bytes_read} bytes)`;
   }
+  const extra = [];
+  if (link.out_of_range > 0) extra.push(`${link.out_of_range} out of range`);
+  if (link.rejected > 0) extra.push(`${link.rejected} rows rejected`);
+  if (link.sample_errors > 0) extra.push(`${link.sample_errors} failed`);
+  if (typeof link.broker === 'string') extra.push(`broker ${link.broker}`);
+  return extra.length ? `${text} · ${extra.join(' · ')}` : text;
+}
   if ('lines_ok' in link) return `${link.format}: lines ${link.lines_ok} · rejected ${link.lines_rejected}`;
   return link.format ? `${link.format}` : `waiting for data (${link.bytes_read ?? 0} bytes)`;
 }

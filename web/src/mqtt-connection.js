@@ -1,0 +1,130 @@
+// Read-only viewer through an MQTT broker (`/?mqtt=ws://BROKER:PORT&stream=NAME`), over MQTT-over-WebSocket
+// with the `mqtt` package. It feeds DashboardState the same protocol v1 messages the gateway's WebSocket
+// gives (Connection.handleMessage), from the topics the gateway publishes (gateway/mqtt_publisher.py):
+//   PREFIX/STREAM/hello    retained: the viewer hello
+//   PREFIX/STREAM/status   retained: {"state":"online"|"offline",...} (offline: the gateway's last will)
+//   PREFIX/STREAM/samples  full samples, batched ({"type":"samples","samples":[...]}) — the default
+//   PREFIX/STREAM/q        compact orientation at a lower rate (&fields=q: orientation only)
+//   PREFIX/STREAM/stats    the once-a-second stats
+// It never publishes: the broker's ACL gives viewers read access only.
+
+import mqtt from 'mqtt';
+import { Connection } from './connection.js';
+
+const RECONNECT_MS = 1000;
+const DEFAULT_PREFIX = 'imuscope';
+const TOPIC_LEVEL = /^[^+#/\u0000]+$/;
+
+/** {url, stream, prefix, fields} from the page's query, or null when there is no ?mqtt=. */
+export function mqttOptionsFromPage(loc = window.location) {
+  const page = new URLSearchParams(loc.search);
+  const url = page.get('mqtt');
+  if (!url) return null;
+  const prefix = page.get('prefix') || DEFAULT_PREFIX;
+  return {
+    url,
+    stream: page.get('stream') || 'main',
+    prefix,
+    fields: page.get('fields') === 'q' ? 'q' : 'all',
+  };
+}
+
+/** The topics to subscribe to, one per kind of message. */
+export function topicsFor({ prefix, stream, fields }) {
+  const base = `${prefix}/${stream}`;
+  return [`${base}/hello`, `${base}/status`, `${base}/stats`, fields === 'q' ? `${base}/q` : `${base}/samples`];
+}
+
+export class MqttConnection extends Connection {
+  /** @param {import('./state.js').DashboardState} state */
+  constructor(state, options) {
+    super(state, options.url);
+    this.options = options;
+    this.client = null;
+    this.decoder = new TextDecoder();
+  }
+
+  start() {
+    const st = this.state;
+    const { url, prefix, stream } = this.options;
+    if (!/^wss?:\/\//.test(url) || !prefix.split('/').every((l) => TOPIC_LEVEL.test(l)) || !TOPIC_LEVEL.test(stream)) {
+      st.note('error', `?mqtt= needs ws://HOST:PORT (or wss://) and plain ?stream= / ?prefix= names; got ${url.slice(0, 80)}`);
+      st.setConnection('disconnected');
+      return;
+    }
+    this.stopped = false;
+    st.setConnection('connecting');
+    let client;
+    try {
+      client = mqtt.connect(url, { protocolVersion: 4, clean: true, reconnectPeriod: RECONNECT_MS, connectTimeout: 10000,
+        clientId: `imuscope-view-${Math.random().toString(16).slice(2, 10)}` });
+    } catch (err) {
+      st.note('error', `bad broker URL: ${err.message}`);
+      st.setConnection('disconnected');
+      return;
+    }
+    this.client = client;
+    client.on('connect', () => {
+      this.everOpened = true;
+      st.wsOpen = true; // "connected" once the retained hello says the source is up
+      client.subscribe(topicsFor(this.options), { qos: 0 }, (err) => {
+        if (err) st.note('error', `broker refused the subscription: ${err.message}`);
+      });
+    });
+    client.on('message', (topic, payload) => this._onBrokerMessage(topic, payload));
+    client.on('reconnect', () => {
+      this.reconnects++;
+      st.setConnection('reconnecting');
+    });
+    client.on('close', () => {
+      st.wsOpen = false;
+      if (!this.stopped) st.setConnection('reconnecting');
+    });
+    client.on('error', (err) => st.note('error', `broker: ${err.message}`));
+  }
+
+  stop() {
+    this.stopped = true;
+    if (this.client) this.client.end(true);
+    this.client = null;
+    this.state.wsOpen = false;
+    this.state.setConnection('disconnected');
+  }
+
+  /** Read-only: nothing goes back through the broker. */
+  send(obj) {
+    this.state.note('error', `read-only view through a broker: "${obj.type}" not sent`);
+    return false;
+  }
+
+  _onBrokerMessage(topic, payload) {
+    let msg;
+    try {
+      msg = JSON.parse(this.decoder.decode(payload));
+    } catch {
+      this.state.note('error', `broker sent a message that is not JSON on ${topic}`);
+      return;
+    }
+    if (!msg || typeof msg !== 'object') return;
+    const kind = topic.slice(topic.lastIndexOf('/') + 1);
+    if (kind === 'status') this._onGatewayStatus(msg);
+    else if (kind === 'q') this.handleMessage({ type: 'sample', ...msg });
+    else if (kind === 'hello' || kind === 'samples' || kind === 'stats') this.handleMessage(msg);
+  }
+
+  /** The gateway's own link to the broker: "offline" (a clean stop or its last will) shows as lost. */
+  _onGatewayStatus(msg) {
+    const st = this.state;
+    if (msg.state === 'offline') {
+      st.applySourceState('lost', `the gateway is offline${msg.reason ? ` (${msg.reason})` : ''}`);
+      st.note('info', 'gateway offline: waiting for it to come back');
+    } else if (msg.state === 'online' && st.sourceState === 'lost' && st.hello) {
+      st.applySourceState(msg.source_state || st.hello.state || 'connected', '');
+    }
+  }
+}
+
+/** The MqttConnection the page's ?mqtt=...&stream=...&prefix=...&fields=... asks for. */
+export function mqttConnectionFromPage(state, loc = window.location) {
+  return new MqttConnection(state, mqttOptionsFromPage(loc));
+}
