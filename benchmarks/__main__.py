@@ -1,6 +1,6 @@
 """`make bench` / `python -m benchmarks`: prints every benchmark's figures.
 
-    python -m benchmarks [gateway|decoder|serial|simulator|offline|fanout|dashboard|firmware|gain|accuracy] ...
+    python -m benchmarks [gateway|decoder|serial|simulator|offline|export|fanout|mqtt|dashboard|firmware|gain|accuracy] ...
                                                     (default: all but gain and accuracy)
 The gain sweep (`gain`) runs the complementary filter over BROAD and the simulator for several
 gains; it takes several minutes.
@@ -22,7 +22,7 @@ def _print_table(title: str, rows) -> None:
 
 
 def main(names: list[str]) -> None:
-    names = names or ["gateway", "decoder", "serial", "simulator", "offline", "fanout", "dashboard", "firmware"]
+    names = names or ["gateway", "decoder", "serial", "simulator", "offline", "export", "fanout", "mqtt", "dashboard", "firmware"]
     for name in names:
         if name == "gateway":
             from benchmarks import bench_gateway
@@ -44,12 +44,19 @@ def main(names: list[str]) -> None:
         elif name == "fanout":
             from benchmarks import bench_fanout
             _print_table("fan-out (viewers in 2 client processes, 10 s, latency from rx after 2 s of warm-up)", bench_fanout.run())
+        elif name == "mqtt":
+            from benchmarks import bench_mqtt
+            _print_table("through Mosquitto (MQTT-over-WebSocket viewers of the 30 Hz compact topic in 4 client "
+                         "processes, 10 s, worst viewer's share)", bench_mqtt.run())
         elif name == "dashboard":
             from benchmarks import bench_dashboard
             _print_table("dashboard fps in headless Chromium", bench_dashboard.run())
         elif name == "offline":
             from benchmarks import bench_offline
             _print_table("gateway filter on 1 h at 400 Hz", bench_offline.run())
+        elif name == "export":
+            from benchmarks import bench_export
+            _print_table("gateway export CSV <-> MCAP on 1 h at 400 Hz (a child process per direction)", bench_export.run())
         elif name == "accuracy":
             from benchmarks import accuracy
             accuracy.main([])

@@ -60,7 +60,9 @@ class CsvRecorder:
             raise RecordingError(f"{self.path}: cannot write: {exc.strerror or exc}") from None
         self.rows = 0
 
-    def write(self, sample: ImuSample, q: Quaternion | None) -> None:
+    def write(self, sample: ImuSample, q: Quaternion | None, message: dict | None = None) -> None:
+        """One row: the sample as it came, with its orientation (`message`, the wire message, is
+        for recorders that keep more; a CSV row has no room for it)."""
         self._file.write(format_row(sample, q))
         self.rows += 1
 

@@ -1,0 +1,169 @@
+"""`python -m gateway export IN -o OUT [--force]`: recording CSV v1 -> MCAP, or MCAP -> CSV v1
+(the direction from the extensions). Streams both ways (an hour at 400 Hz in bounded memory), shows
+a progress bar on a terminal (else one final line), writes OUT.partial and renames it at the end.
+
+A cut-off MCAP (a recorder killed mid-run) is exported up to its last complete chunk; the final
+line says how many messages were recovered and why reading stopped.
+Exit status: 0 done, 1 the conversion failed (unreadable input, write error), 2 a bad argument.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from pathlib import Path
+from typing import Callable, TextIO
+
+from .mcap_recording import McapRecorder, McapRows, is_mcap_path
+from .recording import CsvRecorder, RecordingError, read_recording
+
+EXIT_USAGE = 2
+EXIT_RUNTIME = 1
+PROG = "python -m gateway export"
+PROGRESS_EVERY_S = 0.2
+ESTIMATE_BYTES = 64 * 1024  # CSV: rows are estimated from the mean line length of this much
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # one line, no usage dump
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see --help)\n")
+
+
+def export_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog=PROG, description="Converts a recording between CSV v1 and MCAP (ROS 2 sensor_msgs/Imu "
+                "on /imu, MagneticField on /mag, foxglove.FrameTransform on /tf, JSON on /imuscope); the "
+                "direction follows the extensions (.csv / .mcap).")
+    p.add_argument("input", type=Path, metavar="IN", help="a recording: FILE.csv (CSV v1) or FILE.mcap")
+    p.add_argument("-o", "--output", type=Path, required=True, metavar="OUT",
+                   help="FILE.mcap for a CSV input, FILE.csv for an MCAP input")
+    p.add_argument("--force", action="store_true", help="overwrite OUT if it exists")
+    return p
+
+
+class Progress:
+    """A one-line progress bar on a terminal, redrawn at most every PROGRESS_EVERY_S; nothing
+    until `done` elsewhere (logs stay clean)."""
+
+    def __init__(self, stream: TextIO, label: str) -> None:
+        self.stream = stream
+        self.label = label
+        self.tty = stream.isatty()
+        self._next_draw = 0.0
+
+    def update(self, fraction: float, rows: int) -> None:
+        if not self.tty:
+            return
+        now = time.monotonic()
+        if now < self._next_draw:
+            return
+        self._next_draw = now + PROGRESS_EVERY_S
+        fraction = min(max(fraction, 0.0), 1.0)
+        filled = int(fraction * 30)
+        self.stream.write(f"\r{self.label} [{'#' * filled}{'.' * (30 - filled)}] {fraction:4.0%} {rows:,} rows")
+        self.stream.flush()
+
+    def done(self, line: str) -> None:
+        if self.tty:
+            self.stream.write("\r\033[K")
+        self.stream.write(line + "\n")
+        self.stream.flush()
+
+
+def csv_to_mcap(src: Path, dst: Path, progress: Progress) -> str:
+    """Writes every row of a CSV v1 recording as MCAP messages; returns the summary line."""
+    estimated_rows = _estimate_rows(src)
+    rows = read_recording(src)  # checks the header before anything is written
+    first = next(rows, None)
+    with McapRecorder(dst, overwrite=True, live=False, flush_interval_s=None,
+                      source={"kind": "recording", "spec": src.name, "description": "recording CSV v1"}) as rec:
+        if first is not None:
+            rec.write(*first)
+        for n, (sample, q) in enumerate(rows, start=2):
+            rec.write(sample, q)
+            if n % 4096 == 0:
+                progress.update(n / estimated_rows, n)
+        count = rec.rows
+    return f"{count:,} rows -> {dst.name.removesuffix('.partial')}"
+
+
+def mcap_to_csv(src: Path, dst: Path, progress: Progress) -> str:
+    """Writes one CSV v1 row per /imu message (with its /mag and /imuscope), as CsvRecorder does."""
+    with McapRows(src) as reader, CsvRecorder(dst, overwrite=True) as rec:
+        for sample, q in reader:
+            rec.write(sample, q)
+            if rec.rows % 4096 == 0:
+                progress.update(reader.position() / max(reader.size, 1), rec.rows)
+        if reader.stopped is None and not reader.complete:
+            reader.stopped = "no MCAP footer"
+        line = f"{rec.rows:,} rows -> {dst.name.removesuffix('.partial')}"
+        if reader.stopped is not None:
+            line += (f"; recovered {reader.messages:,} messages from a damaged file: {reader.stopped}")
+        if rec.rows == 0 and reader.messages == 0 and reader.stopped is not None:
+            raise RecordingError(f"{src}: no messages could be read: {reader.stopped}")
+    return line
+
+
+def _estimate_rows(path: Path) -> float:
+    """The number of rows, from the file size and the mean length of the first lines."""
+    try:
+        size = path.stat().st_size
+        with open(path, "rb") as f:
+            head = f.read(ESTIMATE_BYTES)
+    except OSError:
+        return 1.0
+    lines = head.count(b"\n")
+    return max(1.0, size / (len(head) / lines)) if lines > 1 else 1.0
+
+
+def _direction(src: Path, dst: Path) -> Callable[[Path, Path, Progress], str] | str:
+    """The converter for these extensions, or the reason there is none."""
+    if src.suffix.lower() == ".csv" and is_mcap_path(dst):
+        return csv_to_mcap
+    if is_mcap_path(src) and dst.suffix.lower() == ".csv":
+        return mcap_to_csv
+    return "convert FILE.csv -> FILE.mcap or FILE.mcap -> FILE.csv (the extensions give the direction)"
+
+
+def run_export(argv: list[str]) -> int:
+    parser = export_parser()
+    args = parser.parse_args(argv)
+    src, dst = args.input, args.output
+    convert = _direction(src, dst)
+    if isinstance(convert, str):
+        parser.error(convert)
+    if not src.is_file():
+        parser.error(f"{src}: no such file")
+    if dst.exists() and not args.force:
+        parser.error(f"{dst} already exists; not overwriting it (pass --force)")
+    if not dst.parent.is_dir():
+        parser.error(f"{dst}: no such directory: {dst.parent}")
+    if dst.resolve() == src.resolve():
+        parser.error("the output would overwrite the input")
+    partial = dst.with_name(dst.name + ".partial")
+    progress = Progress(sys.stderr, f"{src.name} -> {dst.name}")
+    started = time.monotonic()
+    try:
+        line = convert(src, partial, progress)
+        os.replace(partial, dst)
+    except RecordingError as exc:
+        return _fail(progress, partial, str(exc))
+    except OSError as exc:
+        return _fail(progress, partial, f"{exc.filename or dst}: {exc.strerror or exc}")
+    except KeyboardInterrupt:
+        partial.unlink(missing_ok=True)
+        progress.done(f"{PROG}: interrupted; nothing written")
+        return 130
+    progress.done(f"{PROG}: {line} in {time.monotonic() - started:.1f} s")
+    return 0
+
+
+def _fail(progress: Progress, partial: Path, message: str) -> int:
+    partial.unlink(missing_ok=True)
+    progress.done(f"{PROG}: error: {message}")
+    return EXIT_RUNTIME
+
+
+if __name__ == "__main__":
+    sys.exit(run_export(sys.argv[1:]))
