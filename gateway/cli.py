@@ -15,7 +15,7 @@ from pathlib import Path
 
 from . import __version__
 from .filters import DEFAULT_FILTER, FILTERS, make_filter
-from .recording import QUAT_COLUMNS, CsvRecorder, RecordingError, read_recording
+from .recording import QUAT_COLUMNS, RecordingError
 
 EXIT_USAGE = 2
 EXIT_RUNTIME = 1
@@ -50,7 +50,9 @@ def gateway_parser() -> Parser:
                "                                (see `calibrate --help`)\n"
                "  python -m gateway flash [--port PATH] [--legacy] [--baud N]\n"
                "                                builds the firmware, uploads it with avrdude, reads its INFO\n"
-               "                                (see `flash --help`)\n",
+               "                                (see `flash --help`)\n"
+               "  python -m gateway export IN -o OUT [--force]\n"
+               "                                CSV v1 <-> MCAP (see `export --help`)\n",
     )
     p.add_argument("--version", action="version", version=f"imuscope {__version__}")
     p.add_argument("--source", action="append", metavar="[NAME=]SPEC",
@@ -62,7 +64,7 @@ def gateway_parser() -> Parser:
     p.add_argument("--filter", default=DEFAULT_FILTER, choices=sorted(FILTERS),
                    help=f"orientation filter for raw sensor sources (default: {DEFAULT_FILTER})")
     p.add_argument("--record", metavar="FILE", type=Path,
-                   help="write every sample to FILE (recording CSV v1; see README)")
+                   help="write every sample to FILE: MCAP for a .mcap name, else recording CSV v1 (see README)")
     p.add_argument("--record-raw", metavar="FILE", type=Path,
                    help="keep every byte read from a serial port, exactly as it came (replay: raw:FILE)")
     p.add_argument("--share", action="store_true",
@@ -89,6 +91,9 @@ def gateway_parser() -> Parser:
     p.add_argument("--calibration", metavar="FILE", type=Path,
                    help="calibration file to use (and to save to from the dashboard)")
     p.add_argument("--force", action="store_true", help="let --record / --record-raw overwrite an existing file")
+    from . import foxglove_live, mqtt_publisher
+    mqtt_publisher.add_arguments(p)
+    foxglove_live.add_arguments(p)
     return p
 
 
@@ -108,6 +113,9 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     if argv and argv[0] == "filter":
         return run_filter(argv[1:])
+    if argv and argv[0] == "export":
+        from .export_cli import run_export
+        return run_export(argv[1:])
     if argv and argv[0] == "calibrate":
         from .calibrate_cli import run_calibrate
         return run_calibrate(argv[1:])
@@ -127,10 +135,19 @@ def run_gateway(argv: list[str]) -> int:
     from .server import WEB_ROOT, Gateway, serve_streams
     from .sources import SourceError, open_source
 
+    from . import foxglove_live, mqtt_publisher
+    from .mcap_recording import open_recorder
+
     parser = gateway_parser()
     args = parser.parse_args(argv)
+    mqtt_settings = mqtt_publisher.settings_from_args(args, parser)
+    publishers: list = []
+    foxglove = None
     if args.host is None:
         args.host = "0.0.0.0" if args.share else "127.0.0.1"
+    refusal = foxglove_live.check_share(args.foxglove, args.share)
+    if refusal is not None:
+        parser.error(refusal)
     if args.max_viewers < 1:
         parser.error("--max-viewers must be at least 1")
     if args.max_per_client is not None and args.max_per_client < 1:
@@ -219,7 +236,8 @@ def run_gateway(argv: list[str]) -> int:
         """Once the port is bound: the recording and the raw capture (RecordingError if not)."""
         nonlocal recorder, raw_capture
         if args.record is not None:
-            recorder = CsvRecorder(args.record, overwrite=args.force)
+            recorder = open_recorder(args.record, args.force, pipeline=gateways[0].pipeline,
+                                     source=gateways[0].source.describe())
             gateways[0].recorder = recorder
         if args.record_raw is not None:
             try:
@@ -243,13 +261,28 @@ def run_gateway(argv: list[str]) -> int:
                   f"{scheme}://{host}:{port}/side-by-side.html)", flush=True)
         if recorder is not None:
             print(f"imuscope: recording to {recorder.path}", flush=True)
+        if args.foxglove is not None:
+            nonlocal foxglove
+            foxglove = foxglove_live.FoxgloveLive(*args.foxglove)
+            fox_port = foxglove.start()  # FoxgloveError (one line) if it cannot listen
+            gateways[0].hub.taps.append(foxglove.tap)
+            print(f"imuscope: Foxglove WebSocket at ws://{args.foxglove[0]}:{fox_port} (stream "
+                  f"{gateways[0].name!r}; no token: loopback only)", flush=True)
+        if mqtt_settings is not None:
+            publishers.extend(mqtt_publisher.start_publishers(mqtt_settings, gateways))
+            print(f"imuscope: publishing to {mqtt_settings.url} ({', '.join(g.name for g in gateways)})", flush=True)
 
     async def run() -> None:
         task = asyncio.current_task()
         loop = asyncio.get_running_loop()
         for sig in (signal.SIGTERM, signal.SIGINT):
             loop.add_signal_handler(sig, task.cancel)
-        await serve_streams(gateways, args.host, args.port, on_ready=ready, ssl_context=ssl_context)
+        try:
+            await serve_streams(gateways, args.host, args.port, on_ready=ready, ssl_context=ssl_context)
+        finally:
+            mqtt_publisher.stop_publishers(publishers)  # a retained "offline" goes out first
+            if foxglove is not None:
+                foxglove.stop()
 
     # Python's cyclic GC: with 500 viewers a full collection stalled the loop long enough to lift the
     # p99 latency from ~35 ms to ~100 ms (python -m benchmarks fanout). The objects built so far live
@@ -262,6 +295,9 @@ def run_gateway(argv: list[str]) -> int:
         pass
     except RecordingError as exc:
         print(f"imuscope: error: cannot record: {exc}", file=sys.stderr)
+        return EXIT_RUNTIME
+    except foxglove_live.FoxgloveError as exc:
+        print(f"imuscope: error: {exc}", file=sys.stderr)
         return EXIT_RUNTIME
     except OSError as exc:
         print(f"imuscope: error: cannot listen on {args.host}:{args.port}: {exc.strerror or exc}", file=sys.stderr)

@@ -24,7 +24,7 @@ from __future__ import annotations
 import asyncio
 import time
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Callable
 
 from websockets.asyncio.server import ServerConnection
@@ -83,8 +83,9 @@ class Viewer:
     skipped_messages: int = 0
 
 
-class _Decimator:
-    """Lets through the samples due at a display rate, by sensor time."""
+class Decimator:
+    """Lets through the samples due at a display rate, by sensor time (deterministic: the same
+    samples pass however the batches fall; a replay at 2x shows twice the rate on the wall)."""
 
     def __init__(self, rate_hz: float) -> None:
         self.period_s = 1.0 / rate_hz
@@ -121,7 +122,7 @@ class Hub:
         # other outputs (an MQTT publisher...): each gets every message in order, and must not block
         self.taps: list[Callable[[dict[str, Any]], None]] = []
         self.tap_errors = 0
-        self._decimators: dict[Subscription, _Decimator] = {}
+        self._decimators: dict[Subscription, Decimator] = {}
 
     def add(self, connection: ServerConnection, subscription: Subscription = FULL) -> None:
         self.viewers[connection] = Viewer(connection, subscription)
@@ -174,7 +175,7 @@ class Hub:
         for subscription in subscriptions:
             samples = batch
             if subscription.rate_hz is not None:
-                decimator = self._decimators.setdefault(subscription, _Decimator(subscription.rate_hz))
+                decimator = self._decimators.setdefault(subscription, Decimator(subscription.rate_hz))
                 samples = [s for s in batch if decimator.due(s["t"])]
             if not samples:
                 continue

@@ -95,6 +95,7 @@ class Gateway:
         self.source_detail = ""
         self.started = time.monotonic()
         self.rate = RateMeter()
+        self.mqtt = None  # the stream's MQTT publisher, if any (it sets itself here)
         self.recorder = recorder  # CsvRecorder (or another with write(raw, q), close(), path); set once bound
         self.recording_error: str | None = None
         self._announced_fused = source.sends_fused_quaternions
@@ -160,8 +161,11 @@ class Gateway:
 
     def link_stats(self) -> dict[str, Any]:
         """The source's link counters and the boundary's."""
-        return {**self.source.stats(), "out_of_range": self.out_of_range, "sample_errors": self.sample_errors,
+        link = {**self.source.stats(), "out_of_range": self.out_of_range, "sample_errors": self.sample_errors,
                 "source_failures": self.source_failures}
+        if self.mqtt is not None:
+            link["broker"] = self.mqtt.snapshot()["state"]  # connected | reconnecting | ...
+        return link
 
     def _on_sample(self, sample: ImuSample) -> None:
         if self.source.sends_fused_quaternions != self._announced_fused:
@@ -169,20 +173,20 @@ class Gateway:
             self._announced_fused = self.source.sends_fused_quaternions
             self._publish_config()
         message = self.pipeline.process(sample, time.time())
-        self._record(sample)
+        self._record(sample, message)
         self.rate.tick(time.monotonic())
         self.hub.publish_sample(message)
         if message["seq"] % self._history_every == 0:
             self.history.append(message)
 
-    def _record(self, raw: ImuSample) -> None:
+    def _record(self, raw: ImuSample, message: dict[str, Any]) -> None:
         """The recording is an output beside the viewers: what came in (before calibration) with the
         orientation shown. It fails on its own (disk full...): the sample was processed once, and
         every row written so far is kept."""
         if self.recorder is None:
             return
         try:
-            self.recorder.write(raw, self.pipeline.q)
+            self.recorder.write(raw, self.pipeline.q, message)
         except OSError as exc:
             self._stop_recording(exc)
 
@@ -369,6 +373,7 @@ class Gateway:
             "viewers": len(self.hub.viewers),
             "hub": vars(self.hub.stats),
             "connections": self.admission.snapshot(),
+            "mqtt": None if self.mqtt is None else self.mqtt.snapshot(),
             "recording": None if self.recorder is None else str(self.recorder.path),
             "recording_error": self.recording_error,
             "uptime_s": round(now - self.started, 3),

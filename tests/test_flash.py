@@ -11,7 +11,6 @@ reads the samples. Nothing is stubbed. The bootloader is Debian's Optiboot sourc
 from __future__ import annotations
 
 import asyncio
-import json
 import os
 import re
 import shutil
@@ -22,7 +21,6 @@ from pathlib import Path
 
 import pytest
 import serial
-from websockets.asyncio.client import connect
 
 from conftest import ROOT, timeout_s
 from gateway.sources.base import SourceStatus

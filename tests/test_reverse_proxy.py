@@ -3,7 +3,6 @@ shared gateway: TLS, the WebSocket upgrade, tokens passing through, no token in 
 
 import asyncio
 import json
-import os
 import re
 import socket
 import ssl

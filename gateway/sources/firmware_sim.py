@@ -10,7 +10,6 @@ time as fast as the harness runs, not paced to the wall clock). BAUD: 115200 (de
 from __future__ import annotations
 
 import ctypes
-import os
 import signal
 import subprocess
 import tempfile
