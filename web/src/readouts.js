@@ -31,9 +31,6 @@ function linkText(link) {
   if (typeof link.broker === 'string') extra.push(`broker ${link.broker}`);
   return extra.length ? `${text} · ${extra.join(' · ')}` : text;
 }
-  if ('lines_ok' in link) return `${link.format}: lines ${link.lines_ok} · rejected ${link.lines_rejected}`;
-  return link.format ? `${link.format}` : `waiting for data (${link.bytes_read ?? 0} bytes)`;
-}
 
 export class Readouts {
   /** @param {import('./state.js').DashboardState} state */
