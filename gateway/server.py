@@ -14,7 +14,7 @@ import weakref
 from collections import deque
 from urllib.parse import parse_qs, urlsplit
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 from websockets.asyncio.server import ServerConnection, serve
 from websockets.datastructures import Headers
@@ -104,6 +104,8 @@ class Gateway:
         self.sample_errors = 0  # samples whose processing failed (the filter was reset)
         self.source_failures = 0  # times the source itself failed and was restarted
         self._last_error_log = -ERROR_LOG_EVERY_S
+        self.controls = self._control_table()
+        self._pump_task: asyncio.Task | None = None
 
     # -- the source side -------------------------------------------------------------------
     async def pump(self) -> None:
@@ -278,35 +280,52 @@ class Gateway:
         kind = request["type"]
         if role != OPERATOR:
             return _error("forbidden", "this is a shared, read-only view: only the operator controls the gateway")
-        if kind == "rotate_viewer_token":
-            return self.rotate_viewer_token()
-        if kind == "tare":
-            return {"type": "ack", "request": "tare", "tare_yaw_deg": round(self.pipeline.tare(), 3),
-                    "from_seq": self.pipeline.next_seq}
-        if kind == "untare":
-            self.pipeline.untare()
-            return {"type": "ack", "request": "untare", "tare_yaw_deg": 0.0, "from_seq": self.pipeline.next_seq}
-        if kind in ("set_filter", "compare"):
-            name = request.get("name")
-            if not ((isinstance(name, str) and name in FILTERS) or (kind == "compare" and name is None)):
-                return _error("bad-value", f'"name" must be one of {", ".join(FILTERS)}'
-                              + (" or null" if kind == "compare" else ""))
-            if kind == "set_filter":
-                self.pipeline.set_filter(name)
-            else:
-                self.pipeline.set_compare(name)
+        handler = self.controls.get(kind)
+        if handler is None:
+            return _error("unknown-type", f"unknown message type {kind[:40]!r}; known: {', '.join(self.controls)}")
+        return handler(request)
+
+    # -- control messages (the operator's): type -> handler(request) -> ack | error ----------
+    def _control_table(self) -> dict[str, Callable[[dict[str, Any]], dict[str, Any]]]:
+        """Every control message a viewer may send, by type. A feature adds its own entries
+        (`gateway.controls[type] = handler`); each handler validates its request and answers."""
+        return {
+            "tare": self._control_tare,
+            "untare": self._control_untare,
+            "set_filter": self._control_filter,
+            "compare": self._control_filter,
+            "calibrate": self._control_calibrate,
+            "rotate_viewer_token": lambda request: self.rotate_viewer_token(),
+        }
+
+    def _control_tare(self, request: dict[str, Any]) -> dict[str, Any]:
+        return {"type": "ack", "request": "tare", "tare_yaw_deg": round(self.pipeline.tare(), 3),
+                "from_seq": self.pipeline.next_seq}
+
+    def _control_untare(self, request: dict[str, Any]) -> dict[str, Any]:
+        self.pipeline.untare()
+        return {"type": "ack", "request": "untare", "tare_yaw_deg": 0.0, "from_seq": self.pipeline.next_seq}
+
+    def _control_filter(self, request: dict[str, Any]) -> dict[str, Any]:
+        kind, name = request["type"], request.get("name")
+        if not ((isinstance(name, str) and name in FILTERS) or (kind == "compare" and name is None)):
+            return _error("bad-value", f'"name" must be one of {", ".join(FILTERS)}'
+                          + (" or null" if kind == "compare" else ""))
+        if kind == "set_filter":
+            self.pipeline.set_filter(name)
+        else:
+            self.pipeline.set_compare(name)
+        self._publish_config()
+        return {"type": "ack", "request": kind, "name": name, "from_seq": self.pipeline.next_seq}
+
+    def _control_calibrate(self, request: dict[str, Any]) -> dict[str, Any]:
+        if self.calibration is None:
+            return _error("calibration", "this gateway runs without calibration")
+        reply = self.calibration.handle(request)
+        if reply["type"] == "ack" and request.get("action") == "save":
+            self.pipeline.calibration = self.calibration.calibration
             self._publish_config()
-            return {"type": "ack", "request": kind, "name": name, "from_seq": self.pipeline.next_seq}
-        if kind == "calibrate":
-            if self.calibration is None:
-                return _error("calibration", "this gateway runs without calibration")
-            reply = self.calibration.handle(request)
-            if reply["type"] == "ack" and request.get("action") == "save":
-                self.pipeline.calibration = self.calibration.calibration
-                self._publish_config()
-            return reply
-        return _error("unknown-type", f"unknown message type {kind[:40]!r}; known: tare, untare, set_filter, "
-                                      "compare, calibrate")
+        return reply
 
     # -- plain HTTP on the same port -------------------------------------------------------
     def rotate_viewer_token(self) -> dict[str, Any]:
@@ -400,8 +419,25 @@ class Gateway:
             self._history_every = max(1, round(self.source.rate_hz / HISTORY_RATE_HZ))
         async with asyncio.TaskGroup() as tasks:
             tasks.create_task(self.hub.run())
-            tasks.create_task(self.pump())
+            self._pump_task = tasks.create_task(self.pump())
             tasks.create_task(self.publish_stats())
+
+    def replace_source(self, source: Source) -> None:
+        """Swaps the stream's source while it runs (a recording picked for replay, back to live):
+        the old one is stopped and closed, viewers get a `source` message, then the new samples."""
+        old, self.source = self.source, source
+        if self._pump_task is not None:
+            self._pump_task.cancel()
+        old.close()
+        self.history.clear()
+        self.source_state, self.source_detail = "connecting", ""
+        if source.rate_hz:
+            self._history_every = max(1, round(source.rate_hz / HISTORY_RATE_HZ))
+        self.pipeline.set_filter(self.pipeline.filter.name)  # a new recording starts a new orientation
+        self._announced_fused = source.sends_fused_quaternions
+        self.hub.publish({"type": "source", "source": public_source(source.describe()),
+                          "sample_rate_hz": source.rate_hz, **self.config()})
+        self._pump_task = asyncio.get_running_loop().create_task(self.pump())
 
     async def run(self, host: str, port: int, on_ready=None, ssl_context=None) -> None:
         await serve_streams([self], host, port, on_ready=on_ready, ssl_context=ssl_context)
