@@ -59,16 +59,20 @@ def _wait_for(proc: subprocess.Popen, marker: str) -> str:
     raise RuntimeError(f"the server did not start (no {marker!r})")
 
 
-def start_gateway(rate_hz: float) -> tuple[subprocess.Popen, str]:
+def start_gateway(rate_hz: float, tree: Path = ROOT) -> tuple[subprocess.Popen, str]:
+    """The gateway of `tree` (this checkout, or another one: `--baseline-tree`)."""
     proc = subprocess.Popen([sys.executable, "-m", "gateway", "--source", f"sim:motion@{rate_hz:g}", "--port", "0",
                              "--max-viewers", "5000"],
-                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+                            cwd=tree, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            env={**os.environ, "PYTHONPATH": str(tree)})
     url = _wait_for(proc, "dashboard at").split("dashboard at ", 1)[1].split()[0].rstrip("/")
     return proc, url.replace("http://", "ws://") + "/ws"
 
 
-def start_anchor(rate_hz: float, size: int) -> tuple[subprocess.Popen, str]:
-    proc = subprocess.Popen([sys.executable, "-m", "benchmarks.fanout_anchor", str(rate_hz), str(size)],
+def start_anchor(rate_hz: float, size: int, viewers: int) -> tuple[subprocess.Popen, str]:
+    from gateway.hub import BATCH_INTERVAL_S, MANY_VIEWERS  # the same message schedule as the gateway's
+    batch_s = BATCH_INTERVAL_S * (2 if viewers > MANY_VIEWERS else 1)
+    proc = subprocess.Popen([sys.executable, "-m", "benchmarks.fanout_anchor", str(rate_hz), str(size), str(batch_s)],
                             cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     port = int(_wait_for(proc, "listening").split()[1])
     return proc, f"ws://127.0.0.1:{port}/ws"
@@ -97,15 +101,19 @@ def delivered_shares(viewers: list[dict], rate_hz: float, start: float, end: flo
         return np.zeros(len(viewers))
     newest = max(seen, key=lambda v: v["newest_seq"])
     oldest = min(seen, key=lambda v: v["oldest_seq"])
-    last = newest["newest_seq"] + int((end - newest["newest_rx"]) * rate_hz)
-    first = oldest["oldest_seq"] - int((oldest["oldest_rx"] - start) * rate_hz)
+    # (less one sample of slack: rx stamps are not exactly 1/rate apart, batches share a moment)
+    last = newest["newest_seq"] + max(0, int((end - newest["newest_rx"]) * rate_hz) - 1)
+    first = oldest["oldest_seq"] - max(0, int((oldest["oldest_rx"] - start) * rate_hz) - 1)
     published = max(1, last - first + 1)
     return np.array([min(1.0, v["received"] / published) for v in viewers])
 
 
 def run_once(target: str, viewers: int, rate_hz: float, seconds: float, query: str = "",
-             stalled: int = 0) -> dict[str, float]:
-    server, url = start_gateway(rate_hz) if target == "gateway" else start_anchor(rate_hz, MESSAGE_BYTES)
+             stalled: int = 0, tree: Path | None = None) -> dict[str, float]:
+    if target == "anchor":
+        server, url = start_anchor(rate_hz, MESSAGE_BYTES, viewers)
+    else:
+        server, url = start_gateway(rate_hz, tree or ROOT)
     url += query
     try:
         time.sleep(0.5)
@@ -127,7 +135,7 @@ def run_once(target: str, viewers: int, rate_hz: float, seconds: float, query: s
         client_cpu = (sum(_proc_cpu_s(c.pid) for c in clients) - client_cpu0) / wall
         other = (_busy_cores_s() - busy0) / wall - server_cpu - client_cpu
         rss_during = _proc_rss_kib(server.pid)
-        results = [json.loads(c.communicate(timeout=seconds + 60)[0]) for c in clients]
+        results = [json.loads(c.communicate(timeout=seconds + 60)[0]) for c in clients]  # after END + grace
         for s in stalled_sockets:
             s.close()
     finally:
@@ -161,12 +169,14 @@ def _summary(runs: list[dict[str, float]]) -> dict[str, str]:
 
 
 def run_case(viewers: int, rate_hz: float, seconds: float, repeats: int, query: str = "",
-             stalled: int = 0, anchor: bool = True) -> dict[str, str]:
-    gateway_runs, anchor_runs = [], []
-    for _ in range(repeats):  # alternate, so a neighbour's load falls on both alike
+             stalled: int = 0, anchor: bool = True, baseline: Path | None = None) -> dict[str, str]:
+    gateway_runs, anchor_runs, baseline_runs = [], [], []
+    for _ in range(repeats):  # alternate, so a neighbour's load falls on all alike
         gateway_runs.append(run_once("gateway", viewers, rate_hz, seconds, query, stalled))
         if anchor:
             anchor_runs.append(run_once("anchor", viewers, rate_hz, seconds, stalled=stalled))
+        if baseline is not None:
+            baseline_runs.append(run_once("baseline", viewers, rate_hz, seconds, query, stalled, tree=baseline))
     row = {"case": f"{viewers} viewers @ {rate_hz:g} Hz{' ' + query if query else ''}"
                    f"{f' + {stalled} stalled' if stalled else ''}", "target": "gateway", **_summary(gateway_runs)}
     rows = [row]
@@ -174,6 +184,8 @@ def run_case(viewers: int, rate_hz: float, seconds: float, repeats: int, query: 
         rows.append({"case": row["case"], "target": "anchor", **_summary(anchor_runs)})
         ratios = [g["p99_ms"] / a["p99_ms"] for g, a in zip(gateway_runs, anchor_runs) if a["p99_ms"] > 0]
         rows[0]["p99_vs_anchor"] = f"{statistics.median(ratios):.2f}x" if ratios else "n/a"
+    if baseline is not None:
+        rows.append({"case": row["case"], "target": f"baseline ({baseline})", **_summary(baseline_runs)})
     return rows
 
 
@@ -210,9 +222,12 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--rate", type=float, default=100.0)
     p.add_argument("--seconds", type=float, default=10.0)
     p.add_argument("--query", default="", help="e.g. ?fields=q")
+    p.add_argument("--baseline-tree", type=Path, default=None,
+                   help="with --viewers: also run the gateway of another checkout (e.g. a git worktree of an "
+                        "older commit), alternated with this one")
     args = p.parse_args(argv)
     print(sample_bytes())
-    rows = (run_case(args.viewers, args.rate, args.seconds, args.repeats, args.query)
+    rows = (run_case(args.viewers, args.rate, args.seconds, args.repeats, args.query, baseline=args.baseline_tree)
             if args.viewers else run(args.repeats, args.seconds))
     for row in rows:
         print("  ".join(f"{k}={v}" for k, v in row.items()), flush=True)

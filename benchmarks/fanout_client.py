@@ -2,18 +2,18 @@
 
     python -m benchmarks.fanout_client URL K START_EPOCH_S END_EPOCH_S
 
-The harness must cost less than what it measures:
-- each viewer does the opening handshake with websockets' sans-I/O client protocol and then reads
-  the server's (unmasked, unfragmented) text frames straight off an asyncio stream;
-- one `asyncio.timeout_at()` per viewer for the whole run (not a timer per frame: `wait_for` makes a
-  task and a timer per message on Python 3.11, a fifth of the client's CPU);
-- only `seq` and `rx` are read from each sample, with a byte search; one message in ten is parsed
-  whole, to check that the search reads what JSON says.
+The harness must cost less than what it measures, so each viewer is a bare asyncio Protocol:
+- it sends the opening handshake built by websockets' sans-I/O client and checks the 101;
+- then it never parses frames or JSON: each chunk the kernel hands over is searched at C speed for
+  the `"seq":N,"t":..,"rx":R` of every sample in it (the header bytes of a server frame cannot
+  form that text), with the unmatched tail carried over to the next chunk;
+- no timer per message: one sleep per process, then every viewer is closed at once.
 
-Every viewer of every process stops at END_EPOCH_S and counts the samples it received whose `rx`
-(the gateway's send-side stamp) lies in [START, END]; the harness compares each count with what
-the gateway published in that window, so a viewer that is seconds behind counts as losing them.
-Latency: receive time minus `rx` (same machine, same clock), one sample in ten.
+Every viewer counts the samples it received whose `rx` (the gateway's send-side stamp) lies in
+[START, END] and stops at END + GRACE_S (the samples still in flight at END arrive; a viewer more
+than GRACE_S behind does not get them); the harness compares each count with what was published in
+that window, so a viewer that is seconds behind counts as losing them.
+Latency: the time a chunk arrived minus `rx` (same machine, same clock), one sample in ten.
 """
 
 from __future__ import annotations
@@ -21,7 +21,6 @@ from __future__ import annotations
 import asyncio
 import json
 import re
-import struct
 import sys
 import time
 from urllib.parse import urlsplit
@@ -30,102 +29,97 @@ from websockets.client import ClientProtocol
 from websockets.uri import parse_uri
 
 SEQ_RX = re.compile(rb'"seq":(\d+),"t":[-0-9.e]+,"rx":([0-9.]+)')
+GRACE_S = 0.5  # ten times the p99 target: a viewer this far behind has lost the samples
+CARRY_BYTES = 256  # longer than one seq/t/rx stretch: a match cut by a chunk boundary is found next time
 
 
-async def open_viewer(url: str) -> tuple[asyncio.StreamReader, asyncio.StreamWriter, bytes]:
-    parts = urlsplit(url)
-    reader, writer = await asyncio.open_connection(parts.hostname, parts.port)
-    protocol = ClientProtocol(parse_uri(url))
-    protocol.send_request(protocol.connect())
-    writer.write(b"".join(protocol.data_to_send()))
-    buffered = b""
-    while protocol.handshake_exc is None and protocol.state.name == "CONNECTING":
-        data = await reader.read(65536)
-        if not data:
-            raise ConnectionError("closed during the handshake")
-        protocol.receive_data(data)
-        buffered += data
-    if protocol.handshake_exc is not None:
-        raise protocol.handshake_exc
-    rest = buffered[buffered.find(b"\r\n\r\n") + 4:]  # bytes after the HTTP response: the first frames
-    return reader, writer, rest
+class Viewer(asyncio.Protocol):
+    def __init__(self, url: str, start: float, end: float, latencies: list[float]) -> None:
+        self.handshake = ClientProtocol(parse_uri(url))
+        self.start, self.end, self.latencies = start, end, latencies
+        self.opened: asyncio.Future[None] = asyncio.get_running_loop().create_future()
+        self.closed = asyncio.get_running_loop().create_future()
+        self.upgraded = False
+        self.head = b""
+        self.carry = b""
+        self.received = 0
+        self.counted = 0
+        self.newest = (-1, 0.0)  # (seq, rx) of the newest sample received in the window
+        self.oldest = (-1, 0.0)
+        self.transport: asyncio.Transport | None = None
 
+    def connection_made(self, transport: asyncio.Transport) -> None:
+        self.transport = transport
+        self.handshake.send_request(self.handshake.connect())
+        transport.write(b"".join(self.handshake.data_to_send()))
 
-class FrameReader:
-    """Text frames off a stream, without a copy per read where it can be avoided."""
+    def data_received(self, data: bytes) -> None:
+        if not self.upgraded:
+            self.head += data
+            end = self.head.find(b"\r\n\r\n")
+            if end < 0:
+                return
+            if not self.head.startswith(b"HTTP/1.1 101"):
+                self._fail(ConnectionError(self.head[:60].decode("latin-1")))
+                return
+            self.upgraded = True
+            self.opened.set_result(None)
+            data, self.head = self.head[end + 4:], b""
+        now = time.time()
+        buffer = self.carry + data
+        last_end = 0
+        for match in SEQ_RX.finditer(buffer):
+            last_end = match.end()
+            rx = float(match.group(2))
+            if not self.start <= rx <= self.end:
+                continue
+            seq = int(match.group(1))
+            self.received += 1
+            if seq > self.newest[0]:
+                self.newest = (seq, rx)
+            if self.oldest[0] < 0 or seq < self.oldest[0]:
+                self.oldest = (seq, rx)
+            self.counted += 1
+            if self.counted % 10 == 0:
+                self.latencies.append((now - rx) * 1000.0)
+        self.carry = buffer[max(last_end, len(buffer) - CARRY_BYTES):]
 
-    def __init__(self, reader: asyncio.StreamReader, pending: bytes) -> None:
-        self.reader = reader
-        self.pending = bytearray(pending)
+    def _fail(self, exc: BaseException) -> None:
+        if not self.opened.done():
+            self.opened.set_exception(exc)
+        if self.transport is not None:
+            self.transport.abort()
 
-    async def _need(self, n: int) -> None:
-        while len(self.pending) < n:
-            chunk = await self.reader.read(262144)
-            if not chunk:
-                raise ConnectionError("closed")
-            self.pending += chunk
+    def connection_lost(self, exc: Exception | None) -> None:
+        if not self.opened.done():
+            self.opened.set_exception(exc or ConnectionError("closed during the handshake"))
+        if not self.closed.done():
+            self.closed.set_result(None)
 
-    async def frame(self) -> bytes:
-        await self._need(2)
-        length, header = self.pending[1] & 0x7F, 2
-        if length == 126:
-            await self._need(4)
-            length, header = struct.unpack_from("!H", self.pending, 2)[0], 4
-        elif length == 127:
-            await self._need(10)
-            length, header = struct.unpack_from("!Q", self.pending, 2)[0], 10
-        await self._need(header + length)
-        payload = bytes(self.pending[header:header + length])
-        del self.pending[:header + length]
-        return payload
-
-
-async def viewer(url: str, start: float, end: float, out: list, latencies: list) -> None:
-    reader, writer, rest = await open_viewer(url)
-    frames = FrameReader(reader, rest)
-    received = 0
-    newest = (-1, 0.0)  # (seq, rx) of the newest sample received in the window
-    oldest = (-1, 0.0)
-    loop = asyncio.get_running_loop()
-    try:
-        async with asyncio.timeout_at(loop.time() + (end - time.time())):
-            await frames.frame()  # hello
-            n = 0
-            while True:
-                raw = await frames.frame()
-                now = time.time()
-                if not raw.startswith((b'{"type":"sample', b'{"type":"q')):
-                    continue  # history, stats, status: not live samples
-                for match in SEQ_RX.finditer(raw):
-                    rx = float(match.group(2))
-                    if not start <= rx <= end:
-                        continue
-                    seq = int(match.group(1))
-                    received += 1
-                    if seq > newest[0]:
-                        newest = (seq, rx)
-                    if oldest[0] < 0 or seq < oldest[0]:
-                        oldest = (seq, rx)
-                    n += 1
-                    if n % 10 == 0:
-                        latencies.append((now - rx) * 1000.0)
-                if n % 10 == 1 and raw.startswith(b'{"type":"sample",'):
-                    assert json.loads(raw)["seq"] == int(SEQ_RX.search(raw).group(1))
-    except TimeoutError:
-        pass
-    finally:
-        writer.close()
-    out.append({"received": received, "newest_seq": newest[0], "newest_rx": newest[1],
-                "oldest_seq": oldest[0], "oldest_rx": oldest[1]})
+    def summary(self) -> dict:
+        return {"received": self.received, "newest_seq": self.newest[0], "newest_rx": self.newest[1],
+                "oldest_seq": self.oldest[0], "oldest_rx": self.oldest[1]}
 
 
 async def main(url: str, k: int, start: float, end: float) -> None:
-    viewers: list[dict] = []
+    loop = asyncio.get_running_loop()
+    parts = urlsplit(url)
     latencies: list[float] = []
-    results = await asyncio.gather(*(viewer(url, start, end, viewers, latencies) for _ in range(k)),
-                                   return_exceptions=True)
-    failed = [repr(r) for r in results if isinstance(r, BaseException)]
-    print(json.dumps({"viewers": viewers, "latency_ms": latencies, "failed": len(failed), "errors": failed[:3]}))
+    viewers: list[Viewer] = []
+    errors: list[str] = []
+    for _ in range(k):
+        viewer = Viewer(url, start, end, latencies)
+        try:
+            await loop.create_connection(lambda v=viewer: v, parts.hostname, parts.port)
+            await asyncio.wait_for(viewer.opened, 30)
+            viewers.append(viewer)
+        except (OSError, ConnectionError, TimeoutError) as exc:
+            errors.append(repr(exc))
+    await asyncio.sleep(max(0.0, end + GRACE_S - time.time()))
+    for viewer in viewers:
+        viewer.transport.abort()
+    print(json.dumps({"viewers": [v.summary() for v in viewers], "latency_ms": latencies,
+                      "failed": len(errors), "errors": errors[:3]}))
 
 
 if __name__ == "__main__":
