@@ -29,16 +29,10 @@ from pathlib import Path
 from .calibration import Calibration, CalibrationError, CalibrationSession, store
 from .calibration.mounting import ALIGNMENTS
 from .calibration.session import STEPS
+from .cli_errors import EXIT_RUNTIME, Parser
 
-EXIT_USAGE = 2
-EXIT_RUNTIME = 1
 PROG = "python -m gateway calibrate"
 BAR_WIDTH = 30
-
-
-class Parser(argparse.ArgumentParser):
-    def error(self, message: str):  # one line, no usage dump
-        self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see --help)\n")
 
 
 def _steps(text: str) -> tuple[str, ...]:

@@ -18,17 +18,11 @@ from typing import Callable, TextIO
 
 from .mcap_recording import McapRecorder, McapRows, is_mcap_path
 from .recording import CsvRecorder, RecordingError, read_recording
+from .cli_errors import EXIT_RUNTIME, Parser as _Parser
 
-EXIT_USAGE = 2
-EXIT_RUNTIME = 1
 PROG = "python -m gateway export"
 PROGRESS_EVERY_S = 0.2
 ESTIMATE_BYTES = 64 * 1024  # CSV: rows are estimated from the mean line length of this much
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str):  # one line, no usage dump
-        self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see --help)\n")
 
 
 def export_parser() -> argparse.ArgumentParser:

@@ -37,9 +37,8 @@ import serial
 from .decoders.detect import PROTOCOL_V1, THESIS_LINES, AutoDecoder
 from .decoders.protocol_v1 import InfoFrame, ProtocolV1Decoder
 from .sources.autodetect import find_boards
+from .cli_errors import EXIT_RUNTIME, Parser
 
-EXIT_USAGE = 2
-EXIT_RUNTIME = 1
 PROG = "python -m gateway flash"
 FIRMWARE = Path(__file__).resolve().parents[1] / "firmware"
 BOOTLOADER_BAUD = 115200  # Optiboot on the UNO
@@ -50,11 +49,6 @@ READ_TIMEOUT_S = 0.1
 
 class FlashError(Exception):
     """A failure the user can act on; its text is the one line printed."""
-
-
-class Parser(argparse.ArgumentParser):
-    def error(self, message: str):  # one line, no usage dump
-        self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see --help)\n")
 
 
 def _firmware_baud(text: str) -> int:

@@ -1,0 +1,31 @@
+"""The command line's one error path, for every subcommand: a bad argument is one line on stderr
+and exit status 2, a runtime failure one line and status 1 (README: Command line)."""
+
+from __future__ import annotations
+
+import argparse
+
+EXIT_USAGE = 2
+EXIT_RUNTIME = 1
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (no usage dump) and exit status 2."""
+
+    def error(self, message: str):
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see --help)\n")
+
+
+def number_in(low: float, high: float, what: str, kind=float):
+    """An argparse type: a `kind` number from `low` to `high` (inclusive), named `what` in errors."""
+
+    def parse(text: str):
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not {what}: {text!r}") from None
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(f"{what} must be {low:g}..{high:g}, got {text}")
+        return value
+
+    return parse
