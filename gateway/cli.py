@@ -16,14 +16,7 @@ from pathlib import Path
 from . import __version__
 from .filters import DEFAULT_FILTER, FILTERS, make_filter
 from .recording import QUAT_COLUMNS, RecordingError
-
-EXIT_USAGE = 2
-EXIT_RUNTIME = 1
-
-
-class Parser(argparse.ArgumentParser):
-    def error(self, message: str):  # one line, no usage dump
-        self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see --help)\n")
+from .cli_errors import EXIT_RUNTIME, EXIT_USAGE, Parser
 
 
 def _port(text: str) -> int:
@@ -65,6 +58,9 @@ def gateway_parser() -> Parser:
                    help=f"orientation filter for raw sensor sources (default: {DEFAULT_FILTER})")
     p.add_argument("--record", metavar="FILE", type=Path,
                    help="write every sample to FILE: MCAP for a .mcap name, else recording CSV v1 (see README)")
+    p.add_argument("--recordings-dir", metavar="DIR", type=Path, default=None,
+                   help="where the dashboard's recordings go (default: $XDG_DATA_HOME/imuscope/recordings, "
+                        "else ~/.local/share/imuscope/recordings); created by the first recording")
     p.add_argument("--record-raw", metavar="FILE", type=Path,
                    help="keep every byte read from a serial port, exactly as it came (replay: raw:FILE)")
     p.add_argument("--share", action="store_true",
@@ -137,6 +133,7 @@ def run_gateway(argv: list[str]) -> int:
 
     from . import foxglove_live, mqtt_publisher
     from .mcap_recording import open_recorder
+    from .recordings import attach as attach_recordings, default_recordings_dir
 
     parser = gateway_parser()
     args = parser.parse_args(argv)
@@ -186,6 +183,9 @@ def run_gateway(argv: list[str]) -> int:
             parser.error(f"{option}: {path}: already exists; not overwriting it (pass --force)")
         if path is not None and not path.parent.is_dir():
             parser.error(f"{option}: {path}: no such directory: {path.parent}")
+    recordings_dir = args.recordings_dir or default_recordings_dir()
+    if recordings_dir.exists() and not recordings_dir.is_dir():
+        parser.error(f"--recordings-dir: {recordings_dir}: not a directory")
     sources = []
     for name, spec in named:
         try:
@@ -226,6 +226,8 @@ def run_gateway(argv: list[str]) -> int:
               f"{', '.join(cal.parts) if cal is not None and cal.parts else 'none (uncalibrated)'}", flush=True)
         gateways.append(Gateway(source, Pipeline(make_filter(args.filter)), hub=hub, calibration=calibration,
                                 access=access, name=name, admission=admission))
+    for gateway in gateways:
+        attach_recordings(gateway, recordings_dir)
     if not args.share and not is_loopback(args.host) and args.host != "localhost":
         print(f"imuscope: warning: listening on {args.host} without --share: anyone who reaches this port "
               "controls the gateway", flush=True)

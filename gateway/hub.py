@@ -79,6 +79,7 @@ FULL = Subscription()
 class Viewer:
     connection: ServerConnection
     subscription: Subscription = FULL
+    role: str = "operator"  # "operator" | "viewer": a message may have a version for viewers
     over_cap_since: float | None = None
     skipped_messages: int = 0
 
@@ -124,8 +125,8 @@ class Hub:
         self.tap_errors = 0
         self._decimators: dict[Subscription, Decimator] = {}
 
-    def add(self, connection: ServerConnection, subscription: Subscription = FULL) -> None:
-        self.viewers[connection] = Viewer(connection, subscription)
+    def add(self, connection: ServerConnection, subscription: Subscription = FULL, role: str = "operator") -> None:
+        self.viewers[connection] = Viewer(connection, subscription, role)
 
     def remove(self, connection: ServerConnection) -> None:
         self.viewers.pop(connection, None)
@@ -142,11 +143,17 @@ class Hub:
         self._wake.set()
         self._tap(message)
 
-    def publish(self, message: dict[str, Any]) -> None:
-        """A non-sample message (status): sent at once, after the samples before it."""
+    def publish(self, message: dict[str, Any], for_viewers: dict[str, Any] | None = None) -> None:
+        """A non-sample message (status): sent at once, after the samples before it. With
+        `for_viewers`, the operator's connections get `message` and viewers (and the taps, which
+        reach the public) get that version instead."""
         self._flush()
-        self.send_text(wire.dumps(message))
-        self._tap(message)
+        if for_viewers is None:
+            self.send_text(wire.dumps(message))
+        else:
+            self.send_text(wire.dumps(message), role="operator")
+            self.send_text(wire.dumps(for_viewers), role="viewer")
+        self._tap(message if for_viewers is None else for_viewers)
 
     def _tap(self, message: dict[str, Any]) -> None:
         for tap in self.taps:
@@ -185,14 +192,15 @@ class Hub:
         for gone in set(self._decimators) - subscriptions:
             del self._decimators[gone]
 
-    def send_text(self, text: str, subscription: Subscription | None = None) -> None:
-        """Writes one message to every viewer (of `subscription`, if given) that keeps up; skips
-        or cuts the others. The frame is built once and its bytes written to every transport."""
+    def send_text(self, text: str, subscription: Subscription | None = None, role: str | None = None) -> None:
+        """Writes one message to every viewer (of `subscription` / `role`, if given) that keeps up;
+        skips or cuts the others. The frame is built once and its bytes written to every transport."""
         frame = Frame(Opcode.TEXT, text.encode()).serialize(mask=False, extensions=[])
         now = time.monotonic()
         sent = 0
         for viewer in list(self.viewers.values()):
-            if subscription is not None and viewer.subscription != subscription:
+            if (subscription is not None and viewer.subscription != subscription) or \
+                    (role is not None and viewer.role != role):
                 continue
             connection = viewer.connection
             transport = connection.transport
