@@ -1,6 +1,6 @@
 """`make bench` / `python -m benchmarks`: prints every benchmark's figures.
 
-    python -m benchmarks [gateway|decoder|serial|simulator|offline|export|fanout|mqtt|dashboard|firmware|gain|accuracy] ...
+    python -m benchmarks [gateway|decoder|serial|simulator|offline|export|seek|fanout|mqtt|dashboard|firmware|gain|accuracy] ...
                                                     (default: all but gain and accuracy)
 The gain sweep (`gain`) runs the complementary filter over BROAD and the simulator for several
 gains; it takes several minutes.
@@ -22,7 +22,7 @@ def _print_table(title: str, rows) -> None:
 
 
 def main(names: list[str]) -> None:
-    names = names or ["gateway", "decoder", "serial", "simulator", "offline", "export", "fanout", "mqtt", "dashboard", "firmware"]
+    names = names or ["gateway", "decoder", "serial", "simulator", "offline", "export", "seek", "fanout", "mqtt", "dashboard", "firmware"]
     for name in names:
         if name == "gateway":
             from benchmarks import bench_gateway
@@ -54,6 +54,9 @@ def main(names: list[str]) -> None:
         elif name == "offline":
             from benchmarks import bench_offline
             _print_table("gateway filter on 1 h at 400 Hz", bench_offline.run())
+        elif name == "seek":
+            from benchmarks import bench_seek
+            _print_table("replay seek on 1 h at 400 Hz (the seek handler's work)", bench_seek.run())
         elif name == "export":
             from benchmarks import bench_export
             _print_table("gateway export CSV <-> MCAP on 1 h at 400 Hz (a child process per direction)", bench_export.run())

@@ -73,6 +73,13 @@ class Pipeline:
         """Run a second filter on the same samples (None: stop)."""
         self.compare_filter = None if name is None else make_filter(name)
 
+    def restore_filters(self, primary: OrientationFilter, compare: OrientationFilter | None = None) -> None:
+        """Go on from these filter instances, whose state is the one wanted for the next sample (a
+        replay's seek: the state a straight run reaches there). A comparison that is off stays off."""
+        self.filter = primary
+        if self.compare_filter is not None and compare is not None:
+            self.compare_filter = compare
+
     def process(self, sample: ImuSample, rx: float) -> dict[str, Any]:
         """One sample in, one `sample` message (a dict ready for JSON) out."""
         raw = sample

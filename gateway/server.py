@@ -21,12 +21,13 @@ from websockets.datastructures import Headers
 from websockets.exceptions import ConnectionClosed
 from websockets.http11 import Request, Response
 
-from . import __version__, wire
+from . import __version__, replay_control, wire
 from .filters import FILTERS, make_filter
 from .access import OPERATOR, VIEWER, AccessPolicy, RateLimiter, token_of
 from .admission import OPEN_TIMEOUT_S, Admission, Limits, connection_factory
 from .redact import public_source, public_text
 from .http_routes import static_response
+from .recordings import is_recordings_path, recordings_response
 from .hub import FULL, Hub, Subscription
 from .live_calibration import LiveCalibration, wire_summary
 from .pipeline import Pipeline
@@ -98,6 +99,7 @@ class Gateway:
         self.mqtt = None  # the stream's MQTT publisher, if any (it sets itself here)
         self.recorder = recorder  # CsvRecorder (or another with write(raw, q), close(), path); set once bound
         self.recording_error: str | None = None
+        self.recordings = None  # RecordingsControl: dashboard recordings (gateway/recordings.py attach)
         self._announced_fused = source.sends_fused_quaternions
         self.out_of_range = 0  # samples refused at the boundary (values no sensor of this kind gives)
         self.last_out_of_range: str | None = None
@@ -105,6 +107,8 @@ class Gateway:
         self.source_failures = 0  # times the source itself failed and was restarted
         self._last_error_log = -ERROR_LOG_EVERY_S
         self.controls = self._control_table()
+        self.source_listeners: list[Callable[[Source], None]] = []  # told of a source swapped in, first
+        replay_control.register(self)  # replay_control messages, for a replay now or swapped in later
         self._pump_task: asyncio.Task | None = None
 
     # -- the source side -------------------------------------------------------------------
@@ -250,7 +254,7 @@ class Gateway:
             waiting = self.hub.pending_from_seq()
             subscription = self.subscriptions.get(connection, FULL)
             history = [subscription.shape(m) for m in self.history if waiting is None or m["seq"] < waiting]
-            self.hub.add(connection, subscription)
+            self.hub.add(connection, subscription, role)
             await connection.send(wire.dumps({"type": "history", "samples": history}))
             async for message in connection:
                 if not limiter.allow(time.monotonic()):
@@ -374,6 +378,8 @@ class Gateway:
             if request.method == "HEAD":
                 response.body = b""
             return response
+        if is_recordings_path(path):  # operator only; a coroutine (the file work runs in a thread)
+            return recordings_response(self, request)
         return static_response(self.web_root, request.method, path, request.headers)
 
     def health(self) -> dict[str, Any]:
@@ -425,6 +431,8 @@ class Gateway:
     def replace_source(self, source: Source) -> None:
         """Swaps the stream's source while it runs (a recording picked for replay, back to live):
         the old one is stopped and closed, viewers get a `source` message, then the new samples."""
+        for listener in self.source_listeners:
+            listener(source)
         old, self.source = self.source, source
         if self._pump_task is not None:
             self._pump_task.cancel()

@@ -228,3 +228,14 @@ def test_several_streams_can_be_picked_and_seen_side_by_side(page: Page, gateway
         inner = page.frame_locator(f'iframe[data-stream="{name}"]')
         expect(inner.get_by_test_id("connection")).to_have_text("connected", timeout=timeout_s(20) * 1000)
         expect(inner.get_by_test_id("source")).to_contain_text(scenario)
+
+
+def test_the_3d_view_and_charts_fill_the_page_without_a_timeline(page: Page, gateway_process):
+    """A hidden replay timeline is no grid item: the main area must still get the free height."""
+    g = gateway_process("--source", "sim")
+    page.set_viewport_size({"width": 1280, "height": 800})
+    page.goto(g.http_url + "/")
+    expect(page.get_by_test_id("connection")).to_have_text("connected", timeout=timeout_s(15) * 1000)
+    main = page.evaluate("document.querySelector('main.layout').getBoundingClientRect().height")
+    footer = page.evaluate("document.querySelector('footer.readouts').getBoundingClientRect().height")
+    assert main > 0.6 * 800 and footer < 0.2 * 800, (main, footer)

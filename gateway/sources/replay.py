@@ -1,24 +1,41 @@
-"""`replay:FILE[@SPEED]`: plays a recording CSV back at its recorded pace times SPEED.
+"""`replay:FILE[@SPEED]`: plays a recording CSV back at its recorded pace times SPEED, under control.
+
+The recording is loaded once into arrays (float64: t, accel, gyro, mag, and the fused quaternion
+for rows that carry only one: ~115 MB for an hour at 400 Hz), so every sample is addressable by
+time. The operator controls the playing (`pause`, `play`, `seek`, `set_speed`, `step`, `set_loop`;
+`position` tells where it is); `gateway/replay_control.py` wires these to control messages and keeps
+the filter's state in step with the position.
 
 A bad row (malformed, time not finite or going backwards, or a value `sample_problem` refuses, such
 as a quaternion of zeros) is skipped and counted (`rejected` in `stats()`); it never ends the
 replay. A file with no usable sample in its first rows is refused at start. A pause in the
 recording longer than MAX_REPLAY_GAP_S plays as MAX_REPLAY_GAP_S (the samples keep their time), so
 a jump from 0 to 1e300 s cannot stall the replay.
+
+Without a controller (`keep_open` False) the events end after the last sample, as a plain replay;
+with one they wait at the end ("ended") until the operator seeks or plays again.
 """
 
 from __future__ import annotations
 
-from collections.abc import AsyncIterator, Iterator
+import asyncio
+import math
+from collections.abc import AsyncIterator, Callable
+from dataclasses import dataclass
 from pathlib import Path
 
-from ..recording import RecordingError, read_recording
-from ..sample import ImuSample, sample_problem
-from .base import Pacer, Source, SourceError, SourceEvent, SourceStatus, checked_file_and_speed
+import numpy as np
+
+from ..recording import RecordingError, read_arrays, read_recording
+from ..sample import ImuSample, first_bad_row, sample_problem
+from .base import Source, SourceError, SourceEvent, SourceStatus, checked_file_and_speed
 
 MAX_REPLAY_GAP_S = 5.0  # a longer pause in the recording plays as this long (recorded time)
 INSPECT_SAMPLES = 50  # the rate is measured over this many first samples
 INSPECT_ROWS = 1000  # a file whose first this many rows hold no usable sample is refused
+MIN_SPEED, MAX_SPEED = 0.1, 10.0  # what the operator may set (the command line's SPEED is free)
+PLAYING_ANNOUNCE_S = 0.25  # the timeline goes out this often while playing
+IDLE_ANNOUNCE_S = 1.0  # ...and this often while paused or ended (late joiners learn it)
 
 
 class PauseCompressor:
@@ -37,6 +54,68 @@ class PauseCompressor:
         return self._paced_s
 
 
+@dataclass(frozen=True)
+class ReplayArrays:
+    """The usable rows of a recording (N): NaN marks an absent vector (mag without a reading; accel
+    and gyro of a row that carries a fused quaternion only)."""
+
+    t_s: np.ndarray
+    accel_mps2: np.ndarray
+    gyro_radps: np.ndarray
+    mag_uT: np.ndarray
+    quat: np.ndarray | None  # N x 4, only when some row carries a fused quaternion only
+
+    def __len__(self) -> int:
+        return len(self.t_s)
+
+    @property
+    def all_raw(self) -> bool:
+        """Every row has accelerometer and gyro (a filter runs on each)."""
+        return self.quat is None
+
+    def sample(self, i: int) -> ImuSample:
+        t = float(self.t_s[i])
+        mag = self.mag_uT[i]
+        mag_v = None if math.isnan(mag[0]) else (float(mag[0]), float(mag[1]), float(mag[2]))
+        if self.quat is not None and math.isnan(self.accel_mps2[i, 0]):
+            q = self.quat[i]
+            return ImuSample(t_s=t, accel_mps2=None, gyro_radps=None, mag_uT=mag_v,
+                             quat=(float(q[0]), float(q[1]), float(q[2]), float(q[3])))
+        a, g = self.accel_mps2[i], self.gyro_radps[i]
+        return ImuSample(t_s=t, accel_mps2=(float(a[0]), float(a[1]), float(a[2])),
+                         gyro_radps=(float(g[0]), float(g[1]), float(g[2])), mag_uT=mag_v)
+
+
+def load_replay_arrays(path: Path, on_reject: Callable[[str], None]) -> ReplayArrays:
+    """The recording's usable rows. Fast (numpy) for a clean file of sensor rows; a file with bad
+    rows or fused-only rows goes through the checking reader, each refused row told to `on_reject`."""
+    try:
+        arrays = read_arrays(path)
+    except RecordingError:
+        arrays = None
+    if arrays is not None and len(arrays.t_s) and first_bad_row(
+            arrays.t_s, arrays.accel_mps2, arrays.gyro_radps, arrays.mag_uT) is None:
+        return ReplayArrays(arrays.t_s, arrays.accel_mps2, arrays.gyro_radps, arrays.mag_uT, None)
+    del arrays
+    return _checked_arrays(path, on_reject)
+
+
+def _checked_arrays(path: Path, on_reject: Callable[[str], None]) -> ReplayArrays:
+    rows, fused = [], False
+    nan3 = (math.nan,) * 3
+    for sample, _recorded_q in read_recording(path, on_bad_row=lambda exc: on_reject(str(exc))):
+        problem = sample_problem(sample)
+        if problem is not None:
+            on_reject(f"t={sample.t_s:g} s: {problem}")
+            continue
+        fused |= sample.quat is not None
+        rows.append((sample.t_s, *(sample.accel_mps2 or nan3), *(sample.gyro_radps or nan3),
+                     *(sample.mag_uT or nan3), *(sample.quat or (math.nan,) * 4)))
+    table = np.array(rows, dtype=float).reshape(-1, 14)
+    return ReplayArrays(table[:, 0].copy(), table[:, 1:4].copy(), table[:, 4:7].copy(), table[:, 7:10].copy(),
+                        table[:, 10:14].copy() if fused else None)
+
+
 class ReplaySource(Source):
     kind = "replay"
 
@@ -48,29 +127,186 @@ class ReplaySource(Source):
         self.rejected = 0
         self.last_rejected: str | None = None  # why, with the line (no path: viewers see it)
         self.rate_hz, self.sends_fused_quaternions = _inspect(self.path)
+        self.arrays: ReplayArrays | None = None  # once loaded (the first events() does it)
+        self.keep_open = False  # a controller is attached: wait at the end instead of ending
+        self.listeners: list[Callable[[str], None]] = []  # told "changed", "loaded", "wrapped"
+        self.state = "playing"  # playing | paused | ended
+        self.loop = False
+        self.position_index = 0  # the next row to play
+        self._emit_now: int | None = None  # a row to emit at once (seek, step), whatever the state
+        self._anchor: tuple[float, float] | None = None  # (recorded t, loop time) the pace counts from
+        self._changed = asyncio.Event()
+        self._ended_told = False  # "ended" went out: the next sample comes with "connected" again
 
     def stats(self) -> dict:
         return {"format": "recording", "rejected": self.rejected, "last_rejected": self.last_rejected}
 
+    # -- loading ------------------------------------------------------------------------------
+    def load(self) -> ReplayArrays:
+        """Reads the whole recording (once); RecordingError if it cannot be read."""
+        if self.arrays is None:
+            self.arrays = load_replay_arrays(self.path, self._reject)
+        return self.arrays
+
+    # -- the operator's controls ----------------------------------------------------------------
+    def pause(self) -> None:
+        if self.state == "playing":
+            self.state = "paused"
+        self._changed_now()
+
+    def play(self) -> None:
+        """Plays on; at the end, plays again from the start."""
+        if self.arrays is not None and self.position_index >= len(self.arrays):
+            self.seek_index(0)
+        self.state = "playing"
+        self._anchor = None
+        self._changed_now()
+
+    def seek(self, t_s: float) -> int:
+        """Goes to the last row at or before t_s (the first row if t_s is before it); that row is
+        emitted at once, playing or not. Returns its index."""
+        return self.seek_index(self.index_at(t_s))
+
+    def seek_index(self, i: int) -> int:
+        arrays = self._loaded()
+        i = min(max(int(i), 0), len(arrays) - 1)
+        self.position_index = i
+        self._emit_now = i
+        if self.state == "ended":
+            self.state = "paused"
+        self._anchor = None
+        self._changed_now()
+        return i
+
+    def index_at(self, t_s: float) -> int:
+        arrays = self._loaded()
+        return max(int(np.searchsorted(arrays.t_s, t_s, side="right")) - 1, 0)
+
+    def set_speed(self, speed: float) -> None:
+        if not MIN_SPEED <= speed <= MAX_SPEED:
+            raise ValueError(f"speed must be from {MIN_SPEED:g} to {MAX_SPEED:g}, got {speed:g}")
+        self.speed = speed
+        self.description = f"replay of {self.path.name} at {speed:g}x"
+        self._anchor = None
+        self._changed_now()
+
+    def step(self) -> int | None:
+        """Pauses and emits the next row alone; None at the end (nothing left to step to)."""
+        arrays = self._loaded()
+        if self.state == "playing":
+            self.state = "paused"
+        if self.position_index >= len(arrays):
+            self._changed_now()
+            return None
+        self._emit_now = self.position_index
+        self._changed_now()
+        return self.position_index
+
+    def set_loop(self, loop: bool) -> None:
+        self.loop = bool(loop)
+        if self.loop and self.state == "ended":
+            self.state = "playing"
+        self._changed_now()
+
+    def position(self) -> dict:
+        """Where the replay is: state, the time of the row last played (s), the range, speed, loop."""
+        arrays = self.arrays
+        if arrays is None or not len(arrays):
+            return {"state": self.state, "t_s": None, "start_s": None, "end_s": None,
+                    "speed": self.speed, "loop": self.loop}
+        shown = min(max(self.position_index - 1, 0), len(arrays) - 1)
+        return {"state": self.state, "t_s": round(float(arrays.t_s[shown]), 6),
+                "start_s": round(float(arrays.t_s[0]), 6), "end_s": round(float(arrays.t_s[-1]), 6),
+                "speed": self.speed, "loop": self.loop}
+
+    def _loaded(self) -> ReplayArrays:
+        if self.arrays is None:
+            raise ValueError("the replay is still loading its recording")
+        return self.arrays
+
+    def _changed_now(self) -> None:
+        self._changed.set()
+        self._tell("changed")
+
+    def _tell(self, what: str) -> None:
+        for listener in list(self.listeners):
+            listener(what)
+
+    # -- playing ------------------------------------------------------------------------------
     async def events(self) -> AsyncIterator[SourceEvent]:
         yield SourceStatus("connected", self.description)
-        pacer, paced = Pacer(self.speed), PauseCompressor()
         try:
-            for sample in self._usable_samples():
-                await pacer.wait(paced(sample.t_s))
-                yield sample
+            arrays = await asyncio.to_thread(self.load) if self.arrays is None else self.arrays
         except RecordingError as exc:
             yield SourceStatus("ended", f"replay stopped: {self._without_path(str(exc))}")
             return
-        yield SourceStatus("ended", f"end of {self.path.name}")
+        self._tell("loaded")
+        loop = asyncio.get_running_loop()
+        last_announce = loop.time()
+        while True:
+            if self._ended_told and (self._emit_now is not None or self.state == "playing"):
+                self._ended_told = False
+                yield SourceStatus("connected", self.description)
+            if self._emit_now is not None:
+                i, self._emit_now = self._emit_now, None
+                self.position_index = i + 1
+                self._anchor = None
+                yield arrays.sample(i)
+                self._tell("changed")
+                continue
+            if self.state != "playing":
+                if not await self._wait_for_change(IDLE_ANNOUNCE_S):
+                    self._tell("changed")
+                continue
+            if self.position_index >= len(arrays):
+                if self.loop and len(arrays):
+                    self._tell("wrapped")  # the controller rewinds the filters with the position
+                    if self.position_index >= len(arrays):
+                        self.seek_index(0)
+                    self.state = "playing"
+                    continue
+                self.state = "ended"
+                self._tell("changed")
+                self._ended_told = True
+                yield SourceStatus("ended", f"end of {self.path.name}")
+                if not self.keep_open:
+                    return
+                continue
+            delay = self._delay_of(self.position_index, loop.time())
+            if delay > 0:
+                await self._wait_for_change(min(delay, PLAYING_ANNOUNCE_S))
+                continue
+            i = self.position_index
+            self.position_index = i + 1
+            self._compress_gap_after(i)
+            yield arrays.sample(i)
+            if loop.time() - last_announce >= PLAYING_ANNOUNCE_S:
+                last_announce = loop.time()
+                self._tell("changed")
 
-    def _usable_samples(self) -> Iterator[ImuSample]:
-        for sample, _recorded_q in read_recording(self.path, on_bad_row=lambda exc: self._reject(str(exc))):
-            problem = sample_problem(sample)
-            if problem is None:
-                yield sample
-            else:
-                self._reject(f"t={sample.t_s:g} s: {problem}")
+    def _delay_of(self, i: int, now: float) -> float:
+        """Seconds until row i is due at the current speed (the pace counts from the last change)."""
+        t = float(self.arrays.t_s[i])
+        if self._anchor is None:
+            self._anchor = (t, now)
+        t0, wall0 = self._anchor
+        return wall0 + (t - t0) / self.speed - now
+
+    def _compress_gap_after(self, i: int) -> None:
+        """A pause longer than MAX_REPLAY_GAP_S after row i plays as MAX_REPLAY_GAP_S."""
+        t = self.arrays.t_s
+        if self._anchor is not None and i + 1 < len(t) and t[i + 1] - t[i] > MAX_REPLAY_GAP_S:
+            t0, wall0 = self._anchor
+            self._anchor = (t0 + float(t[i + 1] - t[i]) - MAX_REPLAY_GAP_S, wall0)
+
+    async def _wait_for_change(self, timeout_s: float) -> bool:
+        """True when a control changed something, False after timeout_s."""
+        try:
+            await asyncio.wait_for(self._changed.wait(), timeout_s)
+        except TimeoutError:
+            return False
+        self._changed.clear()
+        return True
 
     def _reject(self, reason: str) -> None:
         self.rejected += 1

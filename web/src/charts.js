@@ -37,6 +37,27 @@ export const CHART_SPECS = [
   { id: 'compare', title: 'filter difference (deg)', unit: '', range: compareRange, series: [['angle', 'cmp', '#e3b341']], onlyWhileComparing: true },
 ];
 
+const CURSOR_SYNC_KEY = 'imuscope-charts';
+const MIN_ZOOM_PX = 4; // a drag narrower than this is a click, not a range
+
+// The whole recording (a paused replay): the filter's Euler angles, and the comparison's (dashed).
+export const RECORDING_SPEC = {
+  id: 'recording', title: 'whole recording', unit: '°', range: [-180, 180],
+  series: [['roll', 'roll', C.x], ['pitch', 'pitch', C.y], ['yaw', 'yaw', C.z],
+    ['roll₂', 'roll2', C.x, [4, 3]], ['pitch₂', 'pitch2', C.y, [4, 3]], ['yaw₂', 'yaw2', C.z, [4, 3]]],
+};
+
+/** The unit a value under the cursor is shown with. */
+function valueUnit(spec) {
+  return spec.id === 'compare' ? '°' : spec.unit;
+}
+
+function formatValue(v, unit) {
+  if (!Number.isFinite(v)) return '—';
+  const digits = Math.abs(v) >= 100 ? 1 : Math.abs(v) >= 10 ? 2 : 3;
+  return `${v.toFixed(digits)}${unit ? ` ${unit}` : ''}`;
+}
+
 // Fixed-width window: fills from the left, then scrolls with the newest sample at the right edge.
 function xRange(_u, min, max) {
   if (max == null || !Number.isFinite(max)) return [0, CHART_WINDOW_S];
@@ -62,43 +83,130 @@ export class Charts {
     this.charts = [];
     this.frame = 0;
     this.setDataCalls = 0;
+    this._byPlot = new Map();
+    this.recording = null; // the whole-recording chart (made with the first replay_curves)
+    this.curvesVersion = -1;
+    this.zoom = null; // [min, max] s of a dragged range, or null (the live window)
+    this.zoomVersion = 0;
+
+    this.resetZoomButton = document.createElement('button');
+    this.resetZoomButton.type = 'button';
+    this.resetZoomButton.className = 'chart-reset-zoom';
+    this.resetZoomButton.dataset.testid = 'charts-reset-zoom';
+    this.resetZoomButton.textContent = 'reset zoom';
+    this.resetZoomButton.title = 'back to the whole window (or double-click a chart); drag across a chart to zoom';
+    this.resetZoomButton.hidden = true;
+    this.resetZoomButton.addEventListener('click', () => this.resetZoom());
+    container.appendChild(this.resetZoomButton);
 
     for (const spec of CHART_SPECS) {
-      const box = document.createElement('section');
-      box.className = 'chart';
-      box.dataset.testid = `chart-${spec.id}`;
-      const head = document.createElement('header');
-      head.innerHTML = `<span class="chart-title">${spec.title}</span>${spec.unit ? `<span class="chart-unit">${spec.unit}</span>` : ''}`
-        + spec.series.map(([label, , color]) => `<span class="chart-key" style="--c:${color}">${label}</span>`).join('');
-      const plotEl = document.createElement('div');
-      plotEl.className = 'chart-plot';
-      box.append(head, plotEl);
-      container.appendChild(box);
-
-      const cols = spec.series.map(([, col]) => 1 + CHART_COLUMNS.indexOf(col));
-      const opts = {
-        width: 300,
-        height: 100,
-        legend: { show: false },
-        cursor: { show: false, drag: { x: false, y: false, setScale: false } },
-        select: { show: false },
-        scales: {
-          x: { time: false, range: xRange },
-          y: { range: spec.range },
-        },
-        axes: [
-          { ...AXIS, size: 22, space: 50, values: (_u, vals) => vals.map((v) => `${v.toFixed(0)}s`) },
-          { ...AXIS, size: 38, space: 20 },
-        ],
-        series: [{}, ...spec.series.map(([label, , color]) => ({ label, stroke: color, width: 1.25, points: { show: false } }))],
-      };
-      const data = [new Float64Array(0), ...cols.map(() => new Float64Array(0))];
-      const plot = new uPlot(opts, data, plotEl);
-      const chart = { spec, cols, plot, data, el: plotEl, box, version: -1 };
-      if (spec.onlyWhileComparing) box.hidden = true;
+      const chart = this._makeChart(spec, container);
+      if (spec.onlyWhileComparing) chart.box.hidden = true;
       this.charts.push(chart);
-      new ResizeObserver(() => this._fit(chart)).observe(plotEl);
     }
+  }
+
+  _makeChart(spec, container) {
+    const box = document.createElement('section');
+    box.className = 'chart';
+    box.dataset.testid = `chart-${spec.id}`;
+    const head = document.createElement('header');
+    head.innerHTML = `<span class="chart-title">${spec.title}</span>${spec.unit ? `<span class="chart-unit">${spec.unit}</span>` : ''}`
+      + spec.series.map(([label, col, color]) => `<span class="chart-key" style="--c:${color}">${label}`
+        + `<span class="chart-value num" data-testid="cursor-${spec.id}-${col}"></span></span>`).join('')
+      + `<span class="chart-cursor-t num" data-testid="cursor-${spec.id}-t"></span>`;
+    const plotEl = document.createElement('div');
+    plotEl.className = 'chart-plot';
+    box.append(head, plotEl);
+    if (spec === RECORDING_SPEC) container.prepend(box);
+    else container.appendChild(box);
+
+    const cols = spec.series.map(([, col]) => 1 + CHART_COLUMNS.indexOf(col));
+    const opts = {
+      width: 300,
+      height: 100,
+      legend: { show: false }, // the values under the cursor go into the header (showCursorValues)
+      // hover / scrub: one cursor on every chart (sync); drag across a range: zoom all charts into it
+      cursor: { show: true, sync: { key: CURSOR_SYNC_KEY }, points: { show: false }, drag: { x: true, y: false, setScale: false } },
+      select: { show: true },
+      hooks: {
+        setCursor: [(u) => this._showCursorValues(u)],
+        setSelect: [(u) => this._zoomToSelection(u)],
+      },
+      scales: {
+        x: { time: false, range: (u, min, max) => this._xRange(u, min, max) },
+        y: { range: spec.range },
+      },
+      axes: [
+        { ...AXIS, size: 22, space: 50, values: (_u, vals) => vals.map((v) => `${v.toFixed(0)}s`) },
+        { ...AXIS, size: 38, space: 20 },
+      ],
+      series: [{}, ...spec.series.map(([label, , color, dash]) => ({ label, stroke: color, width: 1.25, dash, points: { show: false } }))],
+    };
+    const data = [new Float64Array(0), ...cols.map(() => new Float64Array(0))];
+    const plot = new uPlot(opts, data, plotEl);
+    const chart = { spec, cols, plot, data, el: plotEl, box, version: -1, head, ...this._cursorEls(box, spec) };
+    this._byPlot.set(plot, chart);
+    plotEl.addEventListener('dblclick', () => this.resetZoom());
+    new ResizeObserver(() => this._fit(chart)).observe(plotEl);
+    return chart;
+  }
+
+  _xRange(u, min, max) {
+    if (this.zoom !== null) return this.zoom;
+    return u === this.recording?.plot ? [min ?? 0, max > min ? max : (min ?? 0) + 1] : xRange(u, min, max);
+  }
+
+  /** A dragged range zooms every chart into it (double-click or resetZoom() goes back). */
+  _zoomToSelection(u) {
+    const sel = u.select;
+    if (sel.width < MIN_ZOOM_PX) return;
+    const lo = u.posToVal(sel.left, 'x');
+    const hi = u.posToVal(sel.left + sel.width, 'x');
+    u.setSelect({ left: 0, top: 0, width: 0, height: 0 }, false);
+    if (!(hi > lo)) return;
+    this.zoom = [lo, hi];
+    this.zoomVersion++;
+  }
+
+  resetZoom() {
+    if (this.zoom === null) return;
+    this.zoom = null;
+    this.zoomVersion++;
+  }
+
+  /** Hover or scrub: every series' value at the cursor's time, with its unit, in the chart's header. */
+  _showCursorValues(u) {
+    const chart = this._byPlot.get(u);
+    if (!chart) return;
+    const idx = u.cursor.idx;
+    const shown = idx !== null && idx !== undefined && u.data[0] && idx < u.data[0].length;
+    const unit = valueUnit(chart.spec);
+    chart.spec.series.forEach(([, col], i) => {
+      const el = chart.values[col];
+      if (el) el.textContent = shown ? ` ${formatValue(u.data[i + 1][idx], unit)}` : '';
+    });
+    chart.cursorT.textContent = shown ? `t ${u.data[0][idx].toFixed(3)} s` : '';
+    chart.cursorT.dataset.tS = shown ? String(u.data[0][idx]) : '';
+  }
+
+  /** What the cursor shows on a chart now: {t_s, values: {column: number}} (NaN: none). */
+  cursorValues(id) {
+    const chart = this.charts.find((c) => c.spec.id === id) ?? (id === 'recording' ? this.recording : null);
+    if (!chart) return null;
+    const idx = chart.plot.cursor.idx;
+    if (idx === null || idx === undefined || !chart.plot.data[0] || idx >= chart.plot.data[0].length) return null;
+    const values = {};
+    chart.spec.series.forEach(([, col], i) => { values[col] = chart.plot.data[i + 1][idx]; });
+    return { t_s: chart.plot.data[0][idx], values };
+  }
+
+  /** Client coordinates of time t on a chart (for tests: hover there). */
+  pointAt(id, tS) {
+    const chart = this.charts.find((c) => c.spec.id === id) ?? (id === 'recording' ? this.recording : null);
+    if (!chart) return null;
+    const r = chart.plot.over.getBoundingClientRect();
+    return { x: r.left + chart.plot.valToPos(tS, 'x'), y: r.top + r.height / 2 };
   }
 
   _fit(chart) {
@@ -107,8 +215,42 @@ export class Charts {
     chart.plot.setSize({ width: w, height: h });
   }
 
+  _cursorEls(box, spec) {
+    const values = {};
+    for (const [, col] of spec.series) values[col] = box.querySelector(`[data-testid="cursor-${spec.id}-${col}"]`);
+    return { values, cursorT: box.querySelector(`[data-testid="cursor-${spec.id}-t"]`) };
+  }
+
+  /** The whole-recording chart: shown while a replay is not playing and its curves are known. */
+  _updateRecording() {
+    const st = this.state;
+    const curves = st.curves;
+    const show = curves !== null && st.timeline !== null && st.timeline.state !== 'playing';
+    if (!this.recording && show) this.recording = this._makeChart(RECORDING_SPEC, this.recordingContainer());
+    if (!this.recording) return;
+    this.recording.box.hidden = !show;
+    if (show && this.recording.zoomVersion !== this.zoomVersion && this.curvesVersion === st.curvesVersion) {
+      this.recording.zoomVersion = this.zoomVersion;
+      this.recording.plot.setData(this.recording.plot.data);
+    }
+    if (!show || this.curvesVersion === st.curvesVersion) return;
+    this.curvesVersion = st.curvesVersion;
+    const col = (a) => Float64Array.from(a ?? [], (v) => (Number.isFinite(v) ? v : NaN));
+    const nan = () => new Float64Array(curves.t_s.length).fill(NaN);
+    const e = curves.euler_deg;
+    const e2 = curves.compare_euler_deg;
+    this.recording.plot.setData([col(curves.t_s), col(e.roll), col(e.pitch), col(e.yaw),
+      e2 ? col(e2.roll) : nan(), e2 ? col(e2.pitch) : nan(), e2 ? col(e2.yaw) : nan()]);
+  }
+
+  recordingContainer() {
+    return this.charts[0].box.parentElement;
+  }
+
   /** Frame loop: at most one setData per chart, only for charts whose data changed. */
   update() {
+    this._updateRecording();
+    this.resetZoomButton.hidden = this.zoom === null;
     const frame = this.frame++;
     const version = this.ring.version;
     let views = null;
@@ -122,8 +264,10 @@ export class Charts {
         }
         if (!comparing) continue;
       }
-      if (c.version === version || (frame + k) % CHART_FRAME_DIVIDER !== 0) continue;
+      const zoomChanged = c.zoomVersion !== this.zoomVersion;
+      if ((c.version === version && !zoomChanged) || (frame + k) % CHART_FRAME_DIVIDER !== 0) continue;
       c.version = version;
+      c.zoomVersion = this.zoomVersion;
       views ??= this.ring.views();
       c.data[0] = views[0];
       for (let i = 0; i < c.cols.length; i++) c.data[i + 1] = views[c.cols[i]];

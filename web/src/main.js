@@ -11,6 +11,8 @@ import { Controls } from './controls.js';
 import { Ghost, GHOST_OFFSET_ENU } from './ghost.js';
 import { Health } from './health.js';
 import { CalibrationPanel } from './calibration-panel.js';
+import { Timeline } from './timeline.js';
+import { RecordingsPanel } from './recordings-panel.js';
 import { setThreeQuaternionFromWire, wireArrayFromThreeQuaternion } from './frames.js';
 
 const params = new URLSearchParams(window.location.search);
@@ -34,6 +36,15 @@ const ghost = new Ghost(board, view.enu, state, (shown) => view.frameOffset(show
 const controls = new Controls(document.body, state, connection, view);
 const health = new Health(document.querySelector('[data-testid="health"]'), state);
 const calibration = new CalibrationPanel(document.body, state, (msg) => connection.send(msg));
+const timeline = new Timeline(document.querySelector('[data-testid="timeline"]'), state, connection);
+const recordings = new RecordingsPanel(document.body, state, (msg) => connection.send(msg));
+// the messages connection.js passes over: a recording's state, a swapped source (replay / live)
+const handleKnownMessage = connection.handleMessage.bind(connection);
+connection.handleMessage = (msg) => {
+  handleKnownMessage(msg);
+  if (msg.type === 'recording') state.applyRecording(msg);
+  else if (msg.type === 'source') state.applySource(msg);
+};
 
 // fps over the last second: timestamps of recent frames in a small ring.
 const FRAME_SLOTS = 256;
@@ -73,6 +84,8 @@ function frame(nowMs) {
   controls.update();
   health.update();
   calibration.update();
+  timeline.update();
+  recordings.update();
 }
 view.renderer.setAnimationLoop(frame);
 
@@ -124,8 +137,24 @@ window.imuscope = {
   calibrationPoints: () => calibration.pointsShown(),
   openCalibration: (open = true) => calibration.setOpen(open),
   calibrate: (action, step) => connection.send(action === 'start' ? { type: 'calibrate', action, step } : { type: 'calibrate', action }),
+  /** The running recording as shown: {state, name, format, durationS, rows, bytes, error}. */
+  recording: () => ({ ...state.recording }),
+  openRecordings: (open = true) => recordings.setOpen(open),
+  /** Deletes a recording without asking (the button asks first). */
+  deleteRecording: (name) => recordings.remove(name, true),
+  /** The replay's timeline as the gateway last said ({state, t_s, start_s, end_s, speed, loop}), null if no replay. */
+  timeline: () => (state.timeline ? { ...state.timeline } : null),
+  /** Sends a replay_control ({action, t_s | speed | loop}). */
+  replayControl: (fields) => timeline.send(fields),
+  /** What the chart's cursor shows ({t_s, values: {column: value}}), null when it is off the chart. */
+  cursorValues: (id) => charts.cursorValues(id),
+  /** Client coordinates of time t on chart id (hover there to put the cursor on it). */
+  chartPoint: (id, tS) => charts.pointAt(id, tS),
+  /** The charts' zoomed time range [min, max] s, or null. */
+  chartZoom: () => (charts.zoom ? [...charts.zoom] : null),
+  resetChartZoom: () => charts.resetZoom(),
   disconnect: () => connection.stop(),
   connect: () => { if (connection.stopped) connection.start(); },
   // for debugging in the console
-  _internals: { state, view, board, charts, connection, ghost, controls, health, calibration },
+  _internals: { state, view, board, charts, connection, ghost, controls, health, calibration, recordings, timeline },
 };

@@ -127,6 +127,20 @@ export class DashboardState {
     this.calVersion = 0; // state / progress / message
     this.calPointsVersion = 0; // points / missing / sphere
 
+    // Recording (the `recording` messages; a viewer's carry the state only) and the source's kind
+    // (hello / `source`: a replay offers "back to live").
+    this.recording = { state: 'stopped', name: null, format: null, durationS: NaN, rows: NaN, bytes: NaN, error: null };
+    this.recordingVersion = 0;
+    this.sourceKind = '';
+    this.sourceVersion = 0;
+
+    // Replay timeline (the `timeline` messages; null: the stream is no replay) and the whole
+    // recording's filter curves (`replay_curves`, after a filter switch or the first pass).
+    this.timeline = null; // {state, t_s, start_s, end_s, speed, loop}
+    this.timelineVersion = 0;
+    this.curves = null;
+    this.curvesVersion = 0;
+
     this.messages = []; // {kind: 'error'|'info', text, atMs}; drained by the UI
     this.uiVersion = 0; // bumps when connection/source/tare text may have changed
 
@@ -177,9 +191,14 @@ export class DashboardState {
   /** A hello from the gateway: a fresh session. Sequence tracking restarts (seq may restart too). */
   applyHello(h) {
     this.hello = h;
+    this.timeline = null; // until the gateway says the stream is a replay (a `timeline`)
+    this.curves = null;
+    this.timelineVersion++;
     this.role = h.role === 'viewer' ? 'viewer' : 'operator';
     this.shared = h.shared === true;
     this.sourceDescription = (h.source && (h.source.description || h.source.spec)) || '';
+    this.sourceKind = (h.source && typeof h.source.kind === 'string') ? h.source.kind : '';
+    this.sourceVersion++;
     this.filterName = h.filter && h.filter.name ? h.filter.name : 'none (fused upstream)';
     this.tareYawDeg = Number.isFinite(h.tare_yaw_deg) ? h.tare_yaw_deg : 0;
     this.filters = Array.isArray(h.filters) ? h.filters.filter((f) => f && typeof f.name === 'string') : [];
@@ -305,8 +324,59 @@ export class DashboardState {
   applySourceState(state, detail) {
     this.sourceState = state;
     this.sourceDetail = detail || '';
-    const down = state === 'lost' || state === 'ended' || state === 'error'; // error: the source restarts
-    if (this.wsOpen) this.setConnection(down ? 'lost' : 'connected');
+    const down = state === 'lost' || state === 'error'; // error: the source restarts
+    // a replay that reached its end is not a fault: it shows "ended" (and may be played again)
+    if (this.wsOpen) this.setConnection(state === 'ended' ? 'ended' : down ? 'lost' : 'connected');
+    this.uiVersion++;
+  }
+
+  /** A replay's `timeline`. A jump back (a seek) starts the charts afresh at the new position. */
+  applyTimeline(m) {
+    const num = (v) => (Number.isFinite(v) ? v : NaN);
+    const state = ['playing', 'paused', 'ended'].includes(m.state) ? m.state : 'paused';
+    const tl = { state, t_s: num(m.t_s), start_s: num(m.start_s), end_s: num(m.end_s), speed: num(m.speed), loop: m.loop === true };
+    if (tl.t_s < this._lastChartT - 1e-9) {
+      this.ring.clear();
+      this._lastChartT = -Infinity;
+    }
+    this.timeline = tl;
+    this.timelineVersion++;
+  }
+
+  /** `replay_curves`: the filter (and comparison) over the whole recording, decimated. */
+  applyCurves(m) {
+    const ok = (a) => Array.isArray(a) && a.length === m.t_s.length;
+    if (!Array.isArray(m.t_s) || !m.euler_deg || !ok(m.euler_deg.yaw)) return;
+    this.curves = m;
+    this.curvesVersion++;
+  }
+
+  /** A `recording` broadcast: running (with name, duration, rows, bytes for the operator) or stopped. */
+  applyRecording(m) {
+    const num = (v) => (Number.isFinite(v) ? v : NaN);
+    const r = this.recording;
+    r.state = m.state === 'running' ? 'running' : 'stopped';
+    r.name = typeof m.name === 'string' ? m.name : null;
+    r.format = typeof m.format === 'string' ? m.format : null;
+    r.durationS = num(m.duration_s);
+    r.rows = num(m.rows);
+    r.bytes = num(m.bytes);
+    r.error = typeof m.error === 'string' ? m.error : null;
+    this.recordingVersion++;
+  }
+
+  /** A `source` message: the stream's source was swapped (a replay, back to live). The charts and
+   *  the sequence tracking start afresh; the config comes with it. */
+  applySource(m) {
+    const s = m.source && typeof m.source === 'object' ? m.source : {};
+    this.sourceDescription = s.description || s.spec || '';
+    this.sourceKind = typeof s.kind === 'string' ? s.kind : '';
+    this.applyConfig(m);
+    this.ring.clear();
+    this._lastChartT = -Infinity;
+    this.lastSeq = null;
+    this.hasQ2 = false;
+    this.sourceVersion++;
     this.uiVersion++;
   }
 

@@ -1,0 +1,73 @@
+"""Seek latency of a replay on a 1-hour 400 Hz recording (1.44 M rows): the `replay_control` seek
+handler's whole work (filter state at the cursor from the nearest kept state, the position moved),
+for the default filter and the complementary one; with the load, the background pass, and a seek
+before any state is kept (from the start). Prints the machine's load average with the figures."""
+
+from __future__ import annotations
+
+import os
+import random
+import resource
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from benchmarks.bench_offline import make_recording
+from gateway.filters import DEFAULT_FILTER, make_filter
+from gateway.pipeline import Pipeline
+from gateway.server import Gateway
+from gateway.sources.replay import ReplaySource
+
+SEEKS = 15
+
+
+def _seek_ms(gateway: Gateway, t_s: float) -> float:
+    started = time.perf_counter()
+    reply = gateway.controls["replay_control"]({"type": "replay_control", "action": "seek", "t_s": t_s})
+    elapsed = (time.perf_counter() - started) * 1000
+    if reply["type"] != "ack":
+        raise RuntimeError(f"seek refused: {reply}")
+    return elapsed
+
+
+def _one_filter(path: Path, name: str, end_s: float, seed: int = 7) -> dict:
+    source = ReplaySource(str(path))
+    started = time.perf_counter()
+    source.load()
+    load_s = time.perf_counter() - started
+    gateway = Gateway(source, Pipeline(make_filter(name)))
+    control = gateway.replay_control
+    first_ms = _seek_ms(gateway, end_s * 0.99)  # nothing kept yet: from the start
+    started = time.perf_counter()
+    control.checkpoints.build()  # the background pass (run here, in the foreground)
+    pass_s = time.perf_counter() - started
+    rng = random.Random(seed)
+    latencies = [_seek_ms(gateway, rng.uniform(0, end_s)) for _ in range(SEEKS)]
+    return {
+        f"{name}: load the recording (s)": round(load_s, 2),
+        f"{name}: seek before any kept state (ms)": round(first_ms, 1),
+        f"{name}: background pass, kept states (s)": round(pass_s, 2),
+        f"{name}: kept states": len(control.checkpoints.kept),
+        f"{name}: seek median (ms, {SEEKS} random)": round(statistics.median(latencies), 1),
+        f"{name}: seek worst (ms)": round(max(latencies), 1),
+    }
+
+
+def run(seconds: float = 3600.0, filters=(DEFAULT_FILTER, "complementary")) -> dict:
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "hour.csv"
+        rows = make_recording(path, seconds)
+        out = {"rows": rows, "CSV size (MiB)": round(path.stat().st_size / 2**20, 1),
+               "load average (1 min) before": round(os.getloadavg()[0], 2), "CPUs": os.cpu_count()}
+        for name in filters:
+            out.update(_one_filter(path, name, seconds))
+        out["peak RSS (MiB)"] = round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1)
+        out["load average (1 min) after"] = round(os.getloadavg()[0], 2)
+        return out
+
+
+if __name__ == "__main__":
+    for key, value in run(float(sys.argv[1]) if len(sys.argv) > 1 else 3600.0).items():
+        print(f"{key:48s} {value}")

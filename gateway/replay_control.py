@@ -1,0 +1,355 @@
+"""A replay under the operator's control: the `replay_control` message, the `timeline` broadcast,
+and the filter state kept in step with the position.
+
+    {"type":"replay_control","action":"pause"|"play"|"seek"|"speed"|"step"|"loop","t_s":..,"speed":..,"loop":..}
+
+answered with `{"type":"ack","request":"replay_control","action":..,"from_seq":N,"timeline":{..}}` or
+`{"type":"error","error":"bad-value","detail":..}`. Every viewer gets
+`{"type":"timeline","state":"playing"|"paused"|"ended","t_s":..,"start_s":..,"end_s":..,"speed":..,"loop":..}`
+on every change, every PLAYING_ANNOUNCE_S while playing and every IDLE_ANNOUNCE_S otherwise.
+
+A seek makes the orientation at the cursor the one a straight run of the filter gives there: once
+a recording is loaded, a background pass runs the pipeline's filters (and the comparison) over the
+whole file with their batch path, keeping a copy of their state every CHECKPOINT_EVERY_S (filters
+whose state cannot be copied, like Fusion's C object, have only the start). A seek copies the
+nearest kept state before the cursor and runs on to it. The same pass gives `replay_curves`: the
+filters' Euler angles over the whole recording (CURVE_POINTS points), sent when it ends.
+Switching filter or comparison starts a new pass; when it ends the filters are put in step with the
+position again.
+
+`register(gateway)` adds the handler; it looks at `gateway.source` when called, so a replay swapped
+in later (`Gateway.replace_source`) is controlled the same way.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import copy
+import math
+import threading
+from typing import Any, Callable
+
+import numpy as np
+
+from .filters import OrientationFilter
+from .filters.vqf_filter import VQFFilter
+from .quaternion import angle_between_deg, to_euler_deg
+from .sources.replay import MAX_SPEED, MIN_SPEED, ReplayArrays, ReplaySource
+
+CHECKPOINT_EVERY_S = 5.0  # recorded time between two kept filter states
+CURVE_POINTS = 1000  # points of the whole-recording curves (replay_curves)
+LIVE_START_ROWS = 2  # a fresh filter gets its first rows through `update`, as live
+ACTIONS = ("pause", "play", "seek", "speed", "step", "loop")
+
+FilterPair = tuple[OrientationFilter, OrientationFilter | None]
+
+
+# ---------------------------------------------------------------- filter state
+
+def copy_filter(f: OrientationFilter) -> OrientationFilter | None:
+    """An independent copy of a filter with its whole state, or None if its state cannot be copied.
+    VQF's C++ object is copied through its `state` (VQF's documented getter/setter)."""
+    if isinstance(f, VQFFilter):
+        core, f._vqf = f._vqf, None
+        try:
+            twin = copy.deepcopy(f)
+        finally:
+            f._vqf = core
+        if core is not None:
+            twin._make(f._ts_s)
+            twin._vqf.state = copy.deepcopy(core.state)
+        return twin
+    try:
+        return copy.deepcopy(f)
+    except TypeError:  # a C object without copying (Fusion)
+        return None
+
+
+def fresh_like(f: OrientationFilter) -> OrientationFilter:
+    """A new filter of the same kind and parameters, at its start."""
+    return type(f)(f.params)
+
+
+def advance(f: OrientationFilter, arrays: ReplayArrays, lo: int, hi: int, calibration=None) -> np.ndarray:
+    """Feeds rows [lo, hi) to the filter as the pipeline would; returns their (hi - lo) x 4
+    orientations. The batch path where it gives the same (raw rows, no calibration, past the first
+    LIVE_START_ROWS rows: a filter starts as the live one does, e.g. VQF takes its sample time from
+    the first step), else row by row through `update`."""
+    if hi <= lo:
+        return np.empty((0, 4))
+    if not (arrays.all_raw and calibration is None):
+        return _advance_per_row(f, arrays, lo, hi, calibration)
+    mid = min(max(lo, LIVE_START_ROWS), hi)
+    head = _advance_per_row(f, arrays, lo, mid, None)
+    if mid == hi:
+        return head
+    tail = np.asarray(f.run_batch(arrays.t_s[mid:hi], arrays.gyro_radps[mid:hi], arrays.accel_mps2[mid:hi],
+                                  arrays.mag_uT[mid:hi]))
+    return np.concatenate((head, tail)) if len(head) else tail
+
+
+def _advance_per_row(f: OrientationFilter, arrays: ReplayArrays, lo: int, hi: int, calibration) -> np.ndarray:
+    out = np.empty((max(hi - lo, 0), 4))
+    q = f.q
+    for i in range(lo, hi):
+        s = arrays.sample(i)
+        if calibration is not None:
+            s = calibration.apply(s)
+        if s.quat is None and s.has_raw:
+            q = f.update(s.t_s, s.gyro_radps, s.accel_mps2, s.mag_uT)
+        else:
+            q = s.quat if s.quat is not None else q
+        out[i - lo] = calibration.orient(q) if calibration is not None else q
+    return out
+
+
+class Checkpoints:
+    """Kept filter states over one recording for one pair of filters (see the module docstring)."""
+
+    def __init__(self, arrays: ReplayArrays, primary: OrientationFilter, compare: OrientationFilter | None,
+                 calibration=None) -> None:
+        self.arrays = arrays
+        self.calibration = calibration
+        self._start: FilterPair = (fresh_like(primary), None if compare is None else fresh_like(compare))
+        self.names = (primary.name, None if compare is None else compare.name)
+        self.kept: list[tuple[int, FilterPair]] = [(0, self._start)]  # (next row, state), appended by build
+        self.copyable = copy_filter(self._start[0]) is not None and (
+            compare is None or copy_filter(self._start[1]) is not None)
+        self.cancelled = threading.Event()
+        self.done = False
+        self.failure: str | None = None
+        self.curves: dict[str, Any] | None = None
+
+    def build(self) -> None:
+        """The pass over the whole recording (run it in a thread): kept states and the curves."""
+        arrays, n = self.arrays, len(self.arrays)
+        primary, compare = (fresh_like(f) if f is not None else None for f in self._start)
+        picks = np.unique(np.linspace(0, n - 1, min(CURVE_POINTS, n)).astype(int)) if n else np.empty(0, int)
+        q1, q2 = np.empty((len(picks), 4)), np.empty((len(picks), 4)) if compare is not None else None
+        bounds = self._chunk_bounds()
+        for lo, hi in zip(bounds[:-1], bounds[1:]):
+            if self.cancelled.is_set():
+                return
+            out1 = advance(primary, arrays, lo, hi, self.calibration)
+            out2 = advance(compare, arrays, lo, hi, self.calibration) if compare is not None else None
+            here = (picks >= lo) & (picks < hi)
+            q1[here] = out1[picks[here] - lo]
+            if out2 is not None:
+                q2[here] = out2[picks[here] - lo]
+            if self.copyable and hi < n:
+                self.kept.append((int(hi), (copy_filter(primary), None if compare is None else copy_filter(compare))))
+        self.curves = _curves(arrays.t_s[picks], q1, q2)
+        self.done = True
+
+    def _chunk_bounds(self) -> list[int]:
+        t = self.arrays.t_s
+        if not len(t):
+            return [0]
+        marks = np.arange(t[0], t[-1], CHECKPOINT_EVERY_S)[1:] if math.isfinite(t[-1] - t[0]) else []
+        inner = np.searchsorted(t, marks, side="left").tolist() if len(marks) else []
+        return sorted({0, *inner, len(t)})
+
+    def filters_before(self, k: int) -> FilterPair:
+        """Copies of the filters in the state a straight run has after rows [0, k)."""
+        kept = self.kept[:]  # (the build thread appends)
+        start, (p, c) = max((item for item in kept if item[0] <= k), key=lambda item: item[0])
+        p = copy_filter(p) if start else fresh_like(p)
+        c = None if c is None else (copy_filter(c) if start else fresh_like(c))
+        advance(p, self.arrays, start, k, self.calibration)
+        if c is not None:
+            advance(c, self.arrays, start, k, self.calibration)
+        return p, c
+
+
+def _curves(t_s: np.ndarray, q1: np.ndarray, q2: np.ndarray | None) -> dict[str, Any]:
+    def euler(qs):
+        angles = [to_euler_deg(tuple(q)) for q in qs.tolist()]
+        return {name: [round(a[i], 3) for a in angles] for i, name in enumerate(("roll", "pitch", "yaw"))}
+    curves = {"t_s": [round(t, 4) for t in t_s.tolist()], "euler_deg": euler(q1), "compare_euler_deg": None,
+              "angle_deg": None}
+    if q2 is not None:
+        curves["compare_euler_deg"] = euler(q2)
+        curves["angle_deg"] = [round(angle_between_deg(tuple(a), tuple(b)), 3) for a, b in zip(q1.tolist(), q2.tolist())]
+    return curves
+
+
+# ---------------------------------------------------------------- the control messages
+
+class ReplayControl:
+    """The replay controls of one stream (gateway)."""
+
+    def __init__(self, gateway) -> None:
+        self.gateway = gateway
+        self.checkpoints: Checkpoints | None = None
+        self._key: tuple | None = None
+        self._attached: set[int] = set()
+        self.attach(gateway.source)
+
+    # -- sources ------------------------------------------------------------------------------
+    def replay(self) -> ReplaySource | None:
+        source = self.gateway.source
+        if isinstance(source, ReplaySource):
+            self.attach(source)
+            return source
+        return None
+
+    def attach(self, source) -> None:
+        """Makes a replay source wait at its end and tell this controller what changes."""
+        if not isinstance(source, ReplaySource) or id(source) in self._attached:
+            return
+        self._attached.add(id(source))
+        source.keep_open = True
+        source.listeners.append(lambda what: self._on_source_event(source, what))
+
+    def _on_source_event(self, source: ReplaySource, what: str) -> None:
+        if source is not self.gateway.source:
+            return
+        if what == "wrapped":
+            self.seek_index(source, 0)
+            return
+        if source.arrays is not None:
+            self.ensure_checkpoints(source)
+        self.publish_timeline(source)
+
+    def publish_timeline(self, source: ReplaySource) -> None:
+        self.gateway.hub.publish({"type": "timeline", **source.position()})
+
+    # -- kept states -----------------------------------------------------------------------
+    def ensure_checkpoints(self, source: ReplaySource) -> Checkpoints:
+        """The kept states for the pipeline's filters now; a new background pass if they changed."""
+        pipeline = self.gateway.pipeline
+        compare = pipeline.compare_filter
+        key = (id(source), repr(pipeline.filter.describe()), None if compare is None else repr(compare.describe()),
+               id(pipeline.calibration))
+        if key != self._key or self.checkpoints is None:
+            if self.checkpoints is not None:
+                self.checkpoints.cancelled.set()
+            first = self._key is None or self._key[0] != id(source)
+            self._key = key
+            self.checkpoints = Checkpoints(source.arrays, pipeline.filter, compare, pipeline.calibration)
+            self._start_pass(source, self.checkpoints, resync=not first)
+        return self.checkpoints
+
+    def _start_pass(self, source: ReplaySource, checkpoints: Checkpoints, resync: bool) -> None:
+        """The pass in a daemon thread (a gateway that stops does not wait for it); its end is
+        handled on the event loop."""
+        try:
+            loop = asyncio.get_running_loop()
+        except RuntimeError:  # no loop (a benchmark, a test): seeks run from the start until built
+            return
+
+        def run() -> None:
+            try:
+                checkpoints.build()
+            except Exception as exc:  # noqa: BLE001 - seeks then run from the kept states so far
+                checkpoints.failure = f"{type(exc).__name__}: {exc}"
+            with contextlib.suppress(RuntimeError):  # the loop closed meanwhile
+                loop.call_soon_threadsafe(self._pass_done, source, checkpoints, resync)
+
+        threading.Thread(target=run, name="replay-checkpoints", daemon=True).start()
+
+    def _pass_done(self, source: ReplaySource, checkpoints: Checkpoints, resync: bool) -> None:
+        if checkpoints is not self.checkpoints or source is not self.gateway.source or not checkpoints.done:
+            return
+        if self.ensure_checkpoints(source) is not checkpoints:
+            return  # the filters changed during the pass: a new one runs
+        if resync:  # a filter switched while replaying: put it where a straight run would be
+            self._resync_filters(source)
+        primary, compare = checkpoints.names
+        self.gateway.hub.publish({"type": "replay_curves", "filter": primary, "compare": compare,
+                                  **checkpoints.curves})
+
+    def _resync_filters(self, source: ReplaySource) -> None:
+        if source.state == "playing":
+            self.gateway.pipeline.restore_filters(*self.checkpoints.filters_before(source.position_index))
+        else:  # paused or ended: the board shows the new filter's orientation at the cursor at once
+            self.seek_index(source, source.position_index - 1)
+
+    def seek_index(self, source: ReplaySource, k: int) -> int:
+        """Filters in the state before row k, then row k is played (whatever the state)."""
+        k = min(max(k, 0), len(source.arrays) - 1)
+        self.gateway.pipeline.restore_filters(*self.ensure_checkpoints(source).filters_before(k))
+        self.gateway.history.clear()  # late joiners: nothing from before the jump
+        return source.seek_index(k)
+
+    # -- the message ---------------------------------------------------------------------------
+    def handle(self, request: dict[str, Any]) -> dict[str, Any]:
+        source = self.replay()
+        if source is None:
+            return _error(f"this stream is no replay (its source is {self.gateway.source.kind or 'live'}): "
+                          "there is no timeline to control")
+        action = request.get("action")
+        if action not in ACTIONS:
+            return _error(f'"action" must be one of {", ".join(ACTIONS)}')
+        if source.arrays is None:
+            return _error("the replay is still loading its recording; try again in a moment")
+        problem = HANDLERS[action](self, source, request)
+        if problem is not None:
+            return _error(problem)
+        return {"type": "ack", "request": "replay_control", "action": action,
+                "from_seq": self.gateway.pipeline.next_seq, "timeline": source.position()}
+
+    def _pause(self, source: ReplaySource, request) -> str | None:
+        source.pause()
+        return None
+
+    def _play(self, source: ReplaySource, request) -> str | None:
+        if source.position_index >= len(source.arrays):  # ended: play again from the start
+            self.seek_index(source, 0)
+        source.play()
+        return None
+
+    def _seek(self, source: ReplaySource, request) -> str | None:
+        t = request.get("t_s")
+        start, end = float(source.arrays.t_s[0]), float(source.arrays.t_s[-1])
+        if not _is_number(t) or not start <= t <= end:
+            return f'"t_s" must be a time in the recording, from {start:g} to {end:g} s'
+        self.seek_index(source, source.index_at(float(t)))
+        return None
+
+    def _speed(self, source: ReplaySource, request) -> str | None:
+        speed = request.get("speed")
+        if not _is_number(speed) or not MIN_SPEED <= speed <= MAX_SPEED:
+            return f'"speed" must be a number from {MIN_SPEED:g} to {MAX_SPEED:g} (times the recorded pace)'
+        source.set_speed(float(speed))
+        return None
+
+    def _step(self, source: ReplaySource, request) -> str | None:
+        if source.step() is None:
+            return "the replay is at its end: nothing to step to (play or seek first)"
+        return None
+
+    def _loop(self, source: ReplaySource, request) -> str | None:
+        loop = request.get("loop")
+        if not isinstance(loop, bool):
+            return '"loop" must be true or false'
+        source.set_loop(loop)
+        return None
+
+
+HANDLERS: dict[str, Callable[[ReplayControl, ReplaySource, dict], str | None]] = {
+    "pause": ReplayControl._pause, "play": ReplayControl._play, "seek": ReplayControl._seek,
+    "speed": ReplayControl._speed, "step": ReplayControl._step, "loop": ReplayControl._loop,
+}
+
+
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _error(detail: str) -> dict[str, Any]:
+    return {"type": "error", "error": "bad-value", "detail": detail}
+
+
+def register(gateway) -> ReplayControl:
+    """Adds `replay_control` to the gateway's control table (for whatever replay its source is when
+    a message comes); the same for a source swapped in later. Returns the controller."""
+    control = ReplayControl(gateway)
+    gateway.controls["replay_control"] = control.handle
+    gateway.replay_control = control
+    gateway.source_listeners.append(control.attach)  # a replay picked later waits at its end, tells its changes
+    return control
+
+
+__all__ = ["ReplayControl", "Checkpoints", "register", "copy_filter", "advance"]

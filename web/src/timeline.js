@@ -1,0 +1,108 @@
+// The replay's timeline bar: position / duration, play-pause, step, speed, loop, and a slider to seek
+// (drag or click). Shown only while the stream is a replay (the gateway sends `timeline` messages);
+// the operator controls it with `replay_control` messages, a viewer sees it move but cannot touch it.
+// Every viewer follows the same position: the bar shows what the gateway's `timeline` says.
+
+export const SPEEDS = [0.1, 0.25, 0.5, 1, 2, 4, 10];
+const SEEK_EVERY_MS = 250; // while dragging: at most this often (the gateway allows 5 messages/s)
+
+function clock(s) {
+  if (!Number.isFinite(s)) return '—';
+  const m = Math.floor(s / 60);
+  const sec = s - 60 * m;
+  return `${m}:${sec.toFixed(2).padStart(5, '0')}`;
+}
+
+export class Timeline {
+  /**
+   * @param {HTMLElement} bar  the (empty) timeline element
+   * @param {import('./state.js').DashboardState} state
+   * @param {import('./connection.js').Connection} connection
+   */
+  constructor(bar, state, connection) {
+    this.bar = bar;
+    this.state = state;
+    this.connection = connection;
+    this.version = -1;
+    this.dragging = false;
+    this._lastSeekMs = -Infinity;
+    this._pendingSeek = null;
+    bar.innerHTML = `
+      <button type="button" data-testid="timeline-play" title="play / pause (at the end: play again)">play</button>
+      <button type="button" data-testid="timeline-step" title="one sample forward (pauses)">step</button>
+      <input type="range" data-testid="timeline-slider" min="0" max="1" step="0.001" value="0" aria-label="replay position">
+      <span class="num" data-testid="timeline-position">—</span>
+      <span class="timeline-state" data-testid="timeline-state">—</span>
+      <label title="replay speed, times the recorded pace"><select data-testid="timeline-speed">
+        ${SPEEDS.map((s) => `<option value="${s}">${s}x</option>`).join('')}</select></label>
+      <label title="start again at the end"><input type="checkbox" data-testid="timeline-loop"> loop</label>`;
+    const el = (id) => bar.querySelector(`[data-testid="${id}"]`);
+    this.play = el('timeline-play');
+    this.step = el('timeline-step');
+    this.slider = el('timeline-slider');
+    this.position = el('timeline-position');
+    this.stateLabel = el('timeline-state');
+    this.speed = el('timeline-speed');
+    this.loop = el('timeline-loop');
+
+    this.play.addEventListener('click', () => this.send({ action: state.timeline?.state === 'playing' ? 'pause' : 'play' }));
+    this.step.addEventListener('click', () => this.send({ action: 'step' }));
+    this.speed.addEventListener('change', () => this.send({ action: 'speed', speed: Number(this.speed.value) }));
+    this.loop.addEventListener('change', () => this.send({ action: 'loop', loop: this.loop.checked }));
+    this.slider.addEventListener('input', () => { this.dragging = true; this._seekThrottled(Number(this.slider.value)); });
+    this.slider.addEventListener('change', () => { this.dragging = false; this.seek(Number(this.slider.value)); });
+    this._hookMessages(connection);
+  }
+
+  /** The timeline's messages go to the state (connection.js passes unknown types over). */
+  _hookMessages(connection) {
+    const handle = connection.handleMessage.bind(connection);
+    connection.handleMessage = (msg) => {
+      handle(msg);
+      if (msg.type === 'timeline') this.state.applyTimeline(msg);
+      else if (msg.type === 'replay_curves') this.state.applyCurves(msg);
+    };
+  }
+
+  send(fields) {
+    return this.connection.send({ type: 'replay_control', ...fields });
+  }
+
+  seek(tS) {
+    clearTimeout(this._pendingSeek);
+    this._pendingSeek = null;
+    this._lastSeekMs = performance.now();
+    return this.send({ action: 'seek', t_s: tS });
+  }
+
+  _seekThrottled(tS) {
+    const wait = this._lastSeekMs + SEEK_EVERY_MS - performance.now();
+    clearTimeout(this._pendingSeek);
+    if (wait <= 0) this.seek(tS);
+    else this._pendingSeek = setTimeout(() => this.seek(tS), wait);
+  }
+
+  /** Frame loop: only when a timeline message (or the role) changed something. */
+  update() {
+    const st = this.state;
+    const key = `${st.timelineVersion}:${st.role}`;
+    if (key === this.version) return;
+    this.version = key;
+    const tl = st.timeline;
+    this.bar.hidden = tl === null || !Number.isFinite(tl.end_s);
+    if (this.bar.hidden) return;
+    const viewer = st.role === 'viewer';
+    for (const c of [this.play, this.step, this.slider, this.speed, this.loop]) c.disabled = viewer;
+    this.bar.dataset.state = tl.state;
+    this.stateLabel.textContent = tl.state;
+    this.play.textContent = tl.state === 'playing' ? 'pause' : tl.state === 'ended' ? 'play again' : 'play';
+    this.slider.min = String(tl.start_s);
+    this.slider.max = String(Math.max(tl.end_s, tl.start_s + 1e-3));
+    if (!this.dragging) this.slider.value = String(tl.t_s);
+    this.position.textContent = `${clock(tl.t_s)} / ${clock(tl.end_s)}`;
+    this.position.dataset.tS = String(tl.t_s);
+    const speed = SPEEDS.includes(tl.speed) ? String(tl.speed) : null;
+    if (speed !== null) this.speed.value = speed;
+    this.loop.checked = tl.loop;
+  }
+}
