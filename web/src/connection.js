@@ -32,6 +32,18 @@ export class Connection {
     this._open();
   }
 
+  /** Open again at once with `url` (another subscription, e.g. ?fields=q): the hello and history
+   * of the new connection refill the state. */
+  reopen(url) {
+    this.url = url;
+    if (this.stopped) return;
+    clearTimeout(this._timer);
+    const old = this.ws;
+    this.ws = null; // its close event is not ours any more
+    if (old) old.close(1000, 'new subscription');
+    this._open();
+  }
+
   /** Close for good (tests, page teardown): connection shows `disconnected`. */
   stop() {
     this.stopped = true;
@@ -152,6 +164,18 @@ export class Connection {
       case 'error':
         st.note('error', `${msg.error || 'error'}${msg.detail ? `: ${msg.detail}` : ''}`);
         st.configVersion++; // a refused set_filter / compare: the selects go back to the real config
+        break;
+      case 'recording':
+        st.applyRecording(msg);
+        break;
+      case 'source':
+        st.applySource(msg);
+        break;
+      case 'timeline':
+        st.applyTimeline(msg);
+        break;
+      case 'replay_curves':
+        st.applyCurves(msg);
         break;
       default:
         // Unknown types are ignored: newer gateways may add some.

@@ -38,13 +38,6 @@ const health = new Health(document.querySelector('[data-testid="health"]'), stat
 const calibration = new CalibrationPanel(document.body, state, (msg) => connection.send(msg));
 const timeline = new Timeline(document.querySelector('[data-testid="timeline"]'), state, connection);
 const recordings = new RecordingsPanel(document.body, state, (msg) => connection.send(msg));
-// the messages connection.js passes over: a recording's state, a swapped source (replay / live)
-const handleKnownMessage = connection.handleMessage.bind(connection);
-connection.handleMessage = (msg) => {
-  handleKnownMessage(msg);
-  if (msg.type === 'recording') state.applyRecording(msg);
-  else if (msg.type === 'source') state.applySource(msg);
-};
 
 // fps over the last second: timestamps of recent frames in a small ring.
 const FRAME_SLOTS = 256;

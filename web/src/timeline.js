@@ -51,17 +51,6 @@ export class Timeline {
     this.loop.addEventListener('change', () => this.send({ action: 'loop', loop: this.loop.checked }));
     this.slider.addEventListener('input', () => { this.dragging = true; this._seekThrottled(Number(this.slider.value)); });
     this.slider.addEventListener('change', () => { this.dragging = false; this.seek(Number(this.slider.value)); });
-    this._hookMessages(connection);
-  }
-
-  /** The timeline's messages go to the state (connection.js passes unknown types over). */
-  _hookMessages(connection) {
-    const handle = connection.handleMessage.bind(connection);
-    connection.handleMessage = (msg) => {
-      handle(msg);
-      if (msg.type === 'timeline') this.state.applyTimeline(msg);
-      else if (msg.type === 'replay_curves') this.state.applyCurves(msg);
-    };
   }
 
   send(fields) {
