@@ -239,3 +239,23 @@ def test_the_3d_view_and_charts_fill_the_page_without_a_timeline(page: Page, gat
     main = page.evaluate("document.querySelector('main.layout').getBoundingClientRect().height")
     footer = page.evaluate("document.querySelector('footer.readouts').getBoundingClientRect().height")
     assert main > 0.6 * 800 and footer < 0.2 * 800, (main, footer)
+
+
+def test_hiding_the_charts_asks_the_gateway_for_the_orientation_alone(page: Page, gateway_process):
+    g = gateway_process("--source", "sim:motion@100")
+    page.goto(g.http_url + "/")
+    expect(page.get_by_test_id("connection")).to_have_text("connected", timeout=timeout_s(15) * 1000)
+    page.wait_for_function("Number.isFinite(window.imuscope._internals.state.accel[0])", timeout=timeout_s(10) * 1000)
+    page.get_by_test_id("charts-toggle").click()
+    expect(page.locator("#charts")).to_be_hidden()
+    assert "fields=q" in page.url
+    # the new connection's samples carry no sensor fields, and the board still moves
+    page.wait_for_function("window.imuscope._internals.connection.url.includes('fields=q')"
+                           " && Number.isNaN(window.imuscope._internals.state.accel[0])", timeout=timeout_s(10) * 1000)
+    before = page.evaluate("window.imuscope.samplesReceived()")
+    page.wait_for_function(f"window.imuscope.samplesReceived() > {before} + 50", timeout=timeout_s(10) * 1000)
+    expect(page.get_by_test_id("connection")).to_have_text("connected")
+    page.get_by_test_id("charts-toggle").click()
+    expect(page.locator("#charts")).to_be_visible()
+    assert "fields=q" not in page.url
+    page.wait_for_function("Number.isFinite(window.imuscope._internals.state.accel[0])", timeout=timeout_s(10) * 1000)

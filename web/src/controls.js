@@ -1,8 +1,10 @@
-// The top bar's controls: filter and comparison <select>s, reset view, tare, untare.
+// The top bar's controls: filter and comparison <select>s, reset view, charts on/off, tare, untare.
 // The selects mirror the gateway's config (hello / config broadcasts): a choice is sent as
 // set_filter / compare and the select shows the gateway's answer once the `config` arrives (an
 // `error` resyncs it to the current config). Both are disabled when the source sends fused
 // quaternions (hello.filter null) or the gateway offers no filters.
+
+import { defaultWsUrl } from './connection.js';
 
 const NONE = 'none';
 
@@ -23,6 +25,9 @@ export class Controls {
     this.optionsKey = null;
 
     el('reset-view').addEventListener('click', () => view.resetView());
+    this.chartsToggle = el('charts-toggle');
+    this._showCharts(!new URLSearchParams(window.location.search).has('fields'));
+    this.chartsToggle.addEventListener('click', () => this.toggleCharts());
     el('tare').addEventListener('click', () => connection.send({ type: 'tare' }));
     el('untare').addEventListener('click', () => connection.send({ type: 'untare' }));
     this.filterSelect.addEventListener('change', () => this.setFilter(this.filterSelect.value));
@@ -30,6 +35,23 @@ export class Controls {
       const v = this.compareSelect.value;
       this.setCompare(v === NONE ? null : v);
     });
+  }
+
+  /** The dashboard asks the gateway for what its open panels show: charts hidden, the orientation
+   * alone (`?fields=q`, a third of the bytes); shown, every field. The choice stays in the page URL. */
+  toggleCharts() {
+    const show = document.body.classList.contains('charts-hidden');
+    this._showCharts(show);
+    const url = new URL(window.location.href);
+    if (show) url.searchParams.delete('fields');
+    else url.searchParams.set('fields', 'q');
+    window.history.replaceState(null, '', url);
+    if (typeof this.connection.reopen === 'function') this.connection.reopen(defaultWsUrl());
+  }
+
+  _showCharts(show) {
+    document.body.classList.toggle('charts-hidden', !show);
+    this.chartsToggle.setAttribute('aria-pressed', String(show));
   }
 
   setFilter(name) {
