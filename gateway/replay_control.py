@@ -184,6 +184,7 @@ class ReplayControl:
         self.checkpoints: Checkpoints | None = None
         self._key: tuple | None = None
         self._attached: set[int] = set()
+        self._seek_lock = asyncio.Lock()
         self.attach(gateway.source)
 
     # -- sources ------------------------------------------------------------------------------
@@ -284,6 +285,8 @@ class ReplayControl:
             return _error(f'"action" must be one of {", ".join(ACTIONS)}')
         if source.arrays is None:
             return _error("the replay is still loading its recording; try again in a moment")
+        if action == "seek":
+            return self._seek_off_loop(source, request)
         problem = HANDLERS[action](self, source, request)
         if problem is not None:
             return _error(problem)
@@ -299,6 +302,26 @@ class ReplayControl:
             self.seek_index(source, 0)
         source.play()
         return None
+
+    async def _seek_off_loop(self, source: ReplaySource, request) -> dict[str, Any]:
+        """A seek: the filter states are computed in a thread (before the background pass is done
+        that can take seconds on a long recording, and the stream must not stop meanwhile); one
+        seek at a time, then the jump happens on the event loop."""
+        t = request.get("t_s")
+        start, end = float(source.arrays.t_s[0]), float(source.arrays.t_s[-1])
+        if not _is_number(t) or not start <= t <= end:
+            return _error(f'"t_s" must be a time in the recording, from {start:g} to {end:g} s')
+        async with self._seek_lock:
+            k = min(max(source.index_at(float(t)), 0), len(source.arrays) - 1)
+            checkpoints = self.ensure_checkpoints(source)
+            filters = await asyncio.to_thread(checkpoints.filters_before, k)
+            if source is not self.gateway.source:
+                return _error("the stream's source changed during the seek")
+            self.gateway.pipeline.restore_filters(*filters)
+            self.gateway.history.clear()
+            source.seek_index(k)
+        return {"type": "ack", "request": "replay_control", "action": "seek",
+                "from_seq": self.gateway.pipeline.next_seq, "timeline": source.position()}
 
     def _seek(self, source: ReplaySource, request) -> str | None:
         t = request.get("t_s")

@@ -288,3 +288,30 @@ def test_kept_states_give_the_same_as_a_run_from_the_start(recording, filter_nam
 def test_a_fusion_filter_has_no_state_to_copy():
     assert copy_filter(make_filter("fusion")) is None
     assert copy_filter(make_filter("vqf")) is not None
+
+
+async def test_a_long_seek_does_not_stop_the_stream_for_other_viewers(tmp_path):
+    """Before the background pass is done a seek runs the filter over the file from the start;
+    it runs off the event loop, so samples keep flowing to every viewer meanwhile."""
+    path = write_recording(tmp_path / "long.csv", 240.0, rate_hz=400.0)
+    async with running_gateway(ReplaySource(str(path)), filter_name="complementary") as gw:
+        operator, operator_ws = await open_client(gw.url)
+        watcher, watcher_ws = await open_client(gw.url)
+        try:
+            await operator_ws.send(json.dumps({"type": "replay_control", "action": "seek", "t_s": 230.0}))
+            flowing = []
+            ack = None
+            async with asyncio.timeout(timeout_s(60)):
+                while ack is None:
+                    message = await operator.next()
+                    if message["type"] in ("ack", "error"):
+                        ack = message
+                    else:
+                        flowing += samples_of(message)
+            assert ack["type"] == "ack", ack
+            assert len(flowing) > 20  # the stream went on while the seek was computed
+            after = await watcher.until(lambda m: any(s["t"] >= 229.9 for s in samples_of(m)))
+            assert samples_of(after)
+        finally:
+            await operator_ws.close()
+            await watcher_ws.close()
