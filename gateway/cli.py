@@ -268,8 +268,11 @@ def run_gateway(argv: list[str]) -> int:
             foxglove = foxglove_live.FoxgloveLive(*args.foxglove)
             fox_port = foxglove.start()  # FoxgloveError (one line) if it cannot listen
             gateways[0].hub.taps.append(foxglove.tap)
+            gateways[0].foxglove_port = fox_port
             print(f"imuscope: Foxglove WebSocket at ws://{args.foxglove[0]}:{fox_port} (stream "
-                  f"{gateways[0].name!r}; no token: loopback only)", flush=True)
+                  f"{gateways[0].name!r}; no token: this machine only)"
+                  + (f", and at {scheme.replace('http', 'ws')}://HOST:{port}/foxglove?token=... with the links' tokens"
+                     if args.share else ""), flush=True)
         if mqtt_settings is not None:
             publishers.extend(mqtt_publisher.start_publishers(mqtt_settings, gateways))
             print(f"imuscope: publishing to {mqtt_settings.url} ({', '.join(g.name for g in gateways)})", flush=True)

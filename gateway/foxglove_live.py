@@ -11,7 +11,9 @@ message for a channel nobody subscribed to is not even encoded, and the sdk queu
 client (a bounded backlog, the oldest dropped), so the tap never blocks.
 
 Access: the sdk's server checks no token and no Origin, so it binds loopback by default and
-`--share` is refused unless `--foxglove` names a loopback address (`check_share`).
+`--share` is refused unless `--foxglove` names a loopback address (`check_share`); with `--share`
+others reach it through the gateway's own port at `/foxglove?token=...`, where the gateway's access
+rules apply (gateway/foxglove_relay.py).
 """
 
 from __future__ import annotations
@@ -69,7 +71,8 @@ def check_share(address: tuple[str, int] | None, share: bool) -> str | None:
     if address is None or not share or is_loopback_host(address[0]):
         return None
     return (f"--foxglove {address[0]}:{address[1]}: the Foxglove server checks no token, so with --share it "
-            "stays on loopback (give a port alone, or 127.0.0.1:PORT, and tunnel it)")
+            "stays on loopback (give a port alone, or 127.0.0.1:PORT); others reach it through the gateway's "
+            "port at /foxglove?token=...")
 
 
 class FoxgloveLive:

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import asyncio
 import http
+import inspect
 import sys
 import time
 import weakref
@@ -26,6 +27,7 @@ from .filters import FILTERS, make_filter
 from .access import OPERATOR, VIEWER, AccessPolicy, RateLimiter, token_of
 from .admission import OPEN_TIMEOUT_S, Admission, Limits, connection_factory
 from .redact import public_source, public_text
+from . import foxglove_relay
 from .http_routes import static_response
 from .recordings import is_recordings_path, recordings_response
 from .hub import FULL, Hub, Subscription
@@ -97,6 +99,7 @@ class Gateway:
         self.started = time.monotonic()
         self.rate = RateMeter()
         self.mqtt = None  # the stream's MQTT publisher, if any (it sets itself here)
+        self.foxglove_port: int | None = None  # the loopback Foxglove server behind /foxglove (--foxglove)
         self.recorder = recorder  # CsvRecorder (or another with write(raw, q), close(), path); set once bound
         self.recording_error: str | None = None
         self.recordings = None  # RecordingsControl: dashboard recordings (gateway/recordings.py attach)
@@ -264,6 +267,8 @@ class Gateway:
                     reply = _error("rate-limited", f"at most {CONTROL_RATE_PER_S:g} messages a second")
                 else:
                     reply = self.handle_client_message(message, role)
+                    if inspect.isawaitable(reply):  # a handler whose work runs off the event loop (a seek)
+                        reply = await reply
                 await connection.send(wire.dumps(reply))
         except ConnectionClosed:
             pass
@@ -271,8 +276,9 @@ class Gateway:
             self.hub.remove(connection)
             self.roles.pop(connection, None)
 
-    def handle_client_message(self, message: str | bytes, role: str = OPERATOR) -> dict[str, Any]:
-        """Validates one client message and answers it (`ack` or `error`); never raises."""
+    def handle_client_message(self, message: str | bytes, role: str = OPERATOR):
+        """Validates one client message and answers it (`ack` or `error`, or an awaitable of one
+        from a handler whose work must not hold the event loop); never raises."""
         if isinstance(message, bytes):
             return _error("bad-message", "send JSON text messages, not binary")
         try:
@@ -348,7 +354,10 @@ class Gateway:
         if refused is not None:
             return refused
         role = self.access.role(token_of(request.path))
-        if path == "/ws":
+        if path == foxglove_relay.ROUTE and self.foxglove_port is None:
+            return _response(http.HTTPStatus.NOT_FOUND, "text/plain; charset=utf-8",
+                             b"no Foxglove server here: start the gateway with --foxglove PORT\n")
+        if path in ("/ws", foxglove_relay.ROUTE):
             if not self.access.origin_allowed(request.headers.get("Origin"), request.headers.get("Host")):
                 return _response(http.HTTPStatus.FORBIDDEN, "text/plain; charset=utf-8", b"origin not allowed\n")
             if role is None:
@@ -475,7 +484,16 @@ async def serve_streams(gateways: list[Gateway], host: str, port: int, on_ready=
         return gateway.process_request(connection, request)
 
     async def handler(connection: ServerConnection) -> None:
-        await chosen[connection].handle_viewer(connection)
+        gateway = chosen[connection]
+        if connection.request.path.split("?", 1)[0] == foxglove_relay.ROUTE:
+            await foxglove_relay.relay(connection, gateway.foxglove_port)  # admitted like a /ws viewer
+        else:
+            await gateway.handle_viewer(connection)
+
+    def select_subprotocol(connection: ServerConnection, offered) -> str | None:
+        if connection.request.path.split("?", 1)[0] == foxglove_relay.ROUTE:
+            return foxglove_relay.choose_subprotocol(offered)
+        return None  # /ws speaks protocol v1 without a subprotocol
 
     admission = gateways[0].admission
     for g in gateways:
@@ -484,7 +502,8 @@ async def serve_streams(gateways: list[Gateway], host: str, port: int, on_ready=
     loop.set_exception_handler(admission.exception_handler(loop.get_exception_handler()))
     async with serve(handler, host, port, process_request=process_request, compression=None,
                      max_size=MAX_CLIENT_MESSAGE_BYTES, ssl=ssl_context, close_timeout=CLOSE_TIMEOUT_S,
-                     open_timeout=OPEN_TIMEOUT_S, create_connection=connection_factory(admission)) as server:
+                     open_timeout=OPEN_TIMEOUT_S, create_connection=connection_factory(admission),
+                     select_subprotocol=select_subprotocol) as server:
         if on_ready is not None:
             on_ready(server.sockets[0].getsockname()[1])
         async with asyncio.TaskGroup() as tasks:

@@ -503,3 +503,43 @@ def test_foxglove_port_in_use_is_one_line_error():
         assert "\n" not in str(caught.value) and str(port) in str(caught.value)
     finally:
         first.stop()
+
+
+async def test_a_shared_gateway_serves_foxglove_behind_its_tokens():
+    """/foxglove on the gateway's port: no or a wrong token is refused like /ws; a viewer token
+    gets the Foxglove protocol, relayed to the loopback server, /imu messages included."""
+    from websockets.exceptions import InvalidStatus
+
+    from gateway.access import AccessPolicy
+    live = FoxgloveLive("127.0.0.1", 0)
+    port = live.start()
+    access = AccessPolicy(share=True)
+    try:
+        async with running_gateway(open_source("sim@100")[0], access=access) as gateway:
+            gateway.hub.taps.append(live.tap)
+            gateway.foxglove_port = port
+            url = gateway.url.removesuffix("/ws") + "/foxglove"
+            for query in ("", "?token=wrong"):
+                with pytest.raises(InvalidStatus) as refused:
+                    async with connect(url + query, subprotocols=FOXGLOVE_SUBPROTOCOLS):
+                        pass
+                assert refused.value.response.status_code == 401
+            async with connect(f"{url}?token={access.viewer_token}", subprotocols=FOXGLOVE_SUBPROTOCOLS) as fws:
+                assert fws.subprotocol == "foxglove.sdk.v1"
+                client = FoxgloveClient(fws)
+                async with asyncio.timeout(timeout_s(10)):
+                    await client.handshake({"/imu", "/tf"})
+                    await client.subscribe("/imu", 3)
+                    subscription_id, _, payload = await client.message_data()
+            assert subscription_id == 3 and len(payload) > 100
+    finally:
+        live.stop()
+
+
+async def test_without_foxglove_the_route_answers_404():
+    from websockets.exceptions import InvalidStatus
+    async with running_gateway(open_source("sim@100")[0]) as gateway:
+        with pytest.raises(InvalidStatus) as refused:
+            async with connect(gateway.url.removesuffix("/ws") + "/foxglove", subprotocols=FOXGLOVE_SUBPROTOCOLS):
+                pass
+        assert refused.value.response.status_code == 404
