@@ -26,7 +26,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 CLIENT_PROCESSES = 2
-CONNECT_S = 3.0  # viewers connect, then the window starts
+SETTLE_S = 1.0  # after every viewer is connected (the history bursts are over), the window starts
 MESSAGE_BYTES = 366  # the gateway's full sample message at 100 Hz (measured: see `sample_bytes`)
 
 
@@ -119,12 +119,18 @@ def run_once(target: str, viewers: int, rate_hz: float, seconds: float, query: s
         time.sleep(0.5)
         rss_before = _proc_rss_kib(server.pid)
         stalled_sockets = [_stalled_viewer(url) for _ in range(stalled)]
-        start = time.time() + CONNECT_S
-        end = start + seconds
         per = [viewers // CLIENT_PROCESSES + (1 if i < viewers % CLIENT_PROCESSES else 0)
                for i in range(CLIENT_PROCESSES)]
-        clients = [subprocess.Popen([sys.executable, "-m", "benchmarks.fanout_client", url, str(k), str(start),
-                                     str(end)], cwd=ROOT, stdout=subprocess.PIPE, text=True) for k in per if k]
+        clients = [subprocess.Popen([sys.executable, "-m", "benchmarks.fanout_client", url, str(k)], cwd=ROOT,
+                                    stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True) for k in per if k]
+        for c in clients:  # every viewer connected (each handshake is bounded by 30 s)
+            if c.stdout.readline().strip() != "ready":
+                raise RuntimeError("a load client did not get its viewers connected")
+        start = time.time() + SETTLE_S
+        end = start + seconds
+        for c in clients:
+            c.stdin.write(f"{start} {end}\n")
+            c.stdin.flush()
         time.sleep(max(0.0, start - time.time()))
         server_cpu0 = _proc_cpu_s(server.pid)
         client_cpu0 = sum(_proc_cpu_s(c.pid) for c in clients)

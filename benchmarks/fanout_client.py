@@ -1,6 +1,10 @@
 """One load-generating process: K WebSocket viewers until a common end time; prints a JSON summary.
 
-    python -m benchmarks.fanout_client URL K START_EPOCH_S END_EPOCH_S
+    python -m benchmarks.fanout_client URL K
+
+It connects its K viewers, prints `ready`, then reads `START_EPOCH_S END_EPOCH_S` from stdin (the
+harness starts the window only once every viewer of every process is connected and past its
+greeting: a viewer still connecting when the window opens would count as losing samples).
 
 The harness must cost less than what it measures, so each viewer is a bare asyncio Protocol:
 - it sends the opening handshake built by websockets' sans-I/O client and checks the 101;
@@ -101,20 +105,25 @@ class Viewer(asyncio.Protocol):
                 "oldest_seq": self.oldest[0], "oldest_rx": self.oldest[1]}
 
 
-async def main(url: str, k: int, start: float, end: float) -> None:
+async def main(url: str, k: int) -> None:
     loop = asyncio.get_running_loop()
     parts = urlsplit(url)
     latencies: list[float] = []
     viewers: list[Viewer] = []
     errors: list[str] = []
     for _ in range(k):
-        viewer = Viewer(url, start, end, latencies)
+        viewer = Viewer(url, float("inf"), float("-inf"), latencies)  # counts nothing until the window is set
         try:
             await loop.create_connection(lambda v=viewer: v, parts.hostname, parts.port)
             await asyncio.wait_for(viewer.opened, 30)
             viewers.append(viewer)
         except (OSError, ConnectionError, TimeoutError) as exc:
             errors.append(repr(exc))
+    print("ready", flush=True)
+    line = await loop.run_in_executor(None, sys.stdin.readline)
+    start, end = (float(v) for v in line.split())
+    for viewer in viewers:
+        viewer.start, viewer.end = start, end
     await asyncio.sleep(max(0.0, end + GRACE_S - time.time()))
     for viewer in viewers:
         viewer.transport.abort()
@@ -123,4 +132,4 @@ async def main(url: str, k: int, start: float, end: float) -> None:
 
 
 if __name__ == "__main__":
-    asyncio.run(main(sys.argv[1], int(sys.argv[2]), float(sys.argv[3]), float(sys.argv[4])))
+    asyncio.run(main(sys.argv[1], int(sys.argv[2])))
