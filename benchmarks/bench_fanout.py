@@ -24,32 +24,12 @@ from pathlib import Path
 
 import numpy as np
 
+from benchmarks.machine import machine_busy_s, proc_cpu_s, proc_rss_kib
+
 ROOT = Path(__file__).resolve().parent.parent
 CLIENT_PROCESSES = 2
 SETTLE_S = 1.0  # after every viewer is connected (the history bursts are over), the window starts
 MESSAGE_BYTES = 366  # the gateway's full sample message at 100 Hz (measured: see `sample_bytes`)
-
-
-def _proc_cpu_s(pid: int) -> float:
-    try:
-        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    except FileNotFoundError:
-        return 0.0
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
-
-
-def _busy_cores_s() -> float:
-    """Busy CPU seconds of the whole machine so far (all cores)."""
-    values = [int(v) for v in Path("/proc/stat").read_text().split("\n", 1)[0].split()[1:]]
-    idle = values[3] + values[4]
-    return (sum(values[:8]) - idle) / os.sysconf("SC_CLK_TCK")
-
-
-def _proc_rss_kib(pid: int) -> int:
-    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-        if line.startswith("VmRSS:"):
-            return int(line.split()[1])
-    return 0
 
 
 def _wait_for(proc: subprocess.Popen, marker: str) -> str:
@@ -117,7 +97,7 @@ def run_once(target: str, viewers: int, rate_hz: float, seconds: float, query: s
     url += query
     try:
         time.sleep(0.5)
-        rss_before = _proc_rss_kib(server.pid)
+        rss_before = proc_rss_kib(server.pid)
         stalled_sockets = [_stalled_viewer(url) for _ in range(stalled)]
         per = [viewers // CLIENT_PROCESSES + (1 if i < viewers % CLIENT_PROCESSES else 0)
                for i in range(CLIENT_PROCESSES)]
@@ -132,15 +112,15 @@ def run_once(target: str, viewers: int, rate_hz: float, seconds: float, query: s
             c.stdin.write(f"{start} {end}\n")
             c.stdin.flush()
         time.sleep(max(0.0, start - time.time()))
-        server_cpu0 = _proc_cpu_s(server.pid)
-        client_cpu0 = sum(_proc_cpu_s(c.pid) for c in clients)
-        busy0, t0 = _busy_cores_s(), time.monotonic()
+        server_cpu0 = proc_cpu_s(server.pid)
+        client_cpu0 = sum(proc_cpu_s(c.pid) for c in clients)
+        busy0, t0 = machine_busy_s(), time.monotonic()
         time.sleep(max(0.0, end - time.time()))
         wall = time.monotonic() - t0
-        server_cpu = (_proc_cpu_s(server.pid) - server_cpu0) / wall
-        client_cpu = (sum(_proc_cpu_s(c.pid) for c in clients) - client_cpu0) / wall
-        other = (_busy_cores_s() - busy0) / wall - server_cpu - client_cpu
-        rss_during = _proc_rss_kib(server.pid)
+        server_cpu = (proc_cpu_s(server.pid) - server_cpu0) / wall
+        client_cpu = (sum(proc_cpu_s(c.pid) for c in clients) - client_cpu0) / wall
+        other = (machine_busy_s() - busy0) / wall - server_cpu - client_cpu
+        rss_during = proc_rss_kib(server.pid)
         results = [json.loads(c.communicate(timeout=seconds + 60)[0]) for c in clients]  # after END + grace
         for s in stalled_sockets:
             s.close()

@@ -34,6 +34,8 @@ from pathlib import Path
 
 import numpy as np
 
+from benchmarks.machine import machine_busy_s, proc_cpu_s
+
 ROOT = Path(__file__).resolve().parent.parent
 DEPLOY = ROOT / "deploy" / "mosquitto"
 CLIENT_PROCESSES = 4
@@ -49,19 +51,7 @@ SWEEP_S = 0.1  # the other viewers are read every 100 ms
 SETUP_TIMEOUT_S = 120.0
 
 
-# --- processes and their CPU ---------------------------------------------------------------------------
-
-def proc_cpu_s(pid: int) -> float:
-    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
-
-
-def machine_busy_s() -> float:
-    """CPU seconds spent busy on all cores so far (/proc/stat)."""
-    values = [int(v) for v in Path("/proc/stat").read_text().splitlines()[0].split()[1:]]
-    idle = values[3] + values[4]  # idle + iowait
-    return (sum(values[:8]) - idle) / os.sysconf("SC_CLK_TCK")
-
+# --- processes ---------------------------------------------------------------------------------------
 
 def free_port() -> int:
     with socket.socket() as s:
