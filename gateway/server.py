@@ -56,21 +56,31 @@ UNITS = {"t": "s", "rx": "s (unix time)", "accel_mps2": "m/s^2", "gyro_radps": "
 
 
 class RateMeter:
-    """Samples per second over the last `window_s` seconds of arrivals."""
+    """The sample rate of the samples that arrived in the last `window_s` seconds, by their sensor
+    time: a burst of arrivals (a link catching up, a replay at 2x) does not change the device's rate.
+    Falls back to arrivals per second when sensor time does not advance (it jumped back, or the
+    source stamps nothing)."""
 
     def __init__(self, window_s: float = 2.0) -> None:
         self.window_s = window_s
-        self._times: deque[float] = deque()
+        self._samples: deque[tuple[float, float]] = deque()  # (arrival, sensor time)
 
-    def tick(self, now: float) -> None:
-        self._times.append(now)
-        while self._times and now - self._times[0] > self.window_s:
-            self._times.popleft()
+    def tick(self, now: float, t_s: float) -> None:
+        self._samples.append((now, t_s))
+        self._forget(now)
+
+    def _forget(self, now: float) -> None:
+        while self._samples and now - self._samples[0][0] > self.window_s:
+            self._samples.popleft()
 
     def rate_hz(self, now: float) -> float:
-        while self._times and now - self._times[0] > self.window_s:
-            self._times.popleft()
-        return len(self._times) / self.window_s
+        self._forget(now)
+        n = len(self._samples)
+        if n >= 3:
+            span = self._samples[-1][1] - self._samples[0][1]
+            if span > 0:
+                return (n - 1) / span
+        return n / self.window_s
 
 
 class Gateway:
@@ -183,7 +193,7 @@ class Gateway:
             self._publish_config()
         message = self.pipeline.process(sample, time.time())
         self._record(sample, message)
-        self.rate.tick(time.monotonic())
+        self.rate.tick(time.monotonic(), sample.t_s)
         self.hub.publish_sample(message)
         if message["seq"] % self._history_every == 0:
             self.history.append(message)

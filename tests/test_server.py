@@ -140,3 +140,12 @@ async def test_oversized_client_message_closes_with_1009_and_server_lives_on():
             assert ws.close_code == 1009
         hello, samples, _ = await collect_samples(gw.url, 5)
         assert hello["type"] == "hello" and len(samples) >= 5
+
+
+def test_the_rate_is_the_sample_rate_by_sensor_time_not_a_burst_of_arrivals():
+    from gateway.server import RateMeter
+    meter = RateMeter(window_s=2.0)
+    for i in range(200):  # 1 s of a 200 Hz device, arriving in 0.5 s (a link catching up)
+        meter.tick(10.0 + i * 0.0025, i / 200.0)
+    assert abs(meter.rate_hz(10.5) - 200.0) < 1.0
+    assert meter.rate_hz(20.0) == 0.0  # nothing in the last 2 s
