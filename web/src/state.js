@@ -77,6 +77,7 @@ const CHART_MIN_DT_S = (1 / CHART_MAX_POINTS_PER_S) * 0.98;
 
 const RATE_SNAPSHOT_MS = 100;
 const RATE_SPAN_MS = 1000;
+const MAX_PLAUSIBLE_RATE_HZ = 20000; // above it, sensor time must have jumped: count arrivals instead
 const RATE_SLOTS = 16;
 
 export class DashboardState {
@@ -495,8 +496,10 @@ export class DashboardState {
     }
     const dT = this.t - this._rateT[k];
     const dNow = (nowMs - this._rateNow[k]) / 1000;
-    // Sensor time gives the exact source rate; arrival time is the fallback after a time reset.
-    this.rateHz = dT > 0 && dT < 3 * dNow + 1 ? dCount / dT : dCount / dNow;
+    // Sensor time gives the exact source rate, also while a link catches up in a burst or a replay
+    // runs faster; arrival time is the fallback after a time reset (sensor time went back) or a jump.
+    const bySensorTime = dT > 0 ? dCount / dT : Infinity;
+    this.rateHz = bySensorTime <= MAX_PLAUSIBLE_RATE_HZ ? bySensorTime : dCount / dNow;
   }
 }
 
