@@ -20,6 +20,18 @@ def timeout_s(seconds: float) -> float:
     return seconds * TIMEOUT_SCALE
 
 
+def stop_process(proc: subprocess.Popen | None) -> None:
+    """SIGTERM, then SIGKILL if it has not ended within 10 s (scaled)."""
+    if proc is None or proc.poll() is not None:
+        return
+    proc.terminate()
+    try:
+        proc.wait(timeout_s(10))
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
+
+
 class GatewayProcess:
     """`python -m gateway ARGS --port 0` in a subprocess; knows its URL once it is listening."""
 
@@ -61,13 +73,7 @@ class GatewayProcess:
         raise AssertionError(f"no line with {text!r} in:\n" + "\n".join(self.lines))
 
     def stop(self) -> str:
-        if self.proc.poll() is None:
-            self.proc.terminate()
-            try:
-                self.proc.wait(timeout_s(10))
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
+        stop_process(self.proc)
         rest = self.proc.stdout.read() if self.proc.stdout else ""
         self.lines += rest.splitlines()
         return "\n".join(self.lines)

@@ -1,13 +1,18 @@
-"""Runs a Gateway in-process on a free loopback port, for async tests with a real client."""
+"""Runs a Gateway in-process on a free loopback port, for async tests with a real client; and the
+small waits those tests share (a condition, a control message's answer, a handshake's outcome)."""
 
 from __future__ import annotations
 
 import asyncio
 import contextlib
 import json
+import time
 from pathlib import Path
 
 from websockets.asyncio.client import connect
+from websockets.exceptions import InvalidStatus
+
+from conftest import timeout_s
 
 from gateway.filters import make_filter
 from gateway.hub import Hub
@@ -62,3 +67,33 @@ async def collect_samples(url: str, count: int, timeout: float = 10.0) -> tuple[
                 if not got:
                     others.append(message)
     return hello, samples, others
+
+
+async def wait_until(predicate, timeout: float = 10.0, what: str = "condition") -> None:
+    """Polls `predicate` (cheap, on the test's loop) until it holds; fails after `timeout` (scaled)."""
+    deadline = time.monotonic() + timeout_s(timeout)
+    while not predicate():
+        if time.monotonic() > deadline:
+            raise AssertionError(f"timed out waiting for {what}")
+        await asyncio.sleep(0.02)
+
+
+async def ask(ws, request: dict, timeout: float = 10.0) -> tuple[dict, list[dict]]:
+    """Sends a control message; (its ack or error, the other messages that came meanwhile)."""
+    await ws.send(json.dumps(request))
+    others = []
+    async with asyncio.timeout(timeout_s(timeout)):
+        while True:
+            message = json.loads(await ws.recv())
+            if message["type"] in ("ack", "error"):
+                return message, others
+            others.append(message)
+
+
+async def status_of(url: str, **kw) -> dict | int:
+    """The hello of a fresh connection, or the HTTP status that refused it."""
+    try:
+        async with connect(url, open_timeout=timeout_s(5), **kw) as ws:
+            return json.loads(await ws.recv())
+    except InvalidStatus as exc:
+        return exc.response.status_code

@@ -10,25 +10,17 @@ import sys
 
 import pytest
 from websockets.asyncio.client import connect
-from websockets.exceptions import ConnectionClosed, InvalidStatus
+from websockets.exceptions import ConnectionClosed
 
 from gateway.access import AccessPolicy
 from gateway.sources.simulated import SimulatorSource
 
 from conftest import ROOT
-from gateway_harness import running_gateway
+from gateway_harness import running_gateway, status_of
 
 
 def shared():
     return AccessPolicy(share=True)
-
-
-async def status_of(url, **kw):
-    try:
-        async with connect(url, **kw) as ws:
-            return json.loads(await ws.recv())
-    except InvalidStatus as exc:
-        return exc.response.status_code
 
 
 async def ask(ws, request):

@@ -22,30 +22,12 @@ import urllib.request
 
 import pytest
 from websockets.asyncio.client import connect
-from websockets.exceptions import InvalidStatus
 
 from conftest import ROOT, timeout_s
 from gateway.access import AccessPolicy
 from gateway.admission import Admission, Limits
 from gateway.sources.simulated import SimulatorSource
-from gateway_harness import running_gateway
-
-
-async def status_of(url, **kw):
-    """The hello of a fresh connection, or the HTTP status that refused it."""
-    try:
-        async with connect(url, open_timeout=timeout_s(5), **kw) as ws:
-            return json.loads(await ws.recv())
-    except InvalidStatus as exc:
-        return exc.response.status_code
-
-
-async def wait_until(predicate, timeout=5.0, what="condition"):
-    deadline = time.monotonic() + timeout_s(timeout)
-    while not predicate():
-        if time.monotonic() > deadline:
-            raise AssertionError(f"timed out waiting for {what}")
-        await asyncio.sleep(0.02)
+from gateway_harness import running_gateway, status_of, wait_until
 
 
 def http_get(port: int, path: str, host: str | None = None) -> tuple[int, bytes]:
@@ -478,3 +460,16 @@ async def test_when_the_disk_fills_each_sample_reaches_the_filter_once():
         await wait_until(lambda: gw.pipeline.samples - before >= 50, what="50 samples")
         assert updates["n"] == gw.pipeline.samples - before  # before the fix: one more (processed twice)
         assert gw.recorder is None and gw.recording_error is not None
+
+
+async def test_a_number_no_float_can_hold_is_answered_bad_json():
+    async with running_gateway(SimulatorSource("rest", 100.0)) as gw:
+        async with connect(gw.url) as ws:
+            await ws.recv()
+            for text in ('{"type":"replay_control","action":"seek","t_s":' + "9" * 400 + "}",
+                         '{"type":"replay_control","action":"speed","speed":1e400}'):
+                await ws.send(text)
+                async with asyncio.timeout(timeout_s(5)):
+                    while (reply := json.loads(await ws.recv()))["type"] not in ("ack", "error"):
+                        pass
+                assert reply["type"] == "error" and reply["error"] == "bad-json", reply

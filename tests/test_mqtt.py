@@ -21,7 +21,7 @@ from pathlib import Path
 import paho.mqtt.client as paho
 import pytest
 
-from conftest import ROOT, timeout_s
+from conftest import ROOT, stop_process, timeout_s
 from gateway import mqtt_publisher
 from gateway.cli import Parser
 from gateway.hub import Decimator
@@ -103,13 +103,7 @@ class Mosquitto:
         wait_ports([self.tcp_port, self.ws_port], self.proc, self.log)
 
     def stop(self) -> None:
-        if self.proc is not None and self.proc.poll() is None:
-            self.proc.terminate()
-            try:
-                self.proc.wait(timeout_s(10))
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
+        stop_process(self.proc)
 
 
 NATS_NODE = """server_name: {name}

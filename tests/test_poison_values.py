@@ -7,7 +7,6 @@ from __future__ import annotations
 import asyncio
 import json
 import math
-import os
 import subprocess
 import sys
 
@@ -602,7 +601,6 @@ def test_gateway_filter_reads_a_bom_and_refuses_a_huge_line(tmp_path):
     assert "Traceback" not in result.stderr
 
 
-@pytest.mark.skipif(not os.path.exists("/dev/full"), reason="needs /dev/full")
 def test_a_recording_that_cannot_write_its_header_is_a_recording_error():
     with pytest.raises(RecordingError, match="/dev/full: cannot write"):
         CsvRecorder("/dev/full", overwrite=True)

@@ -22,31 +22,12 @@ from gateway.sample import ImuSample
 from gateway.sources.simulated import SimulatorSource
 
 from conftest import ROOT, timeout_s
-from gateway_harness import running_gateway, samples_of
+from gateway_harness import ask, running_gateway, samples_of, wait_until
 
 NAME_PATTERN = re.compile(r"\d{8}-\d{6}-main\.csv")
 
 
 # -- helpers -----------------------------------------------------------------------------------
-
-async def wait_until(predicate, timeout=10.0, what="condition"):
-    deadline = time.monotonic() + timeout_s(timeout)
-    while not predicate():
-        if time.monotonic() > deadline:
-            raise AssertionError(f"timed out waiting for {what}")
-        await asyncio.sleep(0.02)
-
-
-async def ask(ws, request, timeout=10):
-    """Sends a control message; (its ack or error, the other messages meanwhile)."""
-    await ws.send(json.dumps(request))
-    others = []
-    async with asyncio.timeout(timeout_s(timeout)):
-        while True:
-            message = json.loads(await ws.recv())
-            if message["type"] in ("ack", "error"):
-                return message, others
-            others.append(message)
 
 
 async def next_of(ws, predicate, timeout=10):

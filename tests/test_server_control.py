@@ -10,18 +10,7 @@ from gateway.calibration import store
 from gateway.quaternion import angle_between_deg
 from gateway.sources.simulated import SimulatorSource
 
-from gateway_harness import running_gateway, samples_of
-
-
-async def _ask(ws, request, timeout=10):
-    await ws.send(json.dumps(request))
-    others = []
-    async with asyncio.timeout(timeout):
-        while True:
-            m = json.loads(await ws.recv())
-            if m["type"] in ("ack", "error"):
-                return m, others
-            others.append(m)
+from gateway_harness import ask, running_gateway, samples_of
 
 
 async def _until(ws, predicate, timeout=15):
@@ -46,7 +35,7 @@ async def test_switching_the_filter_live_is_announced_to_every_viewer():
     async with running_gateway(SimulatorSource("motion", 100.0)) as gw:
         async with connect(gw.url) as a, connect(gw.url) as b:
             await a.recv(), await b.recv()
-            ack, _ = await _ask(a, {"type": "set_filter", "name": "vqf"})
+            ack, _ = await ask(a, {"type": "set_filter", "name": "vqf"})
             assert ack["type"] == "ack" and ack["name"] == "vqf"
             config = await _until(b, lambda m: m["type"] == "config")
             assert config["filter"]["name"] == "vqf"
@@ -54,7 +43,7 @@ async def test_switching_the_filter_live_is_announced_to_every_viewer():
             assert sample["health"] is not None and sample["health"]["mode"] in ("6D", "9D")
             for bad in ({"type": "set_filter", "name": "kalman"}, {"type": "set_filter", "name": ["vqf"]},
                         {"type": "set_filter"}, {"type": "compare", "name": 3}):
-                reply, _ = await _ask(a, bad)
+                reply, _ = await ask(a, bad)
                 assert reply["type"] == "error" and reply["error"] == "bad-value"
     assert gw.pipeline.filter.name == "vqf"
 
@@ -63,7 +52,7 @@ async def test_compare_runs_a_second_filter_on_the_same_samples():
     async with running_gateway(SimulatorSource("motion", 100.0)) as gw:
         async with connect(gw.url) as ws:
             await ws.recv()
-            ack, _ = await _ask(ws, {"type": "compare", "name": "gyro"})
+            ack, _ = await ask(ws, {"type": "compare", "name": "gyro"})
             later = []
             async with asyncio.timeout(15):
                 while len(later) < 300:
@@ -72,7 +61,7 @@ async def test_compare_runs_a_second_filter_on_the_same_samples():
                 q, q2 = (tuple(m[k] for k in "wxyz") for m in (s["q"], s["q2"]))
                 assert s["angle_deg"] == pytest.approx(angle_between_deg(q, q2), abs=0.01)
             assert any(s["angle_deg"] > 1.0 for s in later)  # a different filter: a different answer
-            ack, _ = await _ask(ws, {"type": "compare", "name": None})
+            ack, _ = await ask(ws, {"type": "compare", "name": None})
             s = await _until(ws, lambda m: m["type"] == "sample" and m["seq"] > ack["from_seq"])
             assert "q2" not in s
 
@@ -81,15 +70,15 @@ async def test_a_gyro_calibration_from_the_dashboard_is_saved_and_applied(tmp_pa
     async with running_gateway(SimulatorSource("rest", 200.0), calibration_dir=tmp_path) as gw:
         async with connect(gw.url) as ws:
             await ws.recv()
-            reply, _ = await _ask(ws, {"type": "calibrate", "action": "save"})
+            reply, _ = await ask(ws, {"type": "calibrate", "action": "save"})
             assert reply["type"] == "error" and "nothing to save" in reply["detail"]
-            reply, _ = await _ask(ws, {"type": "calibrate", "action": "start", "step": "wobble"})
+            reply, _ = await ask(ws, {"type": "calibrate", "action": "start", "step": "wobble"})
             assert reply["type"] == "error" and "unknown calibration step" in reply["detail"]
-            reply, _ = await _ask(ws, {"type": "calibrate", "action": "start", "step": "gyro"})
+            reply, _ = await ask(ws, {"type": "calibrate", "action": "start", "step": "gyro"})
             assert reply["type"] == "ack"
             done = await _until(ws, lambda m: m["type"] == "calibration" and m["state"] == "done")
             assert done["progress"] == 1.0
-            reply, before_reply = await _ask(ws, {"type": "calibrate", "action": "save"})
+            reply, before_reply = await ask(ws, {"type": "calibrate", "action": "save"})
             assert reply["type"] == "ack" and reply["path"] == str(tmp_path / "test.json")
             (config,) = [m for m in before_reply if m["type"] == "config"]  # announced to every viewer
             assert config["calibration"]["gyro"] is True and config["calibration"]["mag"] is False
