@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import asyncio
 import time
-from collections import deque
+from collections import Counter, deque
 from dataclasses import dataclass
 from typing import Any, Callable
 
@@ -124,12 +124,20 @@ class Hub:
         self.taps: list[Callable[[dict[str, Any]], None]] = []
         self.tap_errors = 0
         self._decimators: dict[Subscription, Decimator] = {}
+        self._subscriptions: Counter[Subscription] = Counter()  # viewers per subscription (kept, not scanned)
 
     def add(self, connection: ServerConnection, subscription: Subscription = FULL, role: str = "operator") -> None:
+        self.remove(connection)
         self.viewers[connection] = Viewer(connection, subscription, role)
+        self._subscriptions[subscription] += 1
 
     def remove(self, connection: ServerConnection) -> None:
-        self.viewers.pop(connection, None)
+        viewer = self.viewers.pop(connection, None)
+        if viewer is not None:
+            self._subscriptions[viewer.subscription] -= 1
+            if self._subscriptions[viewer.subscription] <= 0:
+                del self._subscriptions[viewer.subscription]
+                self._decimators.pop(viewer.subscription, None)
 
     def pending_from_seq(self) -> int | None:
         """The seq of the oldest sample not yet sent (None: nothing waiting)."""
@@ -178,7 +186,7 @@ class Hub:
             return
         batch = list(self._pending)
         self._pending.clear()
-        subscriptions = {viewer.subscription for viewer in self.viewers.values()}
+        subscriptions = list(self._subscriptions)
         for subscription in subscriptions:
             samples = batch
             if subscription.rate_hz is not None:
@@ -189,8 +197,6 @@ class Hub:
             shaped = [subscription.shape(s) for s in samples]
             message = shaped[0] if len(shaped) == 1 else {"type": "samples", "samples": shaped}
             self.send_text(wire.dumps(message), subscription if len(subscriptions) > 1 else None)
-        for gone in set(self._decimators) - subscriptions:
-            del self._decimators[gone]
 
     def send_text(self, text: str, subscription: Subscription | None = None, role: str | None = None) -> None:
         """Writes one message to every viewer (of `subscription` / `role`, if given) that keeps up;
