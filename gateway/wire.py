@@ -3,8 +3,10 @@
 - `dumps` writes compact JSON and never writes NaN or Infinity (a browser's JSON.parse refuses
   them and drops the whole message): a non-finite float becomes null, and `sanitized` counts it.
 - `loads` reads a message from a network peer: at most `max_depth` levels of nesting (a deeply
-  nested message would otherwise raise RecursionError, or cost a deep recursion later), and the
-  constants NaN / Infinity / -Infinity, which Python's json accepts but JSON does not, are refused.
+  nested message would otherwise raise RecursionError, or cost a deep recursion later), the
+  constants NaN / Infinity / -Infinity, which Python's json accepts but JSON does not, are refused,
+  and so are numbers a float cannot hold (1e400, or a 400-digit integer, which would raise
+  OverflowError wherever it meets float arithmetic).
   Every failure is a `WireError` with a short reason.
 """
 
@@ -97,6 +99,18 @@ _NOT_BRACKETS = re.compile(r"[^\[\]{}]+")
 _STEP = {"[": 1, "{": 1, "]": -1, "}": -1}
 
 
+MAX_INT = 2**63  # integers beyond it (a float cannot hold them exactly anyway) are refused
+
+
+def _bounded_int(text: str) -> int:
+    if len(text) > 20:
+        raise WireError(f"{text[:20]}... is out of range")
+    value = int(text)
+    if not -MAX_INT < value < MAX_INT:
+        raise WireError(f"{text} is out of range")
+    return value
+
+
 def _finite_float(text: str) -> float:
     value = float(text)
     if not math.isfinite(value):
@@ -114,7 +128,8 @@ def loads(text: str | bytes, max_depth: int = MAX_DEPTH) -> Any:
         if nesting_depth(as_text) > max_depth:
             raise WireError(f"nested deeper than {max_depth} levels")
     try:
-        return json.loads(as_text, parse_constant=_refuse_constant, parse_float=_finite_float)
+        return json.loads(as_text, parse_constant=_refuse_constant, parse_float=_finite_float,
+                          parse_int=_bounded_int)
     except WireError:
         raise
     except RecursionError:
