@@ -97,10 +97,14 @@ def test_a_sent_quaternion_turns_the_rendered_board(page: Page, gateway_process,
 
     def show(line: bytes, expected):
         os.write(master, line)
+        # drawn by the render worker (its own copy of the board) and in the canvas: the picture of the
+        # newest pose the page sent, at the view's size now (the page's layout settles as the first
+        # messages arrive)
         page.wait_for_function(
-            "e => { const q = window.imuscope.boardQuaternion();"
-            " return q.every((v, i) => Math.abs(v - e[i]) < 1e-3); }", arg=expected, timeout=timeout_s(10) * 1000)
-        page.wait_for_timeout(200)  # a few frames
+            "e => { const d = window.imuscope.drawnView(), c = document.querySelector('[data-testid=view3d]');"
+            " return d.sent_id > 0 && d.shown_id === d.sent_id && d.picture_size[0] === Math.floor(c.clientWidth * d.render_scale)"
+            " && d.picture_size[1] === Math.floor(c.clientHeight * d.render_scale)"
+            " && d.board_q.every((v, i) => Math.abs(v - e[i]) < 1e-3); }", arg=expected, timeout=timeout_s(10) * 1000)
         return canvas_shot(page)
 
     flat = show(b"1.00 0.00 0.00 0.00\r\n", [1.0, 0.0, 0.0, 0.0])

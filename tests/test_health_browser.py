@@ -30,7 +30,7 @@ def wait_sensor_time(page: Page, t_s: float, timeout: float = 30) -> None:
 LABEL_RECTS_JS = """() => {
   const { view } = window.imuscope._internals;
   const cam = view.camera;
-  const r = view.renderer.domElement.getBoundingClientRect();
+  const r = view.canvas.getBoundingClientRect();
   view.scene.updateMatrixWorld(true);
   const out = [];
   view.scene.traverse((o) => {
@@ -101,7 +101,7 @@ def test_every_filter_has_a_description_and_the_axis_colours_are_one_set(page: P
       };
       const sensor = board.getObjectByName('sensor axes');
       const sensorArrows = sensor.children.filter((o) => !o.isSprite);
-      const worldArrows = view._axesInset.scene.getObjectByName('ENU root').children.filter((o) => !o.isSprite);
+      const worldArrows = view.world.inset.scene.getObjectByName('ENU root').children.filter((o) => !o.isSprite);
       const css = getComputedStyle(document.documentElement);
       const accel = charts.charts.find((c) => c.spec.id === 'accel').spec.series.map((s) => s[2]);
       const legend = [...document.querySelectorAll('.legend3d .cx, .legend3d .cy, .legend3d .cz')].slice(0, 3)

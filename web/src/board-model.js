@@ -7,9 +7,8 @@
 //   +z  out of the component side
 // So with the identity quaternion the board lies flat, components up, sensor x pointing East.
 
-import * as THREE from 'three';
-import { mergeGeometries } from 'three/addons/utils/BufferGeometryUtils.js';
-import { makeArrow, makeTextSprite } from './primitives.js';
+import * as THREE from './three.js';
+import { makeArrow, makeCanvas, makeTextSprite } from './primitives.js';
 import { axisColourHex } from './axis-colours.js';
 
 const UNO_L = 68.6;
@@ -70,9 +69,7 @@ function instancedBoxes(parent, size, positions, material) {
 
 /** Canvas drawn in board millimetres (origin bottom-left, y up) -> texture for a box's top face. */
 function silkscreenTexture(lengthMm, widthMm, pxPerMm, anisotropy, draw) {
-  const canvas = document.createElement('canvas');
-  canvas.width = Math.round(lengthMm * pxPerMm);
-  canvas.height = Math.round(widthMm * pxPerMm);
+  const canvas = makeCanvas(Math.round(lengthMm * pxPerMm), Math.round(widthMm * pxPerMm));
   // willReadFrequently: a CPU-side canvas, so the texture upload needs no GPU readback
   const g = canvas.getContext('2d', { willReadFrequently: true });
   g.setTransform(pxPerMm, 0, 0, -pxPerMm, 0, canvas.height); // mm, y up
@@ -336,44 +333,95 @@ function buildBreakout(anisotropy) {
 
 // ---------------------------------------------------------------------------------------------
 
+const MERGED_ATTRIBUTES = ['position', 'normal', 'uv', 'color'];
+
+/** Non-indexed geometries with the same attributes -> one geometry (their vertices one after another). */
+function concatGeometries(geometries) {
+  const merged = new THREE.BufferGeometry();
+  for (const name of MERGED_ATTRIBUTES) {
+    const parts = geometries.map((g) => g.getAttribute(name));
+    if (parts.some((a) => !a)) continue;
+    const array = new Float32Array(parts.reduce((n, a) => n + a.array.length, 0));
+    let at = 0;
+    for (const a of parts) {
+      array.set(a.array, at);
+      at += a.array.length;
+    }
+    merged.setAttribute(name, new THREE.BufferAttribute(array, parts[0].itemSize));
+  }
+  return merged;
+}
+
+/** Vertices [start, start + count) of a non-indexed geometry, as a geometry of their own. */
+function vertexRange(geometry, start, count) {
+  const out = new THREE.BufferGeometry();
+  for (const [name, a] of Object.entries(geometry.attributes)) {
+    out.setAttribute(name, new THREE.BufferAttribute(a.array.slice(start * a.itemSize, (start + count) * a.itemSize), a.itemSize));
+  }
+  return out;
+}
+
+/** The shading a plain-coloured material gives, as a key: meshes with one key share one material. */
+function shadingKey(material) {
+  return material.isMeshPhongMaterial ? `phong/${material.shininess}/${material.specular.getHex()}` : 'lambert';
+}
+
+function sharedMaterial(material) {
+  return material.isMeshPhongMaterial
+    ? new THREE.MeshPhongMaterial({ vertexColors: true, shininess: material.shininess, specular: material.specular })
+    : new THREE.MeshLambertMaterial({ vertexColors: true });
+}
+
 /**
- * Bake a static group into one mesh per material (instances expanded, transforms applied).
- * Multi-material meshes (the PCBs with their silkscreen top) are kept as they are.
+ * Bake a static group into as few meshes as its shading allows: every plain-coloured face into one
+ * mesh per shading (Lambert; Phong per shininess), its colour per vertex; each textured face set (the
+ * PCBs' silkscreen tops) into a mesh of its own. Instances are expanded, transforms applied. Draw
+ * calls are what costs with software WebGL: ~30 for the board per material, 5 this way.
  */
-function mergeByMaterial(root) {
+function mergeByShading(root) {
   root.updateMatrixWorld(true);
   const inv = new THREE.Matrix4().copy(root.matrixWorld).invert();
-  const byMaterial = new Map();
+  const buckets = new Map(); // key -> {material, geometries}
   const out = new THREE.Group();
   out.name = 'board meshes';
   const m = new THREE.Matrix4();
   const mi = new THREE.Matrix4();
-  const add = (material, geometry, matrix) => {
+  const add = (material, geometry) => {
+    for (const name of Object.keys(geometry.attributes)) if (!MERGED_ATTRIBUTES.includes(name)) geometry.deleteAttribute(name);
+    const key = material.map ? material : shadingKey(material);
+    if (!buckets.has(key)) buckets.set(key, { material: material.map ? material : sharedMaterial(material), geometries: [] });
+    if (!material.map) {
+      const n = geometry.getAttribute('position').count;
+      const colours = new Float32Array(3 * n);
+      for (let i = 0; i < n; i++) material.color.toArray(colours, 3 * i);
+      geometry.setAttribute('color', new THREE.BufferAttribute(colours, 3));
+      geometry.deleteAttribute('uv');
+    }
+    buckets.get(key).geometries.push(geometry);
+  };
+  const placed = (geometry, matrix) => {
     const g = geometry.index ? geometry.toNonIndexed() : geometry.clone();
-    g.applyMatrix4(matrix);
-    for (const name of Object.keys(g.attributes)) if (!['position', 'normal', 'uv'].includes(name)) g.deleteAttribute(name);
-    if (!byMaterial.has(material)) byMaterial.set(material, []);
-    byMaterial.get(material).push(g);
+    return g.applyMatrix4(matrix);
   };
   root.traverse((o) => {
     if (!o.isMesh) return;
     m.multiplyMatrices(inv, o.matrixWorld);
     if (Array.isArray(o.material)) {
-      const keep = new THREE.Mesh(o.geometry, o.material);
-      keep.name = o.name;
-      keep.applyMatrix4(m);
-      out.add(keep);
+      // a box with a material per face (groups count index positions = vertices once de-indexed)
+      const g = placed(o.geometry, m);
+      for (const group of o.geometry.groups) add(o.material[group.materialIndex], vertexRange(g, group.start, group.count));
+      g.dispose();
     } else if (o.isInstancedMesh) {
       for (let i = 0; i < o.count; i++) {
         o.getMatrixAt(i, mi);
-        add(o.material, o.geometry, mi.premultiply(m));
+        add(o.material, placed(o.geometry, mi.premultiply(m)));
       }
     } else {
-      add(o.material, o.geometry, m);
+      add(o.material, placed(o.geometry, m));
     }
   });
-  for (const [material, geometries] of byMaterial) {
-    out.add(new THREE.Mesh(mergeGeometries(geometries, false), material));
+  for (const { material, geometries } of buckets.values()) {
+    out.add(new THREE.Mesh(concatGeometries(geometries), material));
     for (const g of geometries) g.dispose();
   }
   return out;
@@ -395,8 +443,7 @@ export function createBoardModel({ anisotropy = 4 } = {}) {
   // Breakout centred over the UNO's middle; the UNO's PCB top surface is at the standoffs' feet.
   uno.position.set(-UNO_L / 2 - 0.5, -UNO_W / 2 + 0.5, bottom - STANDOFF_MM);
   parts.add(uno);
-  // ~100 small meshes -> one mesh per material: draw calls are what costs with software WebGL.
-  board.add(mergeByMaterial(parts));
+  board.add(mergeByShading(parts));
 
   const axes = new THREE.Group();
   axes.name = 'sensor axes';

@@ -8,18 +8,19 @@
 // built in sensor-frame coordinates, and its quaternion is the wire quaternion as is (only reordered).
 // So the identity quaternion shows the board flat, component side up, sensor x pointing East.
 
-import { Object3D, Vector3 } from 'three';
+// No imports: the page, the render worker (web/src/render-worker.js) and node's tests all use this file.
 
-/** The root object whose local frame is ENU (x East, y North, z Up) inside three.js's Y-up world. */
-export function createEnuRoot() {
-  const root = new Object3D();
+/** Makes `root` (a three.js Object3D) the root whose local frame is ENU (x East, y North, z Up) inside
+ * three.js's Y-up world; returns it. */
+export function makeEnuRoot(root) {
   root.name = 'ENU root';
   root.rotation.x = -Math.PI / 2;
   return root;
 }
 
-/** ENU coordinates -> three.js world coordinates (for the camera, which lives outside the ENU root). */
-export function enuToThree(e, n, u, target = new Vector3()) {
+/** ENU coordinates -> three.js world coordinates into `target` (a Vector3), for the camera, which lives
+ * outside the ENU root. */
+export function enuToThree(e, n, u, target) {
   // rotation.x = -pi/2 maps local y (North) to -Z and local z (Up) to +Y.
   return target.set(e, u, -n);
 }

@@ -1,10 +1,9 @@
 // Wiring and the frame loop. The WebSocket handler only writes DashboardState; everything visible is
-// updated here, once per animation frame (renderer.setAnimationLoop).
+// updated here, once per animation frame; the 3D view's drawing runs in its render worker (scene.js).
 
 import { DashboardState } from './state.js';
 import { Connection } from './connection.js';
 import { Scene3D } from './scene.js';
-import { createBoardModel } from './board-model.js';
 import { Charts } from './charts.js';
 import { Readouts } from './readouts.js';
 import { Controls } from './controls.js';
@@ -22,25 +21,25 @@ import { installTestHooks } from './test-hooks.js';
 
 const params = new URLSearchParams(window.location.search);
 // 3D render resolution relative to CSS pixels (never above 1: hi-dpi screens don't multiply the cost).
-// ?scale=0.5..1 forces it; by default it is 1, or 0.5 when WebGL runs in software (SwiftShader, e.g.
+// ?scale=0.25..1 forces it; by default it is 1, or 0.5 when WebGL runs in software (SwiftShader, e.g.
 // headless Chromium), where every frame's pixels are also read back for software compositing.
 const scaleParam = Number(params.get('scale'));
 const renderScale = Number.isFinite(scaleParam) && scaleParam > 0 ? Math.min(1, Math.max(0.25, scaleParam)) : 'auto';
+// The 3D view draws in a worker where the browser can (scene.js); ?render=page draws it in the page.
+const render = params.get('render') === 'page' ? 'page' : 'worker';
 
 const state = new DashboardState();
-const view = new Scene3D(document.getElementById('view3d'), { renderScale });
-view.renderer.domElement.setAttribute('role', 'img');
-view.renderer.domElement.setAttribute('aria-label', '3D view: the board in its orientation, its sensor axes x y z, '
-  + 'the ground grid and the world axes East North Up; drag to turn the view, scroll to zoom');
-const board = createBoardModel({ anisotropy: view.softwareRenderer ? 1 : 4 });
-view.addBoard(board);
+const view = new Scene3D(document.getElementById('view3d'), { renderScale, render,
+  label: '3D view: the board in its orientation, its sensor axes x y z, '
+    + 'the ground grid and the world axes East North Up; drag to turn the view, scroll to zoom' });
+const board = view.content.board;
 const charts = new Charts(document.getElementById('charts'), state);
 const readouts = new Readouts(document.body, state);
 // ?mqtt=ws://BROKER:PORT: a read-only view through a broker (the mqtt package is loaded only then)
 const connection = params.has('mqtt')
   ? (await import('./mqtt-connection.js')).mqttConnectionFromPage(state)
   : new Connection(state);
-const ghost = new Ghost(board, view.enu, state, (shown) => view.frameOffset(shown ? GHOST_OFFSET_ENU : null));
+const ghost = new Ghost(view.content, state, (shown) => view.frameOffset(shown ? GHOST_OFFSET_ENU : null));
 const controls = new Controls(document.body, state, connection, view);
 const health = new Health(document.querySelector('[data-testid="health"]'), state);
 const toasts = new Toasts(document.querySelector('[data-testid="messages"]'), state);
@@ -149,19 +148,55 @@ if (typeof connection._onMessage === 'function') {
 }
 const chartDrawTotals = () => Object.fromEntries(charts.charts.map((c) => [`chart ${c.spec.id}`, c.timing.ms]));
 let framesDrawn3dAtReset = 0;
+let drawnAtReset = { frames: 0, draw_ms: 0 };
 function resetFrameBudget() {
   profile.reset();
   framesDrawn3dAtReset = framesDrawn3d;
   for (const [part, total] of Object.entries(chartDrawTotals())) profile.baseline(part, total);
+  drawnAtReset = view.drawnReport();
 }
-view.renderer.setAnimationLoop(frame);
+/** The page's frame budget since the reset, and the 3D view's drawing where it ran (view_3d: in the
+ * render worker its frames and JavaScript are not part of the page's). */
+function frameBudget() {
+  const budget = { ...profile.snapshot(chartDrawTotals()), frames_3d_drawn: framesDrawn3d - framesDrawn3dAtReset };
+  const now = view.drawnReport();
+  const frames = now.frames - drawnAtReset.frames;
+  budget.view_3d = { mode: now.mode, software: now.software, render_scale: now.render_scale, frames,
+    fps: budget.seconds > 0 ? frames / budget.seconds : 0,
+    ms_per_drawn_frame: frames > 0 ? (now.draw_ms - drawnAtReset.draw_ms) / frames : 0 };
+  return budget;
+}
+function loop(nowMs) {
+  frame(nowMs);
+  requestAnimationFrame(loop);
+}
+requestAnimationFrame(loop);
 
 connection.start();
+
+// ?benchmark=S: after the first samples and a second's warm-up, measure S seconds and print the frame
+// budget to the console as one line 'imuscope-benchmark {json}' (python -m benchmarks dashboard reads
+// it from the browser's log: nothing attached to the page while it measures).
+const benchmarkS = Number(params.get('benchmark'));
+if (Number.isFinite(benchmarkS) && benchmarkS > 0) {
+  (async () => {
+    while (state.samplesReceived < 50) await new Promise((r) => setTimeout(r, 100));
+    await new Promise((r) => setTimeout(r, 1000));
+    resetFrameBudget();
+    await new Promise((r) => setTimeout(r, benchmarkS * 1000));
+    const budget = frameBudget();
+    budget.viewport = [window.innerWidth, window.innerHeight];
+    budget.samples_received = state.samplesReceived;
+    budget.dropped = state.dropped;
+    console.log(`imuscope-benchmark ${JSON.stringify(budget)}`);
+  })();
+}
 
 installTestHooks({
   state, view, board, charts, readouts, connection, ghost, controls, health, calibration, recordings, timeline, profile,
   fps: () => measuredFps(),
-  frameBudget: () => ({ ...profile.snapshot(chartDrawTotals()), frames_3d_drawn: framesDrawn3d - framesDrawn3dAtReset }),
+  frameBudget: () => frameBudget(),
   resetFrameBudget: () => resetFrameBudget(),
+  drawnView: () => view.drawnReport(),
   shownSeq: () => shownSeq,
 });

@@ -1,7 +1,16 @@
 // Arrows and text labels (canvas-texture sprites, no font downloads), shared by the board model and
-// the world axes.
+// the world axes; in the page and in the render worker (no DOM there: canvases are OffscreenCanvas).
 
-import * as THREE from 'three';
+import * as THREE from './three.js';
+
+/** A 2D-drawable canvas of w x h pixels, in the page or in a worker. */
+export function makeCanvas(w, h) {
+  if (typeof OffscreenCanvas !== 'undefined') return new OffscreenCanvas(w, h);
+  const canvas = document.createElement('canvas');
+  canvas.width = w;
+  canvas.height = h;
+  return canvas;
+}
 
 const Y_AXIS = new THREE.Vector3(0, 1, 0);
 
@@ -25,13 +34,11 @@ export function makeArrow(dir, len, color, radius = 1) {
  */
 export function makeTextSprite(text, { color = 0xffffff, size = 10, background = true, onTop = true } = {}) {
   const h = 64;
-  const g0 = document.createElement('canvas').getContext('2d', { willReadFrequently: true });
+  const g0 = makeCanvas(1, 1).getContext('2d', { willReadFrequently: true });
   const font = `bold ${h * 0.62}px system-ui, sans-serif`;
   g0.font = font;
   const w = Math.max(h, Math.ceil(g0.measureText(text).width + h * 0.5));
-  const canvas = document.createElement('canvas');
-  canvas.width = w;
-  canvas.height = h;
+  const canvas = makeCanvas(w, h);
   // willReadFrequently: a CPU-side canvas, so the texture upload needs no GPU readback
   const g = canvas.getContext('2d', { willReadFrequently: true });
   if (background) {

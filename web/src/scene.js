@@ -1,97 +1,168 @@
-// Renderer, camera, lights, ground grid and world axes (E, N, Up). Units: millimetres.
+// The 3D view in the page: its canvas, camera and orbit controls, the world and content as a model
+// (view-world.js, view-content.js: what the frame loop, the ghost logic and the tests write and read),
+// and the output that draws them: by default a render worker (render-worker.js) that draws into an
+// OffscreenCanvas of its own and sends each picture back as an ImageBitmap, so WebGL's work and the
+// software compositor's read-back of each frame stay off the page's main thread; the page itself
+// (PageOutput) where a browser has no WebGL in workers, where the worker fails, or with ?render=page.
+// Units: millimetres.
 
-import * as THREE from 'three';
 import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
-import { createEnuRoot, enuToThree } from './frames.js';
-import { makeArrow, makeTextSprite } from './primitives.js';
-import { axisColourHex } from './axis-colours.js';
-
-const GROUND_UP_MM = -45; // the grid sits below the board, which rotates about the sensor
-const GRID_SIZE_MM = 400;
+import { Vector3 } from './three.js';
+import { enuToThree, wireArrayFromThreeQuaternion } from './frames.js';
+import { createViewCamera, createViewRenderer, createWorld, drawWorld, isSoftwareRenderer, SOFTWARE_RENDER_SCALE } from './view-world.js';
+import { buildViewContent, labelTexts, POSE_LENGTH, writePose } from './view-content.js';
 
 // Default camera: south-east of the board, above it, looking at the sensor (ENU coordinates).
 const DEFAULT_CAMERA_ENU = [95, -150, 105];
 const DEFAULT_TARGET_ENU = [0, 0, -10];
 const PAIR_DOLLY = 1.35; // camera distance factor while the ghost board is shown
 
-/** True when WebGL is software-rendered (SwiftShader, llvmpipe, ...), where pixels are expensive. */
-function isSoftwareRenderer(renderer) {
-  const gl = renderer.getContext();
-  const ext = gl.getExtension('WEBGL_debug_renderer_info');
-  const name = String(gl.getParameter(ext ? ext.UNMASKED_RENDERER_WEBGL : gl.RENDERER));
-  return /swiftshader|llvmpipe|softpipe|software|basic render/i.test(name);
+const NO_LABELS = Object.freeze({ main: null, ghost: null });
+
+/** Draws in the page's own WebGL context (the model content is what it draws). */
+class PageOutput {
+  constructor(view, renderScale) {
+    this.view = view;
+    this.renderer = createViewRenderer(view.canvas);
+    this.software = isSoftwareRenderer(this.renderer);
+    this.renderScale = renderScale === 'auto' ? (this.software ? SOFTWARE_RENDER_SCALE : 1) : renderScale;
+    this.renderer.setPixelRatio(Math.min(window.devicePixelRatio || 1, 1) * this.renderScale);
+    this.frames = 0;
+    this.drawMs = 0;
+  }
+
+  get anisotropy() {
+    return this.software ? 1 : 4;
+  }
+
+  resize(w, h) {
+    this.renderer.setSize(w, h, false);
+  }
+
+  draw() {
+    const t0 = performance.now();
+    drawWorld(this.renderer, this.view.world, this.view.camera, this.view.controls.target);
+    this.frames++;
+    this.drawMs += performance.now() - t0;
+  }
+
+  report() {
+    const c = this.view.content;
+    return { mode: 'page', ready: true, software: this.software, render_scale: this.renderScale, frames: this.frames,
+      draw_ms: this.drawMs, sent_id: this.frames, shown_id: this.frames, picture_size: [this.view.canvas.width, this.view.canvas.height],
+      board_q: wireArrayFromThreeQuaternion(c.board.quaternion),
+      ghost_q: c.ghostHolder.visible ? wireArrayFromThreeQuaternion(c.ghostBoard.quaternion) : null,
+      labels: { main: c.mainLabel.text, ghost: c.ghostHolder.visible ? c.ghostLabel.text : null } };
+  }
 }
 
-// The world axes (E, N, Up) in a corner of the view (bottom left, AXES_INSET_PX square), turned with
-// the camera: always whole inside the view, never behind the board or on its labels.
-const AXES_INSET_PX = 120;
-const AXES_INSET_HALF_MM = 56; // half the orthographic view of the inset
-
-function makeAxesInset() {
-  const scene = new THREE.Scene();
-  scene.add(new THREE.HemisphereLight(0xdde6ff, 0x202020, 2.2));
-  const enu = createEnuRoot();
-  scene.add(enu);
-  const len = 34;
-  enu.position.copy(enuToThree(-20, -20, -20)); // the axes' middle, not their origin, in the middle
-  for (const [dir, axis, label] of [[[1, 0, 0], 'x', 'E'], [[0, 1, 0], 'y', 'N'], [[0, 0, 1], 'z', 'Up']]) {
-    const d = new THREE.Vector3(...dir);
-    enu.add(makeArrow(d, len, axisColourHex(axis), 2.6));
-    const s = makeTextSprite(label, { color: axisColourHex(axis), size: label.length > 1 ? 30 : 26, onTop: false });
-    s.position.copy(d).multiplyScalar(len + 12);
-    enu.add(s);
+/** Posts render-worker.js a pose for each frame to draw; shows the pictures it sends back. */
+class WorkerOutput {
+  constructor(view, renderScale, onFailure) {
+    this.view = view;
+    this.anisotropy = 1; // the page's copy is never drawn: the cheapest textures
+    this.pose = new Float64Array(POSE_LENGTH);
+    this.sentLabels = { main: undefined, ghost: undefined };
+    this.nextId = 1; // of the poses sent (a picture names the pose it shows)
+    this.ready = null; // {software, renderScale} once the worker has its WebGL context
+    this.latest = null; // the worker's counts with its newest picture
+    this.shown = null; // the picture in the canvas, its frame done: {id, size, board_q, ghost_q, labels}
+    this.failed = false;
+    this.bitmaps = view.canvas.getContext('bitmaprenderer');
+    this.worker = new Worker(new URL('./render-worker.js', import.meta.url), { type: 'module' });
+    const fail = (why) => {
+      if (this.failed) return;
+      this.failed = true;
+      this.worker.terminate();
+      onFailure(why);
+    };
+    this.worker.onerror = (e) => { e.preventDefault(); fail(e.message || 'the render worker did not load'); };
+    this.worker.onmessage = ({ data: m }) => {
+      if (m.type === 'picture') this._show(m);
+      else if (m.type === 'ready') this.ready = { software: m.software, renderScale: m.renderScale };
+      else if (m.type === 'failed') fail(m.why);
+    };
+    const { w, h } = view.size();
+    this.worker.postMessage({ type: 'init', width: w, height: h, devicePixelRatio: window.devicePixelRatio || 1, renderScale });
   }
-  const h = AXES_INSET_HALF_MM;
-  const camera = new THREE.OrthographicCamera(-h, h, h, -h, 1, 1000);
-  return { scene, camera, size: new THREE.Vector2() };
+
+  _show({ id, bitmap, drawn }) {
+    const picture = { id, size: [bitmap.width, bitmap.height], board_q: drawn.board_q, ghost_q: drawn.ghost_q, labels: drawn.labels };
+    this.latest = drawn;
+    this.bitmaps.transferFromImageBitmap(bitmap); // committed with the page's next frame
+    // shown once the frame after that one has begun (the picture's frame is done)
+    requestAnimationFrame(() => requestAnimationFrame(() => {
+      if (!this.shown || this.shown.id < id) this.shown = picture;
+    }));
+  }
+
+  resize(w, h) {
+    this.worker.postMessage({ type: 'size', width: w, height: h });
+  }
+
+  draw() {
+    const v = this.view;
+    writePose(v.content, v.camera, v.controls.target, this.pose);
+    const texts = labelTexts(v.content);
+    const id = this.nextId++;
+    const changed = texts.main !== this.sentLabels.main || texts.ghost !== this.sentLabels.ghost;
+    this.worker.postMessage(changed ? { type: 'draw', id, pose: this.pose, labels: texts } : { type: 'draw', id, pose: this.pose });
+    if (changed) this.sentLabels = texts;
+  }
+
+  report() {
+    const p = this.shown;
+    return { mode: 'worker', ready: this.ready !== null && !this.failed, software: this.ready?.software ?? null,
+      render_scale: this.ready?.renderScale ?? null, frames: this.latest?.frames ?? 0, draw_ms: this.latest?.draw_ms ?? 0,
+      sent_id: this.nextId - 1, shown_id: p ? p.id : 0, picture_size: p ? p.size : null,
+      board_q: p ? p.board_q : null, ghost_q: p ? p.ghost_q : null, labels: p ? p.labels : NO_LABELS };
+  }
+}
+
+/** Whether this browser can draw WebGL in a worker and hand the pictures to a canvas. */
+function canRenderInWorker() {
+  return typeof Worker === 'function' && typeof OffscreenCanvas === 'function'
+    && typeof OffscreenCanvas.prototype.transferToImageBitmap === 'function'
+    && typeof ImageBitmapRenderingContext === 'function';
 }
 
 export class Scene3D {
   /**
    * @param {HTMLElement} container  element the canvas fills
-   * @param {{renderScale?: number}} opts  renderScale 1 = one render pixel per CSS pixel
+   * @param {{renderScale?: number | 'auto', render?: 'worker' | 'page', label?: string}} opts  renderScale
+   *   1 = one render pixel per CSS pixel ('auto': 1, or SOFTWARE_RENDER_SCALE with software WebGL);
+   *   render: where it draws (default: a worker where the browser can); label: the canvas's accessible name
    */
-  constructor(container, { renderScale = 'auto' } = {}) {
+  constructor(container, { renderScale = 'auto', render = 'worker', label = '3D view' } = {}) {
     this.container = container;
+    this.renderScale = renderScale;
+    this.canvas = this._makeCanvas(label);
+    container.appendChild(this.canvas);
 
-    const renderer = new THREE.WebGLRenderer({ antialias: false, powerPreference: 'high-performance' });
-    this.softwareRenderer = isSoftwareRenderer(renderer);
-    this.renderScale = renderScale === 'auto' ? (this.softwareRenderer ? 0.5 : 1) : renderScale;
-    renderer.setPixelRatio(Math.min(window.devicePixelRatio || 1, 1) * this.renderScale);
-    renderer.setClearColor(0x0d1117, 1);
-    renderer.outputColorSpace = THREE.SRGBColorSpace;
-    container.appendChild(renderer.domElement);
-    renderer.domElement.setAttribute('data-testid', 'view3d');
-    this.renderer = renderer;
+    this.world = createWorld();
+    this.scene = this.world.scene;
+    this.enu = this.world.enu;
+    this.camera = createViewCamera();
 
-    const scene = new THREE.Scene();
-    this.scene = scene;
-
-    const camera = new THREE.PerspectiveCamera(40, 1, 5, 5000);
-    this.camera = camera;
-
-    scene.add(new THREE.HemisphereLight(0xdde6ff, 0x202020, 1.6));
-    const sun = new THREE.DirectionalLight(0xffffff, 2.0);
-    sun.position.copy(enuToThree(-120, -160, 300));
-    scene.add(sun);
-
-    this.enu = createEnuRoot();
-    scene.add(this.enu);
-    this._buildWorld();
-    this._axesInset = makeAxesInset();
     this.renderOnChange = false; // true: render() draws only when the picture changed
     this._needsRender = true;
-
-    this.controls = new OrbitControls(camera, renderer.domElement);
+    this.controls = new OrbitControls(this.camera, this.canvas);
     this.controls.enableDamping = true;
     this.controls.dampingFactor = 0.12;
     this.controls.minDistance = 60;
     this.controls.maxDistance = 1500;
+
+    this.output = render === 'worker' && canRenderInWorker()
+      ? new WorkerOutput(this, renderScale, (why) => this._fallBackToPage(why))
+      : new PageOutput(this, renderScale);
+    /** The board, the ghost and the labels (view-content.js): the frame loop and ghost.js write them. */
+    this.content = buildViewContent(this.enu, { anisotropy: this.output.anisotropy });
+
     // Framing shift (three.js coordinates) and dolly factor: non-zero while a second (ghost) board
     // stands beside the main one, so the pair is centred (see frameOffset()).
-    this._shift = new THREE.Vector3();
+    this._shift = new Vector3();
     this._dolly = 1;
-    this._tmp = new THREE.Vector3();
+    this._tmp = new Vector3();
     this.resetView();
 
     this._resize = this._resize.bind(this);
@@ -99,30 +170,34 @@ export class Scene3D {
     this._resize();
   }
 
-  _buildWorld() {
-    const world = new THREE.Group();
-    world.name = 'world';
-    world.position.z = GROUND_UP_MM;
-    this.enu.add(world);
-
-    // Ground grid: GridHelper lies in its XZ plane; rotate it into the ENU root's x-y (ground) plane.
-    const grid = new THREE.GridHelper(GRID_SIZE_MM, 20, 0x3a4659, 0x222b38);
-    grid.rotation.x = Math.PI / 2;
-    world.add(grid);
-
-    // The world axes (E, N, Up) are drawn in their own corner (makeAxesInset); compass letters at the
-    // grid edges.
-    const edge = GRID_SIZE_MM / 2 + 16;
-    for (const [txt, e, n] of [['N', 0, edge], ['E', edge, 0], ['S', 0, -edge], ['W', -edge, 0]]) {
-      const s = makeTextSprite(txt, { color: txt === 'N' ? axisColourHex('y') : txt === 'E' ? axisColourHex('x') : 0x8b96a8, size: 20, background: false, onTop: false });
-      s.position.set(e, n, 1);
-      world.add(s);
-    }
+  _makeCanvas(label) {
+    const canvas = document.createElement('canvas');
+    canvas.setAttribute('data-testid', 'view3d');
+    canvas.setAttribute('role', 'img');
+    canvas.setAttribute('aria-label', label);
+    return canvas;
   }
 
-  /** Put the board object (built in sensor coordinates) into the ENU root. */
-  addBoard(obj) {
-    this.enu.add(obj);
+  /** Where the view draws now: 'worker' or 'page'. */
+  get renderMode() {
+    return this.output instanceof WorkerOutput ? 'worker' : 'page';
+  }
+
+  /** The worker could not draw (no WebGL there, it did not load): a fresh canvas, drawn in the page. */
+  _fallBackToPage(why) {
+    console.warn(`imuscope: the 3D view draws in the page (the render worker failed: ${why})`);
+    const old = this.canvas;
+    this.canvas = this._makeCanvas(old.getAttribute('aria-label'));
+    old.replaceWith(this.canvas);
+    this.controls.disconnect();
+    this.controls.connect(this.canvas);
+    this.output = new PageOutput(this, this.renderScale);
+    this._resize();
+  }
+
+  /** The container's size in CSS pixels (at least 1 x 1). */
+  size() {
+    return { w: Math.max(1, this.container.clientWidth), h: Math.max(1, this.container.clientHeight) };
   }
 
   resetView() {
@@ -158,9 +233,8 @@ export class Scene3D {
   }
 
   _resize() {
-    const w = Math.max(1, this.container.clientWidth);
-    const h = Math.max(1, this.container.clientHeight);
-    this.renderer.setSize(w, h, true);
+    const { w, h } = this.size();
+    this.output.resize(w, h);
     this.camera.aspect = w / h;
     this.camera.updateProjectionMatrix();
     this._needsRender = true;
@@ -172,37 +246,22 @@ export class Scene3D {
   }
 
   /**
-   * Draws a frame; with `renderOnChange` set (the dashboard does), only when the picture changed: the
-   * camera moved (a drag, its damping, a reset), the size changed, or invalidate() was called. A
-   * frame not drawn costs nothing (no WebGL work, no read-back for a software compositor) and the
-   * canvas keeps its last picture. Returns whether it drew.
+   * Draws a frame (in the worker: posts its pose); with `renderOnChange` set (the dashboard does), only
+   * when the picture changed: the camera moved (a drag, its damping, a reset), the size changed, or
+   * invalidate() was called. A frame not drawn costs nothing (no WebGL work, no read-back for a
+   * software compositor) and the canvas keeps its last picture. Returns whether it drew.
    */
   render() {
     const moved = this.controls.update();
     if (this.renderOnChange && !moved && !this._needsRender) return false;
     this._needsRender = false;
-    this.renderer.render(this.scene, this.camera);
-    this._renderAxesInset();
+    this.output.draw();
     return true;
   }
 
-  /** The world axes seen from the camera's direction, into the bottom-left corner (depth cleared). */
-  _renderAxesInset() {
-    const r = this.renderer;
-    const { scene, camera } = this._axesInset;
-    camera.position.copy(this.camera.position).sub(this.controls.target).setLength(300);
-    camera.up.copy(this.camera.up);
-    camera.lookAt(0, 0, 0);
-    const full = r.getSize(this._axesInset.size);
-    const size = Math.min(AXES_INSET_PX, full.x, full.y);
-    r.setViewport(0, 0, size, size);
-    r.setScissor(0, 0, size, size);
-    r.setScissorTest(true);
-    r.autoClear = false;
-    r.clearDepth();
-    r.render(scene, camera);
-    r.autoClear = true;
-    r.setScissorTest(false);
-    r.setViewport(0, 0, full.x, full.y);
+  /** What the output drew last (a Promise): {mode, ready, software, render_scale, frames, draw_ms,
+   * board_q, ghost_q, labels}, the quaternions in wire order. */
+  drawnReport() {
+    return this.output.report();
   }
 }

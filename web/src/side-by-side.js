@@ -1,12 +1,11 @@
 // The side-by-side page (/side-by-side.html?streams=a,b): one compact view per stream, each with its
 // own state and WebSocket (?stream=NAME&fields=q: the board, the angles and the health need no more)
 // and the dashboard's own modules (Scene3D, the board model, Readouts, Health). One frame loop
-// renders every view.
+// updates every view (each 3D view draws in its own render worker).
 
 import { DashboardState } from './state.js';
 import { Connection, defaultWsUrl } from './connection.js';
 import { Scene3D } from './scene.js';
-import { createBoardModel } from './board-model.js';
 import { Readouts } from './readouts.js';
 import { Health } from './health.js';
 import { setThreeQuaternionFromWire, wireArrayFromThreeQuaternion } from './frames.js';
@@ -66,11 +65,9 @@ const views = names.map((name) => {
   const box = viewBox(name);
   grid.append(box);
   const state = new DashboardState();
-  const scene = new Scene3D(box.querySelector('.sbs-3d'), { renderScale: 'auto' });
-  scene.renderer.domElement.setAttribute('role', 'img');
-  scene.renderer.domElement.setAttribute('aria-label', `3D view of stream ${name}: the board in its orientation, world axes East North Up`);
-  const board = createBoardModel({ anisotropy: scene.softwareRenderer ? 1 : 4 });
-  scene.addBoard(board);
+  const scene = new Scene3D(box.querySelector('.sbs-3d'), { renderScale: 'auto',
+    label: `3D view of stream ${name}: the board in its orientation, world axes East North Up` });
+  const board = scene.content.board;
   const connection = new Connection(state, wsUrl(name));
   return {
     name, state, scene, board, connection, shownVersion: -1,
@@ -104,7 +101,11 @@ function frame(nowMs) {
     v.health.update();
   }
 }
-if (views.length) views[0].scene.renderer.setAnimationLoop(frame);
+function loop(nowMs) {
+  frame(nowMs);
+  requestAnimationFrame(loop);
+}
+if (views.length) requestAnimationFrame(loop);
 for (const v of views) v.connection.start();
 
 document.querySelector('[data-testid="reset-views"]').addEventListener('click', () => {

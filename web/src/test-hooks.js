@@ -6,7 +6,7 @@ import { wireArrayFromThreeQuaternion } from './frames.js';
 /**
  * @param {object} parts  the page's objects (state, view, board, charts, readouts, connection, ghost,
  *   controls, health, calibration, recordings, timeline, profile) and its frame figures
- *   (fps(), frameBudget(), resetFrameBudget(), shownSeq())
+ *   (fps(), frameBudget(), resetFrameBudget(), drawnView(), shownSeq())
  */
 export function installTestHooks(parts) {
   const { state, view, board, charts, connection, ghost, controls, calibration, recordings, timeline } = parts;
@@ -15,9 +15,13 @@ export function installTestHooks(parts) {
     boardQuaternion: () => wireArrayFromThreeQuaternion(board.quaternion),
     /** Frames rendered in the last second. */
     fps: () => parts.fps(),
-    /** Since resetFrameBudget(): fps, frames per whole second, and ms of JavaScript per frame by part. */
+    /** Since resetFrameBudget(): fps, frames per whole second, ms of JavaScript per frame by part, and the
+     * 3D view's own drawing (view_3d: {mode 'worker' | 'page', software, render_scale, frames, fps, ms_per_drawn_frame}). */
     frameBudget: () => parts.frameBudget(),
     resetFrameBudget: () => parts.resetFrameBudget(),
+    /** What the 3D view shows, as drawn where it draws (the render worker's own copy of the board): see
+     * Scene3D.drawnReport() (sent_id, shown_id, picture_size, board_q, ghost_q, labels, frames, ...). */
+    drawnView: () => parts.drawnView(),
     samplesReceived: () => state.samplesReceived,
     lastSeq: () => state.lastSeq,
     /** seq of the sample currently shown by the 3D view. */

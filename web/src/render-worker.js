@@ -1,0 +1,78 @@
+// The 3D view's renderer in a worker (scene.js WorkerOutput). For each frame whose picture changed the
+// page posts the pose (view-content.js writePose) and the labels' texts; this worker keeps its own copy
+// of the world and the content, built by the same functions, draws the newest pose into an
+// OffscreenCanvas of its own and posts the picture back as an ImageBitmap, which the page shows in its
+// canvas (a 'bitmaprenderer' context: no copy) in its next frame. So WebGL's work, and with a software
+// compositor the read-back of every drawn frame, leave the page's main thread, where the charts,
+// readouts and message handling run; and a picture shows in the page's next frame, in step with it.
+//
+// Messages in: {type: 'init', width, height, devicePixelRatio, renderScale}, {type: 'size', width,
+// height}, {type: 'draw', id, pose, labels?}. Out: {type: 'ready', software, renderScale}, {type:
+// 'picture', id (of the pose), bitmap, drawn (what it shows: drawnNow())}, {type: 'failed', why}.
+
+import { createViewCamera, createViewRenderer, createWorld, drawWorld, isSoftwareRenderer, SOFTWARE_RENDER_SCALE } from './view-world.js';
+import { applyPose, buildViewContent, setLabelTexts } from './view-content.js';
+import { wireArrayFromThreeQuaternion } from './frames.js';
+import { Vector3 } from './three.js';
+
+let view = null;
+let pending = null; // the newest pose not drawn yet
+let scheduled = false;
+
+function init({ width, height, devicePixelRatio, renderScale }) {
+  const canvas = new OffscreenCanvas(1, 1);
+  const renderer = createViewRenderer(canvas);
+  const software = isSoftwareRenderer(renderer);
+  const scale = renderScale === 'auto' ? (software ? SOFTWARE_RENDER_SCALE : 1) : renderScale;
+  renderer.setPixelRatio(Math.min(devicePixelRatio || 1, 1) * scale);
+  renderer.setSize(width, height, false);
+  const world = createWorld();
+  const content = buildViewContent(world.enu, { anisotropy: software ? 1 : 4 });
+  view = { canvas, renderer, world, content, camera: createViewCamera(), target: new Vector3(), frames: 0, drawMs: 0, software, scale };
+  self.postMessage({ type: 'ready', software, renderScale: scale });
+}
+
+/** Draws the newest pose and posts the picture (an ImageBitmap, moved, not copied) with the pose's id. */
+function draw() {
+  scheduled = false;
+  if (!view || !pending) return;
+  const t0 = performance.now();
+  const { id } = pending;
+  applyPose(view.content, view.camera, view.target, pending.pose);
+  if (pending.labels) setLabelTexts(view.content, pending.labels);
+  pending = null;
+  drawWorld(view.renderer, view.world, view.camera, view.target);
+  const bitmap = view.canvas.transferToImageBitmap();
+  view.frames++;
+  view.drawMs += performance.now() - t0;
+  self.postMessage({ type: 'picture', id, bitmap, drawn: drawnNow() }, [bitmap]);
+}
+
+/** What the picture shows (the board and ghost in wire order, the labels) and this worker's counts. */
+function drawnNow() {
+  const c = view.content;
+  return {
+    frames: view.frames, draw_ms: view.drawMs,
+    board_q: wireArrayFromThreeQuaternion(c.board.quaternion),
+    ghost_q: c.ghostHolder.visible ? wireArrayFromThreeQuaternion(c.ghostBoard.quaternion) : null,
+    labels: { main: c.mainLabel.text, ghost: c.ghostHolder.visible ? c.ghostLabel.text : null },
+  };
+}
+
+self.onmessage = ({ data: m }) => {
+  try {
+    if (m.type === 'init') init(m);
+    else if (m.type === 'size') view?.renderer.setSize(m.width, m.height, false);
+    else if (m.type === 'draw') {
+      // Poses that arrive while a picture is being drawn queue up behind it: only the newest is drawn
+      // (the labels are sent only when they change: kept across the poses skipped).
+      pending = { id: m.id, pose: m.pose, labels: m.labels ?? pending?.labels ?? null };
+      if (!scheduled) {
+        scheduled = true;
+        setTimeout(draw, 0);
+      }
+    }
+  } catch (err) {
+    self.postMessage({ type: 'failed', why: `${err && err.message ? err.message : err}` });
+  }
+};

@@ -1,0 +1,111 @@
+// The 3D view's world, built and drawn the same way in the page and in the render worker: lights, the
+// ground grid with compass letters, the ENU root the board lives in (units: millimetres), and the
+// world axes (E, N, Up) in a corner of the view. No DOM here.
+
+import * as THREE from './three.js';
+import { makeEnuRoot, enuToThree } from './frames.js';
+import { makeArrow, makeTextSprite } from './primitives.js';
+import { axisColourHex } from './axis-colours.js';
+
+const GROUND_UP_MM = -45; // the grid sits below the board, which rotates about the sensor
+const GRID_SIZE_MM = 400;
+const CLEAR_COLOUR = 0x0d1117;
+
+// The world axes (E, N, Up) in a corner of the view (bottom left, AXES_INSET_PX square), turned with
+// the camera: always whole inside the view, never behind the board or on its labels.
+const AXES_INSET_PX = 120;
+const AXES_INSET_HALF_MM = 56; // half the orthographic view of the inset
+
+/** Render pixels per CSS pixel when WebGL runs in software (SwiftShader, llvmpipe: pixels are dear). */
+export const SOFTWARE_RENDER_SCALE = 0.5;
+
+/** True when WebGL is software-rendered (SwiftShader, llvmpipe, ...), where pixels are expensive. */
+export function isSoftwareRenderer(renderer) {
+  const gl = renderer.getContext();
+  const ext = gl.getExtension('WEBGL_debug_renderer_info');
+  const name = String(gl.getParameter(ext ? ext.UNMASKED_RENDERER_WEBGL : gl.RENDERER));
+  return /swiftshader|llvmpipe|softpipe|software|basic render/i.test(name);
+}
+
+/** A WebGLRenderer on `canvas` (an HTMLCanvasElement or an OffscreenCanvas), set up for the view. */
+export function createViewRenderer(canvas) {
+  const renderer = new THREE.WebGLRenderer({ canvas, antialias: false, powerPreference: 'high-performance' });
+  renderer.setClearColor(CLEAR_COLOUR, 1);
+  renderer.outputColorSpace = THREE.SRGBColorSpace;
+  return renderer;
+}
+
+function makeAxesInset() {
+  const scene = new THREE.Scene();
+  scene.add(new THREE.HemisphereLight(0xdde6ff, 0x202020, 2.2));
+  const enu = makeEnuRoot(new THREE.Object3D());
+  scene.add(enu);
+  const len = 34;
+  enuToThree(-20, -20, -20, enu.position); // the axes' middle, not their origin, in the middle
+  for (const [dir, axis, label] of [[[1, 0, 0], 'x', 'E'], [[0, 1, 0], 'y', 'N'], [[0, 0, 1], 'z', 'Up']]) {
+    const d = new THREE.Vector3(...dir);
+    enu.add(makeArrow(d, len, axisColourHex(axis), 2.6));
+    const s = makeTextSprite(label, { color: axisColourHex(axis), size: label.length > 1 ? 30 : 26, onTop: false });
+    s.position.copy(d).multiplyScalar(len + 12);
+    enu.add(s);
+  }
+  const h = AXES_INSET_HALF_MM;
+  const camera = new THREE.OrthographicCamera(-h, h, h, -h, 1, 1000);
+  return { scene, camera, size: new THREE.Vector2() };
+}
+
+function makeGround(enu) {
+  const world = new THREE.Group();
+  world.name = 'world';
+  world.position.z = GROUND_UP_MM;
+  enu.add(world);
+  // Ground grid: GridHelper lies in its XZ plane; rotate it into the ENU root's x-y (ground) plane.
+  const grid = new THREE.GridHelper(GRID_SIZE_MM, 20, 0x3a4659, 0x222b38);
+  grid.rotation.x = Math.PI / 2;
+  world.add(grid);
+  // compass letters at the grid edges (the world axes have their own corner)
+  const edge = GRID_SIZE_MM / 2 + 16;
+  for (const [txt, e, n] of [['N', 0, edge], ['E', edge, 0], ['S', 0, -edge], ['W', -edge, 0]]) {
+    const s = makeTextSprite(txt, { color: txt === 'N' ? axisColourHex('y') : txt === 'E' ? axisColourHex('x') : 0x8b96a8, size: 20, background: false, onTop: false });
+    s.position.set(e, n, 1);
+    world.add(s);
+  }
+}
+
+/** The world: {scene, enu (the ENU root: put the board in it), inset (the corner axes' own scene)}. */
+export function createWorld() {
+  const scene = new THREE.Scene();
+  scene.add(new THREE.HemisphereLight(0xdde6ff, 0x202020, 1.6));
+  const sun = new THREE.DirectionalLight(0xffffff, 2.0);
+  enuToThree(-120, -160, 300, sun.position);
+  scene.add(sun);
+  const enu = makeEnuRoot(new THREE.Object3D());
+  scene.add(enu);
+  makeGround(enu);
+  return { scene, enu, inset: makeAxesInset() };
+}
+
+/** Draws the world seen by `camera` (looking at `target`), then the world axes in the bottom-left corner. */
+export function drawWorld(renderer, world, camera, target) {
+  renderer.render(world.scene, camera);
+  const { scene, camera: insetCamera, size } = world.inset;
+  insetCamera.position.copy(camera.position).sub(target).setLength(300);
+  insetCamera.up.copy(camera.up);
+  insetCamera.lookAt(0, 0, 0);
+  const full = renderer.getSize(size);
+  const side = Math.min(AXES_INSET_PX, full.x, full.y);
+  renderer.setViewport(0, 0, side, side);
+  renderer.setScissor(0, 0, side, side);
+  renderer.setScissorTest(true);
+  renderer.autoClear = false;
+  renderer.clearDepth();
+  renderer.render(scene, insetCamera);
+  renderer.autoClear = true;
+  renderer.setScissorTest(false);
+  renderer.setViewport(0, 0, full.x, full.y);
+}
+
+/** The view's camera (its position, turn and aspect are set by the orbit controls and the view's size). */
+export function createViewCamera() {
+  return new THREE.PerspectiveCamera(40, 1, 5, 5000);
+}
