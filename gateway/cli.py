@@ -103,8 +103,8 @@ def gateway_parser() -> Parser:
     p.add_argument("--calibration", metavar="FILE", type=Path,
                    help="calibration file to use (and to save to from the dashboard)")
     p.add_argument("--force", action="store_true", help="let --record / --record-raw overwrite an existing file")
-    from . import device_config, foxglove_live, mqtt_publisher
-    device_config.add_arguments(p)
+    from . import device_settings, foxglove_live, mqtt_publisher
+    device_settings.add_arguments(p)
     mqtt_publisher.add_arguments(p)
     foxglove_live.add_arguments(p)
     return p
@@ -214,7 +214,7 @@ def run_gateway(argv: list[str]) -> int:
         sources.append((source, choice))
         if hasattr(source, "decoder") and hasattr(source.decoder, "set_euler_order"):  # byte-stream sources
             source.decoder.set_euler_order(args.euler_order)
-    from .device_config import apply_to_sources, wanted_from_args
+    from .device_settings import apply_to_sources, wanted_from_args
     wanted = wanted_from_args(args)
     refusal = apply_to_sources(wanted, [s for s, _ in sources]) if wanted is not None else None
     if refusal is not None:

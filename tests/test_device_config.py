@@ -1,6 +1,7 @@
-"""The board's rate and full scales without recompiling (gateway/device_config.py): the command-line
-options, the link budget, the commands through a pty-backed board and through the real firmware in
-simavr, the operator-only `device` control, and a sensor that appears after boot."""
+"""The board's rate and full scales without recompiling (gateway/device_settings.py, device_link.py,
+device_config.py): the command-line options, the link budget, the commands through a pty-backed
+board and through the real firmware in simavr, the operator-only `device` control, and a sensor
+that appears after boot."""
 
 from __future__ import annotations
 
@@ -17,7 +18,8 @@ from websockets.asyncio.client import connect
 from conftest import ROOT, PtyPort, timeout_s
 from gateway_harness import ask, running_gateway, samples_of, wait_until
 
-from gateway import device_config as dc
+from gateway import device_link as dl
+from gateway import device_settings as ds
 from gateway.access import AccessPolicy
 from gateway.decoders import protocol_v1 as p
 from gateway.sources.serial_port import SerialSource
@@ -50,13 +52,13 @@ def test_a_wrong_value_is_one_line_naming_the_allowed_ones(args, words):
 
 
 def test_the_link_budget_in_figures():
-    assert dc.needed_bps(400) == 120_000 and dc.needed_bps(200) == 60_000
-    assert dc.budget_refusal(300, 115200) is None  # 78 % of the line
-    assert dc.budget_refusal(307, 115200) is None and dc.budget_refusal(308, 115200) is not None
-    assert dc.budget_refusal(400, 115200).startswith("400 Hz needs 120,000 bit/s; the link has 115,200")
-    assert dc.budget_refusal(1000, 1_000_000) is None
-    assert dc.link_use(200, 115200) == pytest.approx(0.5208, abs=1e-4)
-    assert dc.max_rate_hz(115200) == 307
+    assert ds.needed_bps(400) == 120_000 and ds.needed_bps(200) == 60_000
+    assert ds.budget_refusal(300, 115200) is None  # 78 % of the line
+    assert ds.budget_refusal(307, 115200) is None and ds.budget_refusal(308, 115200) is not None
+    assert ds.budget_refusal(400, 115200).startswith("400 Hz needs 120,000 bit/s; the link has 115,200")
+    assert ds.budget_refusal(1000, 1_000_000) is None
+    assert ds.link_use(200, 115200) == pytest.approx(0.5208, abs=1e-4)
+    assert ds.max_rate_hz(115200) == 307
 
 
 def _info(rate_hz=200, gyro_fs=245, whoami=0xD7) -> p.InfoFrame:
@@ -65,8 +67,8 @@ def _info(rate_hz=200, gyro_fs=245, whoami=0xD7) -> p.InfoFrame:
 
 
 def test_nothing_goes_out_before_the_info_and_a_refused_value_is_not_sent_again():
-    link = dc.DeviceLink()
-    future = link.want(dc.Wanted(rate_hz=100))
+    link = dl.DeviceLink()
+    future = link.want(ds.Wanted(rate_hz=100))
     assert link.step(0.0, None, []) == (b"", [])  # no INFO yet: wait
     boot = _info()
     data, _ = link.step(0.1, boot, [])
@@ -76,24 +78,24 @@ def test_nothing_goes_out_before_the_info_and_a_refused_value_is_not_sent_again(
     assert notes == ["device: rate 100 Hz refused: the board does not support this value"]
     again = _info()
     link.step(0.3, again, [p.AckFrame(p.FrameType.GET_INFO, p.AckStatus.OK)])
-    link.step(0.4 + dc.INFO_TIMEOUT_S * 2, again, [])
+    link.step(0.4 + dl.INFO_TIMEOUT_S * 2, again, [])
     outcome = future.result(timeout=0)
     assert outcome["ok"] is False and outcome["results"][0]["setting"] == "rate_hz"
     assert link.step(5.0, _info(), []) == (b"", [])  # a new INFO, still 200 Hz: not asked again
 
 
 def test_no_answer_is_retried_then_given_up_and_an_l3gd20s_250_dps_counts_as_245():
-    link = dc.DeviceLink()
-    link.want(dc.Wanted(gyro_fs_dps=245))
+    link = dl.DeviceLink()
+    link.want(ds.Wanted(gyro_fs_dps=245))
     info = _info(gyro_fs=250, whoami=0xD4)
-    assert dc.mismatches(link.wanted, info) == []
-    link.want(dc.Wanted(gyro_fs_dps=500))
-    sent = [link.step(t, info, [])[0] for t in (0.0, 0.1, 0.1 + dc.ACK_TIMEOUT_S, 0.2 + 2 * dc.ACK_TIMEOUT_S)]
+    assert dl.mismatches(link.wanted, info) == []
+    link.want(ds.Wanted(gyro_fs_dps=500))
+    sent = [link.step(t, info, [])[0] for t in (0.0, 0.1, 0.1 + dl.ACK_TIMEOUT_S, 0.2 + 2 * dl.ACK_TIMEOUT_S)]
     wire = p.encode_set_fs(p.Target.GYRO, 245)
     assert sent[0] == wire  # the first job (245) goes first, unanswered
-    data, notes = link.step(0.3 + 3 * dc.ACK_TIMEOUT_S, info, [])
-    assert sent.count(wire) == dc.MAX_TRIES and notes == [f"device: gyro +-245 dps: no answer from the board "
-                                                          f"after {dc.MAX_TRIES} tries"]
+    data, notes = link.step(0.3 + 3 * dl.ACK_TIMEOUT_S, info, [])
+    assert sent.count(wire) == dl.MAX_TRIES and notes == [f"device: gyro +-245 dps: no answer from the board "
+                                                          f"after {dl.MAX_TRIES} tries"]
     assert data == p.encode_get_info()
 
 
@@ -235,7 +237,7 @@ async def next_of(ws, kind: str, predicate=lambda m: True, timeout: float = 10.0
 async def test_command_line_settings_go_to_the_board_after_its_info_and_again_after_a_reset():
     with PtyBoard() as board:
         source = SerialSource(board.path, 115200)
-        assert dc.apply_to_sources(dc.Wanted(rate_hz=100, accel_fs_g=8), [source]) is None
+        assert ds.apply_to_sources(ds.Wanted(rate_hz=100, accel_fs_g=8), [source]) is None
         async with running_gateway(source) as gw:
             await wait_until(lambda: board.rate_hz == 100 and board.accel_fs == 8, what="settings applied")
             assert board.sets() == [(p.FrameType.SET_ODR, p.Target.RATE, 100), (p.FrameType.SET_FS, p.Target.ACCEL, 8)]
@@ -262,7 +264,7 @@ async def test_command_line_settings_go_to_the_board_after_its_info_and_again_af
 async def test_settings_are_applied_again_after_a_replug(tmp_path):
     with PtyBoard(link=tmp_path / "ttyACM-board") as board:
         source = SerialSource(board.path, 115200)
-        assert dc.apply_to_sources(dc.Wanted(rate_hz=50, gyro_fs_dps=500), [source]) is None
+        assert ds.apply_to_sources(ds.Wanted(rate_hz=50, gyro_fs_dps=500), [source]) is None
         async with running_gateway(source) as gw:
             await wait_until(lambda: board.rate_hz == 50 and board.gyro_fs == 500, what="settings applied")
             async with connect(gw.url) as ws:
@@ -328,10 +330,10 @@ async def test_a_board_that_never_acknowledges_gives_a_clear_status():
                 json.loads(await ws.recv())
                 reply, others = await ask(ws, {"type": "device", "action": "set", "accel_fs_g": 4})
                 assert reply["error"] == "device"
-                assert reply["detail"] == f"accelerometer +-4 g: no answer from the board after {dc.MAX_TRIES} tries"
+                assert reply["detail"] == f"accelerometer +-4 g: no answer from the board after {dl.MAX_TRIES} tries"
                 statuses = [m["detail"] for m in others if m["type"] == "status"]
                 assert any("no answer from the board" in d for d in statuses), statuses
-                assert len(board.sets()) == dc.MAX_TRIES  # retried, then given up (no endless loop)
+                assert len(board.sets()) == dl.MAX_TRIES  # retried, then given up (no endless loop)
 
 
 async def test_a_board_speaking_the_thesis_lines_has_no_configuration(pty_port):
