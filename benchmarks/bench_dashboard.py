@@ -1,27 +1,45 @@
 """Dashboard frames per second in headless Chromium (Debian's, software WebGL), on a real gateway
 streaming the simulator at 100 and 400 Hz, 1280x800, the 3D view and every chart shown; and where a
 frame's time goes: the page's own profile (web/src/frame-profile.js) gives the JavaScript ms per
-frame of the 3D render (command submission), each chart's redraw, the readouts and panels and the
-message handling; the rest of the frame interval is the browser (style, layout, paint, compositing)
-and idle time. The baseline in the same run: the page with the stream idle (rest scenario) shows what
-the machine gives at all right now.
+frame of each part (the 3D view's share of the page: its pose posted to the render worker; each
+chart's redraw, the readouts and panels, the message handling); the rest of the frame interval is the
+browser (style, layout, paint, compositing) and idle time. The 3D view's own drawing runs in its
+render worker (web/src/render-worker.js): its frames per second and ms per drawn frame are printed
+apart.
 
-    python -m benchmarks dashboard                 (rest 100 Hz, motion 100 Hz, motion 400 Hz; 10 s each)
-    python -m benchmarks.bench_dashboard [--seconds S] [--rate HZ ...] [--scenario NAME]
+Nothing is attached to the browser while it measures: the page measures itself (`?benchmark=S`) and
+prints one console line, read here from Chromium's log. (A DevTools client such as Playwright gets an
+event for every WebSocket message: at 100 Hz its two processes took ~12 % of a core of this 2-core
+machine, and the page's fps with them.)
+
+The anchor in the same run: the same page drawing its 3D view in the page (`?render=page`, as before
+the render worker), and the ratio; `run()` also measures the stream at rest, where the 3D view hardly
+draws: what the machine gives the page at all right now. The load average is printed with each row.
+
+    python -m benchmarks dashboard                 (rest 100 Hz, then motion 100 and 400 Hz, each with its anchor; 10 s each)
+    python -m benchmarks.bench_dashboard [--seconds S] [--rate HZ ...] [--scenario NAME] [--no-anchor]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
+import re
+import signal
 import subprocess
 import sys
-
-from playwright.sync_api import sync_playwright
+import tempfile
+import threading
 
 from benchmarks.bench_fanout import ROOT
 from tests.conftest import CHROMIUM_ARGS, chromium_executable
 
-VIEWPORT = {"width": 1280, "height": 800}
+VIEWPORT = (1280, 800)
+# New headless Chromium's page is 143 px shorter than its window (measured with Chromium 156: the
+# page says innerHeight); the row checks the viewport the page reports, so a change shows as an error.
+WINDOW_EXTRA_HEIGHT_PX = 143
+BENCHMARK_LINE = re.compile(r"imuscope-benchmark (\{.*\})")
 
 
 def _start(scenario: str, rate_hz: float) -> tuple[subprocess.Popen, str]:
@@ -29,62 +47,110 @@ def _start(scenario: str, rate_hz: float) -> tuple[subprocess.Popen, str]:
                             cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     for line in proc.stdout:
         if "dashboard at" in line:
+            threading.Thread(target=proc.stdout.read, daemon=True).start()  # keep its pipe drained
             return proc, line.split("dashboard at ", 1)[1].split()[0].rstrip("/")
     raise RuntimeError("gateway did not start")
 
 
-def measure(rate_hz: float, scenario: str, seconds: float = 10.0) -> dict:
+def _page_budget(url: str, seconds: float, wait_s: float = 60.0) -> dict:
+    """Opens `url` (with ?benchmark=S) in a headless Chromium of its own and returns the page's budget;
+    no budget line `wait_s` after the measured window: RuntimeError."""
+    exe = chromium_executable()
+    if exe is None:
+        raise RuntimeError("no Chromium found (install Debian's chromium: scripts/install-system-deps.sh)")
+    width, height = VIEWPORT
+    with tempfile.TemporaryDirectory(prefix="imuscope-bench-", ignore_cleanup_errors=True) as profile:
+        cmd = [exe, "--headless", "--no-sandbox", "--no-first-run", "--no-default-browser-check",
+               f"--user-data-dir={profile}", "--screen-info={1600x1200}",
+               f"--window-size={width},{height + WINDOW_EXTRA_HEIGHT_PX}",
+               "--enable-logging=stderr", "--v=0", *CHROMIUM_ARGS, url]
+        browser = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                                   text=True, errors="replace", start_new_session=True)
+        kill = lambda: os.killpg(browser.pid, signal.SIGKILL)  # noqa: E731 (the browser and its child processes)
+        timer = threading.Timer(seconds + wait_s, kill)  # no line by then: the page never measured
+        timer.start()
+        try:
+            for line in browser.stderr:
+                m = BENCHMARK_LINE.search(line)
+                if m:
+                    return json.loads(m.group(1))
+            raise RuntimeError(f"the page printed no benchmark line in {seconds + wait_s:g} s ({url})")
+        finally:
+            timer.cancel()
+            try:
+                kill()
+            except ProcessLookupError:
+                pass
+            browser.wait(10)
+
+
+def measure(rate_hz: float, scenario: str, seconds: float = 10.0, render: str = "worker") -> dict:
+    """One row: the page's fps and frame budget with the stream at `rate_hz`; render 'worker' or 'page'."""
+    load_before = os.getloadavg()[0]
     gateway, http_url = _start(scenario, rate_hz)
     try:
-        with sync_playwright() as p:
-            exe = chromium_executable()
-            browser = p.chromium.launch(executable_path=exe, args=CHROMIUM_ARGS) if exe else \
-                p.chromium.launch(args=CHROMIUM_ARGS)
-            page = browser.new_page(viewport=VIEWPORT)
-            page.goto(http_url + "/")
-            page.wait_for_function("window.imuscope && window.imuscope.samplesReceived() > 50"
-                                   " && window.imuscope.chartSetDataCalls() > 10", timeout=20000)
-            page.wait_for_timeout(1000)  # warm-up: shaders compiled, charts full of the history
-            page.evaluate("window.imuscope.resetFrameBudget()")
-            page.wait_for_timeout(seconds * 1000)  # the measured window
-            budget = page.evaluate("window.imuscope.frameBudget()")
-            received = page.evaluate("window.imuscope.samplesReceived()")
-            dropped = page.evaluate("window.imuscope.droppedSamples()")
-            browser.close()
+        query = f"?benchmark={seconds:g}" + ("&render=page" if render == "page" else "")
+        budget = _page_budget(http_url + "/" + query, seconds)
     finally:
         gateway.terminate()
         gateway.wait(10)
+    if tuple(budget["viewport"]) != VIEWPORT:
+        raise RuntimeError(f"the page was {budget['viewport'][0]}x{budget['viewport'][1]}, not {VIEWPORT[0]}x{VIEWPORT[1]}")
     per_second = budget["fps_per_second"]
-    parts = budget["ms_per_frame"]
-    row = {"rate_hz": rate_hz, "scenario": scenario, "fps_mean": budget["fps"],
+    view = budget["view_3d"]
+    row = {"rate_hz": rate_hz, "scenario": scenario, "render": view["mode"], "fps_mean": budget["fps"],
            "fps_worst_second": min(per_second) if per_second else 0.0,
            "frame_ms": budget["frame_interval_ms"], "js_ms": budget["js_ms_per_frame"]}
-    for part in sorted(parts):
-        row[f"{part.replace(' ', '_')}_ms"] = parts[part]
+    for part in sorted(budget["ms_per_frame"]):
+        row[f"{part.replace(' ', '_')}_ms"] = budget["ms_per_frame"][part]
     row["browser_and_idle_ms"] = budget["frame_interval_ms"] - budget["js_ms_per_frame"]
     row["frames_3d_drawn_share"] = budget["frames_3d_drawn"] / budget["frames"] if budget["frames"] else 0.0
-    row["received"] = received
-    row["dropped"] = dropped
+    row["view_3d_fps"] = view["fps"]
+    row["view_3d_draw_ms"] = view["ms_per_drawn_frame"]
+    row["received"] = budget["samples_received"]
+    row["dropped"] = budget["dropped"]
+    row["load_1min"] = max(load_before, os.getloadavg()[0])
     return row
 
 
 def budget_lines(row: dict) -> list[str]:
     """A frame-time budget: each part's ms per frame and its share of the frame interval."""
     frame = row["frame_ms"]
-    lines = [f"{row['scenario']} @ {row['rate_hz']:g} Hz: {row['fps_mean']:.1f} fps mean, worst second "
+    where = "the render worker" if row["render"] == "worker" else "the page"
+    lines = [f"{row['scenario']} @ {row['rate_hz']:g} Hz, 3D drawn in {where}: {row['fps_mean']:.1f} fps mean, worst second "
              f"{row['fps_worst_second']:.0f}; frame {frame:.2f} ms (60 fps: 16.67 ms); {row['received']} samples, "
-             f"{row['dropped']} dropped; 3D drawn in {100 * row['frames_3d_drawn_share']:.0f} % of the frames"]
+             f"{row['dropped']} dropped; load average {row['load_1min']:.2f}",
+             f"    3D view: asked to draw in {100 * row['frames_3d_drawn_share']:.0f} % of the page's frames (the board turned), "
+             f"drew {row['view_3d_fps']:.1f} frames/s in {where}, {row['view_3d_draw_ms']:.2f} ms JavaScript per drawn frame"]
     for key, value in row.items():
-        if key.endswith("_ms") and key not in ("frame_ms", "js_ms") and value > 0:  # (a hidden chart: 0)
+        if key.endswith("_ms") and key not in ("frame_ms", "js_ms", "view_3d_draw_ms") and value > 0:  # (a hidden chart: 0)
             lines.append(f"    {key.removesuffix('_ms').replace('_', ' '):32s} {value:7.3f} ms  {100 * value / frame:5.1f} %")
     lines.append(f"    {'JavaScript in all':32s} {row['js_ms']:7.3f} ms  {100 * row['js_ms'] / frame:5.1f} %")
     return lines
 
 
+def ratio_line(row: dict, anchor: dict) -> str:
+    return (f"    worker / page (same run): fps mean {row['fps_mean'] / anchor['fps_mean']:.3f}, worst second "
+            f"{row['fps_worst_second'] / max(anchor['fps_worst_second'], 1):.3f} "
+            f"({row['fps_mean']:.1f} vs {anchor['fps_mean']:.1f}; {row['fps_worst_second']:.0f} vs {anchor['fps_worst_second']:.0f})")
+
+
+def _measure_pair(rate: float, scenario: str, seconds: float, anchor: bool) -> list[dict]:
+    row = measure(rate, scenario, seconds)
+    print("\n".join(budget_lines(row)), flush=True)
+    if not anchor:
+        return [row]
+    page = measure(rate, scenario, seconds, render="page")
+    print("\n".join(budget_lines(page)), flush=True)
+    print(ratio_line(row, page), flush=True)
+    return [row, page]
+
+
 def run(seconds: float = 10.0) -> list[dict]:
-    rows = [measure(100.0, "rest", seconds), measure(100.0, "motion", seconds), measure(400.0, "motion", seconds)]
-    for row in rows:
-        print("\n".join(budget_lines(row)))
+    rows = [measure(100.0, "rest", seconds)]
+    print("\n".join(budget_lines(rows[0])), flush=True)
+    for rate in (100.0, 400.0):
+        rows += _measure_pair(rate, "motion", seconds, anchor=True)
     return rows
 
 
@@ -93,11 +159,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seconds", type=float, default=10.0, help="measured window per run (default 10)")
     parser.add_argument("--rate", type=float, action="append", help="sample rate(s) in Hz (default: 100 and 400)")
     parser.add_argument("--scenario", default="motion", choices=("rest", "motion", "bumps"))
+    parser.add_argument("--no-anchor", action="store_true", help="skip the in-page (?render=page) run beside each")
     args = parser.parse_args(argv)
     if args.seconds < 2:
         parser.error("--seconds must be at least 2 (the worst second needs whole seconds)")
     for rate in args.rate or [100.0, 400.0]:
-        print("\n".join(budget_lines(measure(rate, args.scenario, args.seconds))), flush=True)
+        _measure_pair(rate, args.scenario, args.seconds, anchor=not args.no_anchor)
     return 0
 
 
