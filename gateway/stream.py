@@ -252,8 +252,10 @@ class Stream:
     def stats_message(self) -> dict[str, Any]:
         c = self._counters(time.monotonic())
         fused = self.pipeline.source_sends_fused is True
+        compare = self.pipeline.compare_filter
         return wire.stats(rate_hz=c["rate_hz"], samples=c["samples"], viewers=c["viewers"], link=c["link"],
                           filter_health=None if fused else self.pipeline.filter.health(),
+                          compare_health=None if fused or compare is None else compare.health(),
                           calibration=c["calibration"])
 
     def health(self) -> dict[str, Any]:

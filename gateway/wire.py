@@ -94,9 +94,11 @@ def status(state: str, detail: str, rx: float) -> Message:
 
 
 def stats(*, rate_hz: float, samples: int, viewers: int, link: dict[str, Any], filter_health: dict[str, Any] | None,
-          calibration: dict[str, Any] | None) -> Message:
+          compare_health: dict[str, Any] | None, calibration: dict[str, Any] | None) -> Message:
+    """`filter_health` / `compare_health`: each filter's health (None: fused upstream, no comparison).
+    They are how `?fields=q` viewers, whose samples carry no `health` / `health2`, get the flags."""
     return {"type": "stats", "rate_hz": round(rate_hz, 2), "samples": samples, "viewers": viewers, "link": link,
-            "filter_health": filter_health, "calibration": calibration}
+            "filter_health": filter_health, "compare_health": compare_health, "calibration": calibration}
 
 
 def config(fields: dict[str, Any]) -> Message:

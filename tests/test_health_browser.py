@@ -198,3 +198,34 @@ def test_accelerometer_spikes_show_an_accel_rejected_chip_long_enough_to_read(pa
     assert spans, log[-5:]
     assert min(spans) >= 0.8 * MS / timeout_s(1), spans  # held a second of sensor time, not a frame
     assert errors == []
+
+
+def test_with_the_charts_hidden_the_comparison_chips_still_follow_both_filters(page: Page, gateway_process):
+    # hidden charts: the page asks for `?fields=q`, whose samples carry no health; stats brings it
+    g = gateway_process("--source", "sim:rest@100")
+    frames: dict[str, list[str]] = {}  # the text frames each of the page's WebSockets received
+
+    def watch(ws) -> None:
+        got = frames.setdefault(ws.url, [])
+        ws.on("framereceived", lambda payload: got.append(payload) if isinstance(payload, str) else None)
+
+    page.on("websocket", watch)
+    errors = open_dashboard(page, g)
+    wait_sensor_time(page, 1.0)
+    page.get_by_test_id("charts-toggle").click()
+    page.wait_for_function("window.imuscope._internals.connection.url.includes('fields=q')", timeout=timeout_s(5) * MS)
+    expect(page.get_by_test_id("connection")).to_have_text("connected", timeout=timeout_s(15) * MS)
+    page.evaluate("window.imuscope.setCompare('gyro')")
+    health = page.get_by_test_id("health")
+    expect(health).to_contain_text("vs gyro: gyro only: drifts", timeout=timeout_s(10) * MS)
+    expect(health).to_contain_text(re.compile(r"^9D"))  # the main filter's chips stay too
+    # a change of the comparison shows, not the old filter's chips
+    page.evaluate("window.imuscope.setCompare('fusion')")
+    expect(health).to_contain_text(re.compile(r"\| vs fusion: 9D"), timeout=timeout_s(10) * MS)
+    assert "gyro only" not in health.inner_text()
+    compact = [f for url, got in frames.items() if "fields=q" in url for f in got]
+    compared = [f for f in compact if '"q2":' in f]
+    assert compared, "no compared sample reached the ?fields=q connection"
+    assert not any('"health":' in f or '"health2":' in f for f in compact)  # the chips came from stats
+    assert page.locator("body.charts-hidden").count() == 1
+    assert errors == []

@@ -12,7 +12,7 @@ from gateway.hub import Hub
 from gateway.sources.simulated import SimulatorSource
 
 from conftest import timeout_s
-from gateway_harness import running_gateway, samples_of
+from gateway_harness import ask, next_message, running_gateway, samples_of
 
 
 def stalled_viewer(port: int) -> socket.socket:
@@ -85,6 +85,26 @@ async def test_viewers_choose_fields_and_rate_and_the_full_stream_stays_whole():
     assert all(b["seq"] == a["seq"] + 1 for a, b in zip(compact_samples, compact_samples[1:]))
     gaps = [b["t"] - a["t"] for a, b in zip(slow_samples, slow_samples[1:])]
     assert 0.045 <= sum(gaps) / len(gaps) <= 0.055  # 20 Hz of a 200 Hz stream, by sensor time
+
+
+async def test_a_fields_q_viewer_gets_both_filters_health_in_stats_while_comparing():
+    """Compact samples carry no health: the once-a-second stats carries the main filter's and the
+    comparison's, so the chips of a viewer with its charts hidden stay live."""
+    async with running_gateway(SimulatorSource("motion", 100.0)) as gw:
+        async with connect(gw.url) as op, connect(gw.url + "?fields=q") as compact:
+            await op.recv(), await compact.recv()
+            ack, _ = await ask(op, {"type": "compare", "name": "gyro"})
+            assert ack["type"] == "ack", ack
+            sample = samples_of(await next_message(
+                compact, lambda m: any(s["seq"] >= ack["from_seq"] for s in samples_of(m))))[-1]
+            assert "q2" in sample and "health" not in sample and "health2" not in sample
+            stats = await next_message(compact, lambda m: m["type"] == "stats" and m["compare_health"] is not None)
+            assert stats["compare_health"]["mode"] == "gyro" and stats["compare_health"]["heading"] == "none"
+            assert stats["filter_health"]["mode"] in ("6D", "9D")
+            ack, _ = await ask(op, {"type": "compare", "name": None})
+            await next_message(compact, lambda m: m["type"] == "config" and m["compare"] is None)
+            stats = await next_message(compact, lambda m: m["type"] == "stats")
+            assert stats["compare_health"] is None and stats["filter_health"] is not None
 
 
 async def test_a_bad_subscription_is_refused_at_the_handshake():

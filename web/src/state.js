@@ -119,7 +119,8 @@ export class DashboardState {
     // mode: '9D' | '6D' | 'gyro' | null; heading: 'settling' | 'ok' | 'disturbed' | 'none' | null (an older
     // gateway: from mode); accelRejected / atRest null: this filter has no such detector; accelRejectedAtT:
     // sensor time of the last sample with accel_rejected (the chips hold it); compare: the comparison
-    // filter's (samples' health2, readFilterHealth) | null.
+    // filter's (samples' health2, readFilterHealth) | null. fromSamples: the latest sample carried the
+    // flags (a `?fields=q` one carries none: then stats' filter_health and compare_health give them).
     this.health = {
       has: false, fromSamples: false, mode: null, heading: null, accelRejected: false, magDisturbed: false,
       atRest: false, warmingUp: false, accelRejectedAtT: -Infinity, compare: null, compareAccelRejectedAtT: -Infinity,
@@ -280,6 +281,10 @@ export class DashboardState {
       // flags from stats only when the samples carry none
       if (!this.health.fromSamples && typeof fh.mode === 'string') this._setHealth(fh);
       this.health.version++;
+    }
+    // the comparison's likewise (while comparing; an older gateway sends none)
+    if (this.config.compare && !this.health.fromSamples && 'compare_health' in msg) {
+      this._setCompareHealth(msg.compare_health);
     }
     if ('calibration' in msg && JSON.stringify(msg.calibration ?? null) !== JSON.stringify(this.config.calibration)) {
       this.config.calibration = msg.calibration && typeof msg.calibration === 'object' ? msg.calibration : null;
@@ -502,10 +507,8 @@ export class DashboardState {
     copy3(this.mag, s.mag_uT);
     this.t = Number.isFinite(s.t) ? s.t : performance.now() / 1000;
     const h = s.health;
-    if (h && typeof h === 'object') {
-      this.health.fromSamples = true;
-      this._setHealth(h);
-    }
+    this.health.fromSamples = 'health' in s; // (absent: a `?fields=q` sample)
+    if (h && typeof h === 'object') this._setHealth(h);
     if (this.config.compare && 'health2' in s) this._setCompareHealth(s.health2);
     this.rx = Number.isFinite(s.rx) ? s.rx : NaN;
     this.sampleVersion++;
