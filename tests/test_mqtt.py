@@ -523,6 +523,10 @@ async def test_nats_cluster_delivers_every_sample_on_the_other_nodes(tmp_path):
             with subscriber(nodes[1].tcp_port) as sub2, subscriber(nodes[2].tcp_port) as sub3:
                 await until(lambda: publisher.snapshot()["connected"] and sub2.subscribed.is_set()
                             and sub3.subscribed.is_set(), timeout=60, what="the cluster ready (JetStream leader)")
+                # a subscription is live on the publishing node once its interest crossed the route: the
+                # first sample it gets shows that (samples before it went nowhere, not lost)
+                await until(lambda: all(s.sample_seqs() for s in (sub2, sub3)), timeout=30,
+                            what="a first sample on nodes 2 and 3 (their interest reached node 1)")
                 start = max(viewer.samples[-1]["seq"] if viewer.samples else 0,
                             *(max(s.sample_seqs(), default=0) for s in (sub2, sub3))) + 1
                 wanted = set(range(start, start + 300))
