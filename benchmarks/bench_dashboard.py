@@ -8,13 +8,15 @@ render worker (web/src/render-worker.js): its frames per second and ms per drawn
 apart.
 
 Nothing is attached to the browser while it measures: the page measures itself (`?benchmark=S`) and
-prints one console line, read here from Chromium's log. (A DevTools client such as Playwright gets an
+prints one console line, read here from Chromium's log. It measures once the charts hold a whole
+window (10 s of sensor time, the steady state), so a row takes ~S + 13 s. (A DevTools client such as Playwright gets an
 event for every WebSocket message: at 100 Hz its two processes took ~12 % of a core of this 2-core
 machine, and the page's fps with them.)
 
 The anchor in the same run: the same page drawing its 3D view in the page (`?render=page`, as before
 the render worker), and the ratio; `run()` also measures the stream at rest, where the 3D view hardly
-draws: what the machine gives the page at all right now. The load average is printed with each row.
+draws: what the machine gives the page at all right now. The load average is printed before and after
+each row (the benchmark's own browser and gateway raise it by ~1 on this machine).
 
     python -m benchmarks dashboard                 (rest 100 Hz, then motion 100 and 400 Hz, each with its anchor; 10 s each)
     python -m benchmarks.bench_dashboard [--seconds S] [--rate HZ ...] [--scenario NAME] [--no-anchor]
@@ -109,7 +111,9 @@ def measure(rate_hz: float, scenario: str, seconds: float = 10.0, render: str = 
     row["view_3d_draw_ms"] = view["ms_per_drawn_frame"]
     row["received"] = budget["samples_received"]
     row["dropped"] = budget["dropped"]
-    row["load_1min"] = max(load_before, os.getloadavg()[0])
+    row["sensor_from_s"], row["sensor_to_s"] = budget["sensor_time_s"]
+    row["load_before"] = load_before  # the previous row's browser and gateway may still be in it
+    row["load_after"] = os.getloadavg()[0]  # this row's own browser and gateway are in it
     return row
 
 
@@ -119,7 +123,8 @@ def budget_lines(row: dict) -> list[str]:
     where = "the render worker" if row["render"] == "worker" else "the page"
     lines = [f"{row['scenario']} @ {row['rate_hz']:g} Hz, 3D drawn in {where}: {row['fps_mean']:.1f} fps mean, worst second "
              f"{row['fps_worst_second']:.0f}; frame {frame:.2f} ms (60 fps: 16.67 ms); {row['received']} samples, "
-             f"{row['dropped']} dropped; load average {row['load_1min']:.2f}",
+             f"{row['dropped']} dropped; sensor time {row['sensor_from_s']:.1f}-{row['sensor_to_s']:.1f} s; "
+             f"load average before {row['load_before']:.2f}, after {row['load_after']:.2f}",
              f"    3D view: asked to draw in {100 * row['frames_3d_drawn_share']:.0f} % of the page's frames (the board turned), "
              f"drew {row['view_3d_fps']:.1f} frames/s in {where}, {row['view_3d_draw_ms']:.2f} ms JavaScript per drawn frame"]
     for key, value in row.items():

@@ -1,7 +1,7 @@
 // Wiring and the frame loop. The WebSocket handler only writes DashboardState; everything visible is
 // updated here, once per animation frame; the 3D view's drawing runs in its render worker (scene.js).
 
-import { DashboardState } from './state.js';
+import { CHART_WINDOW_S, DashboardState } from './state.js';
 import { Connection } from './connection.js';
 import { Scene3D } from './scene.js';
 import { Charts } from './charts.js';
@@ -174,17 +174,22 @@ requestAnimationFrame(loop);
 
 connection.start();
 
-// ?benchmark=S: after the first samples and a second's warm-up, measure S seconds and print the frame
-// budget to the console as one line 'imuscope-benchmark {json}' (python -m benchmarks dashboard reads
-// it from the browser's log: nothing attached to the page while it measures).
+// ?benchmark=S: once the charts hold a whole window (CHART_WINDOW_S of sensor time: the steady state),
+// measure S seconds and print the frame budget to the console as one line 'imuscope-benchmark {json}'
+// (python -m benchmarks dashboard reads it from the browser's log: nothing attached to the page while it
+// measures).
 const benchmarkS = Number(params.get('benchmark'));
 if (Number.isFinite(benchmarkS) && benchmarkS > 0) {
+  const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
   (async () => {
-    while (state.samplesReceived < 50) await new Promise((r) => setTimeout(r, 100));
-    await new Promise((r) => setTimeout(r, 1000));
+    while (!state.hasSample) await sleep(100);
+    const firstT = state.t;
+    while (!(state.t - firstT >= CHART_WINDOW_S)) await sleep(100);
     resetFrameBudget();
-    await new Promise((r) => setTimeout(r, benchmarkS * 1000));
+    const fromT = state.t;
+    await sleep(benchmarkS * 1000);
     const budget = frameBudget();
+    budget.sensor_time_s = [fromT, state.t];
     budget.viewport = [window.innerWidth, window.innerHeight];
     budget.samples_received = state.samplesReceived;
     budget.dropped = state.dropped;
