@@ -28,6 +28,6 @@ def test_the_anchor_draws_in_the_page():
     assert "worker / page (same run)" in bench_dashboard.ratio_line(row, row)
 
 
-def test_a_page_that_never_reports_is_an_error_not_a_hang(monkeypatch):
+def test_a_page_that_never_reports_is_an_error_not_a_hang():
     with pytest.raises(RuntimeError, match="printed no benchmark line"):
         bench_dashboard._page_budget("data:text/html,<p>no dashboard here</p>", seconds=0.01, wait_s=3)

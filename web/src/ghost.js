@@ -5,7 +5,9 @@
 
 import { setThreeQuaternionFromWire, wireArrayFromThreeQuaternion } from './frames.js';
 
-export { GHOST_OFFSET_ENU, GHOST_OPACITY } from './view-content.js';
+import { shownContent } from './view-content.js';
+
+export { GHOST_OFFSET_ENU } from './view-content.js';
 
 export class Ghost {
   /**
@@ -20,6 +22,7 @@ export class Ghost {
     this.board = content.ghostBoard;
     this.label = content.ghostLabel;
     this.mainLabel = content.mainLabel;
+    this.content = content;
     this._wq = { w: 1, x: 0, y: 0, z: 0 };
     this._sampleVersion = -1;
   }
@@ -30,7 +33,7 @@ export class Ghost {
 
   /** The labels' texts now: {main, ghost} (null: not shown). */
   labels() {
-    return { main: this.mainLabel.text, ghost: this.holder.visible ? this.label.text : null };
+    return shownContent(this.content).labels;
   }
 
   /** Frame loop. */

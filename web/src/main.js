@@ -179,7 +179,7 @@ connection.start();
 // (python -m benchmarks dashboard reads it from the browser's log: nothing attached to the page while it
 // measures).
 const benchmarkS = Number(params.get('benchmark'));
-if (Number.isFinite(benchmarkS) && benchmarkS > 0) {
+if (Number.isFinite(benchmarkS) && benchmarkS > 0 && benchmarkS <= 3600) { // (a longer timer fires at once)
   const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
   (async () => {
     while (!state.hasSample) await sleep(100);

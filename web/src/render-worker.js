@@ -8,11 +8,11 @@
 //
 // Messages in: {type: 'init', width, height, devicePixelRatio, renderScale}, {type: 'size', width,
 // height}, {type: 'draw', id, pose, labels?}. Out: {type: 'ready', software, renderScale}, {type:
-// 'picture', id (of the pose), bitmap, drawn (what it shows: drawnNow())}, {type: 'failed', why}.
+// 'picture', id (of the pose), bitmap, shows (view-content.js shownContent), frames, draw_ms}, {type:
+// 'failed', why}.
 
 import { createViewCamera, createViewRenderer, createWorld, drawWorld, isSoftwareRenderer, SOFTWARE_RENDER_SCALE } from './view-world.js';
-import { applyPose, buildViewContent, setLabelTexts } from './view-content.js';
-import { wireArrayFromThreeQuaternion } from './frames.js';
+import { applyPose, buildViewContent, setLabelTexts, shownContent } from './view-content.js';
 import { Vector3 } from './three.js';
 
 let view = null;
@@ -45,18 +45,8 @@ function draw() {
   const bitmap = view.canvas.transferToImageBitmap();
   view.frames++;
   view.drawMs += performance.now() - t0;
-  self.postMessage({ type: 'picture', id, bitmap, drawn: drawnNow() }, [bitmap]);
-}
-
-/** What the picture shows (the board and ghost in wire order, the labels) and this worker's counts. */
-function drawnNow() {
-  const c = view.content;
-  return {
-    frames: view.frames, draw_ms: view.drawMs,
-    board_q: wireArrayFromThreeQuaternion(c.board.quaternion),
-    ghost_q: c.ghostHolder.visible ? wireArrayFromThreeQuaternion(c.ghostBoard.quaternion) : null,
-    labels: { main: c.mainLabel.text, ghost: c.ghostHolder.visible ? c.ghostLabel.text : null },
-  };
+  self.postMessage({ type: 'picture', id, bitmap, shows: shownContent(view.content), frames: view.frames, draw_ms: view.drawMs },
+    [bitmap]);
 }
 
 self.onmessage = ({ data: m }) => {

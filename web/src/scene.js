@@ -8,9 +8,9 @@
 
 import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
 import { Vector3 } from './three.js';
-import { enuToThree, wireArrayFromThreeQuaternion } from './frames.js';
+import { enuToThree } from './frames.js';
 import { createViewCamera, createViewRenderer, createWorld, drawWorld, isSoftwareRenderer, SOFTWARE_RENDER_SCALE } from './view-world.js';
-import { buildViewContent, labelTexts, POSE_LENGTH, writePose } from './view-content.js';
+import { buildViewContent, labelTexts, POSE_LENGTH, shownContent, writePose } from './view-content.js';
 
 // Default camera: south-east of the board, above it, looking at the sensor (ENU coordinates).
 const DEFAULT_CAMERA_ENU = [95, -150, 105];
@@ -47,12 +47,9 @@ class PageOutput {
   }
 
   report() {
-    const c = this.view.content;
     return { mode: 'page', ready: true, software: this.software, render_scale: this.renderScale, frames: this.frames,
       draw_ms: this.drawMs, sent_id: this.frames, shown_id: this.frames, picture_size: [this.view.canvas.width, this.view.canvas.height],
-      board_q: wireArrayFromThreeQuaternion(c.board.quaternion),
-      ghost_q: c.ghostHolder.visible ? wireArrayFromThreeQuaternion(c.ghostBoard.quaternion) : null,
-      labels: { main: c.mainLabel.text, ghost: c.ghostHolder.visible ? c.ghostLabel.text : null } };
+      ...shownContent(this.view.content) };
   }
 }
 
@@ -86,9 +83,9 @@ class WorkerOutput {
     this.worker.postMessage({ type: 'init', width: w, height: h, devicePixelRatio: window.devicePixelRatio || 1, renderScale });
   }
 
-  _show({ id, bitmap, drawn }) {
-    const picture = { id, size: [bitmap.width, bitmap.height], board_q: drawn.board_q, ghost_q: drawn.ghost_q, labels: drawn.labels };
-    this.latest = drawn;
+  _show({ id, bitmap, shows, frames, draw_ms: drawMs }) {
+    const picture = { id, size: [bitmap.width, bitmap.height], ...shows };
+    this.latest = { frames, drawMs };
     this.bitmaps.transferFromImageBitmap(bitmap); // committed with the page's next frame
     // shown once the frame after that one has begun (the picture's frame is done)
     requestAnimationFrame(() => requestAnimationFrame(() => {
@@ -113,7 +110,7 @@ class WorkerOutput {
   report() {
     const p = this.shown;
     return { mode: 'worker', ready: this.ready !== null && !this.failed, software: this.ready?.software ?? null,
-      render_scale: this.ready?.renderScale ?? null, frames: this.latest?.frames ?? 0, draw_ms: this.latest?.draw_ms ?? 0,
+      render_scale: this.ready?.renderScale ?? null, frames: this.latest?.frames ?? 0, draw_ms: this.latest?.drawMs ?? 0,
       sent_id: this.nextId - 1, shown_id: p ? p.id : 0, picture_size: p ? p.size : null,
       board_q: p ? p.board_q : null, ghost_q: p ? p.ghost_q : null, labels: p ? p.labels : NO_LABELS };
   }

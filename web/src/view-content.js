@@ -10,6 +10,7 @@
 import * as THREE from './three.js';
 import { createBoardModel } from './board-model.js';
 import { TextLabel } from './primitives.js';
+import { wireArrayFromThreeQuaternion } from './frames.js';
 
 export const GHOST_OPACITY = 0.35;
 // mm, in ENU: 90 mm towards East-North-East (bearing 58 deg), which is straight to the right of the
@@ -91,6 +92,17 @@ export function applyPose(content, camera, target, pose) {
     camera.updateProjectionMatrix();
   }
   target.fromArray(pose, 20);
+}
+
+/** What a copy of the content shows: the board and ghost quaternions in wire order [w, x, y, z] (ghost:
+ * null while hidden) and the labels shown ({main, ghost}, null: none). */
+export function shownContent(content) {
+  const ghostShown = content.ghostHolder.visible;
+  return {
+    board_q: wireArrayFromThreeQuaternion(content.board.quaternion),
+    ghost_q: ghostShown ? wireArrayFromThreeQuaternion(content.ghostBoard.quaternion) : null,
+    labels: { main: content.mainLabel.text, ghost: ghostShown ? content.ghostLabel.text : null },
+  };
 }
 
 /** The labels' texts ({main, ghost}, null: not shown), as the worker needs them. */
