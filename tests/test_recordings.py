@@ -243,13 +243,12 @@ async def test_a_write_error_stops_the_recording_keeps_the_rows_and_each_sample_
             await ws.recv()
             ack, _ = await ask(ws, {"type": "record", "action": "start"})
             recorder = gw.recorder.recorder  # the CsvRecorder under the session
-            real_write, written = recorder.write, {"rows": 0}
+            real_write = recorder.write
 
-            def filling_disk(*args):
-                if written["rows"] >= 40:
+            def filling_disk(*args):  # (rows written before this wrapper took over count too)
+                if recorder.rows >= 40:
                     raise OSError(28, "No space left on device")
                 real_write(*args)
-                written["rows"] += 1
 
             recorder.write = filling_disk
             stopped = await next_of(ws, is_recording("stopped"))
@@ -261,7 +260,7 @@ async def test_a_write_error_stops_the_recording_keeps_the_rows_and_each_sample_
     assert str(recordings) not in stopped["error"]  # names, not paths
     assert "recording stopped: No space left on device" in status["detail"]
     assert gw.recorder is None and gw.recordings.session is None
-    assert len(list(read_recording(recordings / ack["name"]))) == written["rows"] == stopped["rows"] == 40
+    assert len(list(read_recording(recordings / ack["name"]))) == recorder.rows == stopped["rows"] == 40
 
 
 async def test_replay_opens_a_recording_as_the_source_and_live_goes_back(recordings):
