@@ -10,7 +10,7 @@ Data:
   parameter set for all of them. The project's filters run as `gateway filter` runs them: the filter
   class, `update` per sample on the recording's arrays (t = index / sampling_rate).
   9D uses the magnetometer, 6D does not (heading is then meaningless: only inclination counts).
-- The simulator (`gateway/simulator.py`, seed 3, 100 Hz, 150 s): rest; motion with returns to rest;
+- The simulator (`gateway/sources/simulator.py`, seed 3, 100 Hz, 150 s): rest; motion with returns to rest;
   linear-acceleration bumps; motion with an uncalibrated magnetometer (hard/soft iron). RMSE over
   all samples after the first 5 s (start-up convergence excluded). The magnetometer is passed
   sample-and-hold, as the simulator source does.
@@ -68,7 +68,7 @@ def broad_trials(quick: bool = False) -> list[str]:
 
 @functools.lru_cache(maxsize=8)
 def load_sim(scenario: str, calibrated: bool) -> dict:
-    from gateway.simulator import simulate
+    from gateway.sources.simulator import simulate
     c = simulate(scenario, duration_s=SIM_DURATION_S, rate_hz=SIM_RATE_HZ, seed=SIM_SEED, mag_calibrated=calibrated)
     return {"t": c.t_s, "rate": SIM_RATE_HZ, "gyr": np.ascontiguousarray(c.gyro_radps),
             "acc": np.ascontiguousarray(c.accel_mps2), "mag": np.ascontiguousarray(c.mag_uT),

@@ -18,7 +18,7 @@ ROOT = Path(__file__).resolve().parents[1]
 def _export(src: Path, dst: Path) -> dict:
     """Runs one export in a child; its wall time, peak RSS and the output size."""
     started = time.perf_counter()
-    proc = subprocess.Popen([sys.executable, "-m", "gateway.export_cli", str(src), "-o", str(dst)], cwd=ROOT,
+    proc = subprocess.Popen([sys.executable, "-m", "gateway.cli.export", str(src), "-o", str(dst)], cwd=ROOT,
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     _, status, usage = os.wait4(proc.pid, 0)
     elapsed = time.perf_counter() - started

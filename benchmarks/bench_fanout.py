@@ -50,7 +50,7 @@ def start_gateway(rate_hz: float, tree: Path = ROOT) -> tuple[subprocess.Popen, 
 
 
 def start_anchor(rate_hz: float, size: int, viewers: int) -> tuple[subprocess.Popen, str]:
-    from gateway.hub import BATCH_INTERVAL_S, MANY_VIEWERS  # the same message schedule as the gateway's
+    from gateway.serve.hub import BATCH_INTERVAL_S, MANY_VIEWERS  # the same message schedule as the gateway's
     batch_s = BATCH_INTERVAL_S * (2 if viewers > MANY_VIEWERS else 1)
     proc = subprocess.Popen([sys.executable, "-m", "benchmarks.fanout_anchor", str(rate_hz), str(size), str(batch_s)],
                             cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
@@ -169,11 +169,11 @@ def run_case(viewers: int, rate_hz: float, seconds: float, repeats: int, query: 
 
 def sample_bytes() -> dict[str, int]:
     """The size of one sample message on the wire, full and compact (`?fields=q`)."""
-    from gateway import wire
+    from gateway.serve import wire
     from gateway.filters import make_filter
     from gateway.pipeline import Pipeline
-    from gateway.wire import compact_sample as compact
-    from gateway.simulator import Simulator
+    from gateway.serve.wire import compact_sample as compact
+    from gateway.sources.simulator import Simulator
     pipeline = Pipeline(make_filter("vqf"))
     sizes = []
     for sample in list(Simulator("motion", 100.0, seed=1).samples(2.0))[-50:]:

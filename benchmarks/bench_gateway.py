@@ -8,7 +8,7 @@ import time
 
 from gateway.filters import make_filter
 from gateway.pipeline import Pipeline
-from gateway.simulator import Simulator
+from gateway.sources.simulator import Simulator
 
 
 def _rate(n: int, seconds: float) -> float:

@@ -97,10 +97,10 @@ def run_gateway(broker_port: int, log_path: str) -> None:
     import asyncio
     import signal
 
-    from gateway import mqtt_publisher
+    from gateway.outputs import mqtt as mqtt_publisher
     from gateway.filters import make_filter
     from gateway.pipeline import Pipeline
-    from gateway.server import Gateway, serve_streams
+    from gateway.serve.server import Gateway, serve_streams
     from gateway.sources import open_source
 
     published: list[tuple[int, float]] = []

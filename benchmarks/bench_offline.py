@@ -10,8 +10,8 @@ import time
 from pathlib import Path
 
 from gateway.filters import DEFAULT_FILTER, FILTERS
-from gateway.recording import CsvRecorder
-from gateway.simulator import Simulator
+from gateway.outputs.csv_recording import CsvRecorder
+from gateway.sources.simulator import Simulator
 
 ROOT = Path(__file__).resolve().parents[1]
 

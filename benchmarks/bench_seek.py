@@ -17,7 +17,7 @@ from pathlib import Path
 from benchmarks.bench_offline import make_recording
 from gateway.filters import DEFAULT_FILTER, make_filter
 from gateway.pipeline import Pipeline
-from gateway.server import Gateway
+from gateway.serve.server import Gateway
 from gateway.sources.replay import ReplaySource
 
 SEEKS = 15

@@ -13,7 +13,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from gateway.simulator import SCENARIOS, Simulator  # noqa: E402
+from gateway.sources.simulator import SCENARIOS, Simulator  # noqa: E402
 
 
 def _timed(fn):

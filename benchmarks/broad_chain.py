@@ -52,7 +52,7 @@ from benchmarks import broad_data
 from benchmarks.accuracy import quat_errors_deg, rmse, run_filter
 from gateway.decoders.protocol_v1 import encode_set_fs
 from gateway.filters import FILTERS
-from gateway.recording import read_arrays
+from gateway.outputs.csv_recording import read_arrays
 
 ROOT = Path(__file__).resolve().parents[1]
 FIRMWARE = ROOT / "firmware"

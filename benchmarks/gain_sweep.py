@@ -9,7 +9,7 @@ import numpy as np
 from benchmarks.accuracy import quat_errors_deg, rmse
 from benchmarks.broad_data import load_broad, trial_paths
 from gateway.filters import ComplementaryFilter, ComplementaryParams, run_over_arrays
-from gateway.simulator import SCENARIOS, simulate
+from gateway.sources.simulator import SCENARIOS, simulate
 
 GAINS = (0.05, 0.1, 0.2, 0.5, 1.0)
 

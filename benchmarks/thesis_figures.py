@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from gateway.filters import DEFAULT_FILTER, make_filter, run_over_arrays
-from gateway.simulator import simulate
+from gateway.sources.simulator import simulate
 
 COMPONENTS = ("w", "x", "y", "z")
 
@@ -72,7 +72,7 @@ def make_figures(outdir, recording=None, filter_name: str = DEFAULT_FILTER, rate
                              f"Fig. {n_filt}: {what}, {filter_name} filter {'9D' if use_mag else '6D'} (simulator)",
                              c.quat_true))
     if recording is not None:
-        from gateway.recording import read_recording
+        from gateway.outputs.csv_recording import read_recording
         rows = [s for s, _ in read_recording(Path(recording)) if s.has_raw]
         t = np.array([s.t_s for s in rows])
         gyr = np.array([s.gyro_radps for s in rows])

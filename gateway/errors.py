@@ -4,7 +4,7 @@ Every error the gateway raises on purpose derives from `ImuscopeError`: its mess
 people (what failed and, where it helps, what to do). `UsageError`: the input was wrong (a bad
 argument, a malformed spec or file): exit status 2. `RuntimeFailure`: the input was fine but the run
 could not go on (a port in use, a device gone): exit status 1. The statuses are mapped in one place,
-`gateway/cli_errors.py`.
+`gateway/cli/errors.py`.
 """
 
 from __future__ import annotations

@@ -20,7 +20,7 @@ from .filters import OrientationFilter, make_filter
 from .quaternion import (IDENTITY, QuaternionError, angle_between_deg, from_accel, multiply, normalize, to_euler_deg,
                          yaw_rad, yaw_rotation)
 from .calibration.apply import Calibration
-from .recording import CsvRecorder
+from .outputs.csv_recording import CsvRecorder
 from .sample import ImuSample, Quaternion
 
 

@@ -32,7 +32,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from . import wire
+from .serve import wire
 from .filters import OrientationFilter
 from .filters.vqf_filter import STARTUP_STEPS as VQF_STARTUP_STEPS, VQFFilter
 from .quaternion import angle_between_deg, to_euler_deg

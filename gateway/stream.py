@@ -14,13 +14,15 @@ from collections import deque
 from collections.abc import Iterator
 from typing import Any, Callable
 
-from . import __version__, device_config, wire
-from .access import OPERATOR
+from . import __version__
+from .device import config as device_config
+from .serve import wire
+from .serve.access import OPERATOR
 from .filters import FILTERS, make_filter
-from .hub import Hub
-from .live_calibration import LiveCalibration, wire_summary
+from .serve.hub import Hub
+from .calibration.live import LiveCalibration, wire_summary
 from .pipeline import Pipeline
-from .redact import public_source, public_text
+from .serve.redact import public_source, public_text
 from .sample import ImuSample, sample_problem
 from .sources import Source, SourceStatus
 from .sources.base import SourceFormat
@@ -112,7 +114,7 @@ class Stream:
         self.mqtt = None  # the stream's MQTT publisher, if any (it sets itself here)
         self.recorder = recorder  # CsvRecorder (or another with write(raw, q), close(), path); set once bound
         self.recording_error: str | None = None
-        self.recordings = None  # RecordingsControl: dashboard recordings (gateway/recordings.py attach)
+        self.recordings = None  # RecordingsControl: dashboard recordings (gateway/outputs/recordings.py attach)
         self.out_of_range = 0  # samples refused at the boundary (values no sensor of this kind gives)
         self.last_out_of_range: str | None = None
         self.sample_errors = 0  # samples whose processing failed (the filter was reset)

@@ -15,10 +15,10 @@ from websockets.exceptions import InvalidStatus
 from conftest import timeout_s
 
 from gateway.filters import make_filter
-from gateway.hub import Hub
-from gateway.live_calibration import LiveCalibration
+from gateway.serve.hub import Hub
+from gateway.calibration.live import LiveCalibration
 from gateway.pipeline import Pipeline
-from gateway.server import Gateway
+from gateway.serve.server import Gateway
 
 
 @contextlib.asynccontextmanager

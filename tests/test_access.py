@@ -12,7 +12,7 @@ import pytest
 from websockets.asyncio.client import connect
 from websockets.exceptions import ConnectionClosed
 
-from gateway.access import AccessPolicy
+from gateway.serve.access import AccessPolicy
 from gateway.sources.simulated import SimulatorSource
 
 from conftest import ROOT, timeout_s

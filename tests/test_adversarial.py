@@ -24,8 +24,8 @@ import pytest
 from websockets.asyncio.client import connect
 
 from conftest import ROOT, timeout_s
-from gateway.access import AccessPolicy
-from gateway.admission import Admission, Limits
+from gateway.serve.access import AccessPolicy
+from gateway.serve.admission import Admission, Limits
 from gateway.sources.simulated import SimulatorSource
 from gateway_harness import running_gateway, status_of, wait_until
 

@@ -7,10 +7,10 @@ import json
 import numpy as np
 import pytest
 
-from gateway.calibrate_cli import run_calibrate
+from gateway.cli.calibrate import run_calibrate
 from gateway.calibration import store, synthetic
 from gateway.calibration.mag_ellipsoid import ADVICE
-from gateway.recording import CsvRecorder
+from gateway.outputs.csv_recording import CsvRecorder
 
 from conftest import timeout_s
 

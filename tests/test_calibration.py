@@ -16,7 +16,7 @@ from gateway.calibration import synthetic
 from gateway.calibration.mounting import matrix_to_quaternion
 from gateway.quaternion import rotate, to_euler_deg
 from gateway.sample import ImuSample
-from gateway.simulator import G_MPS2, Simulator
+from gateway.sources.simulator import G_MPS2, Simulator
 
 MG = G_MPS2 / 1000.0
 

@@ -15,7 +15,7 @@ import pytest
 from playwright.sync_api import Page, expect
 
 from conftest import timeout_s
-from gateway.simulator import Simulator
+from gateway.sources.simulator import Simulator
 from gateway.sources.simulated import simulator_for
 
 pytestmark = pytest.mark.browser

@@ -12,8 +12,8 @@ import urllib.request
 from conftest import ROOT, timeout_s
 from gateway_harness import status_of
 
-from gateway.host_addresses import link_hosts, reachable_addresses
-from gateway.simulator import SCENARIOS
+from gateway.serve.host_addresses import link_hosts, reachable_addresses
+from gateway.sources.simulator import SCENARIOS
 
 
 def test_help_lists_every_simulator_scenario_from_the_registry():

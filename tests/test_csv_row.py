@@ -1,8 +1,8 @@
-"""The cells of a sample row (gateway/csv_row.py), shared by recording CSV v1 and CSV text on a serial line."""
+"""The cells of a sample row (gateway/outputs/csv_row.py), shared by recording CSV v1 and CSV text on a serial line."""
 
 import pytest
 
-from gateway.csv_row import CellError, parse_number, parse_sensor_cells, parse_vector
+from gateway.outputs.csv_row import CellError, parse_number, parse_sensor_cells, parse_vector
 
 
 def test_a_full_row_and_a_row_without_magnetometer():

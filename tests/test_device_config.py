@@ -1,4 +1,4 @@
-"""The board's rate and full scales without recompiling (gateway/device_settings.py, device_link.py,
+"""The board's rate and full scales without recompiling (gateway/device/settings.py, device_link.py,
 device_config.py): the command-line options, the link budget, the commands through a pty-backed
 board and through the real firmware in simavr, the operator-only `device` control, and a sensor
 that appears after boot."""
@@ -18,9 +18,9 @@ from websockets.asyncio.client import connect
 from conftest import ROOT, PtyPort, timeout_s
 from gateway_harness import ask, running_gateway, samples_of, wait_until
 
-from gateway import device_link as dl
-from gateway import device_settings as ds
-from gateway.access import AccessPolicy
+from gateway.device import link as dl
+from gateway.device import settings as ds
+from gateway.serve.access import AccessPolicy
 from gateway.decoders import protocol_v1 as p
 from gateway.sources.serial_port import SerialSource
 from gateway.units import RAD_PER_DEG, STANDARD_GRAVITY_M_S2

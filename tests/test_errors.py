@@ -5,10 +5,10 @@ from __future__ import annotations
 import pytest
 
 from gateway.calibration.errors import CalibrationError
-from gateway.cli_errors import EXIT_RUNTIME, EXIT_USAGE, exit_status, fail
+from gateway.cli.errors import EXIT_RUNTIME, EXIT_USAGE, exit_status, fail
 from gateway.errors import ImuscopeError, RuntimeFailure, UsageError
 from gateway.sources import SourceError
-from gateway.wire import WireError
+from gateway.serve.wire import WireError
 
 
 @pytest.mark.parametrize("error, status", [(UsageError("x"), EXIT_USAGE), (SourceError("x"), EXIT_USAGE),

@@ -11,7 +11,7 @@ from gateway.filters import make_filter
 from gateway.filters.base import HEADING_STATES, MagHold
 from gateway.pipeline import Pipeline
 from gateway.sample import ImuSample
-from gateway.simulator import quat_rotate_inverse, simulate
+from gateway.sources.simulator import quat_rotate_inverse, simulate
 
 FUSING = ("vqf", "complementary", "fusion")  # the filters that use a magnetometer
 

@@ -8,7 +8,7 @@ import pytest
 from gateway import quaternion as Q
 from gateway.filters import (ComplementaryFilter, ComplementaryParams, GyroIntegrationFilter, make_filter,
                              run_over_arrays)
-from gateway.simulator import Simulator, simulate
+from gateway.sources.simulator import Simulator, simulate
 
 SEED = 3
 

@@ -12,7 +12,7 @@ from benchmarks.accuracy import quat_errors_deg, rmse
 from benchmarks.broad_data import BroadDataMissing, load_broad, trial_path
 from gateway import quaternion as Q
 from gateway.filters import FILTERS, ComplementaryFilter, ComplementaryParams, VQFFilter, make_filter, run_over_arrays
-from gateway.simulator import simulate
+from gateway.sources.simulator import simulate
 
 SEED = 3
 FUSING = ("complementary", "vqf", "fusion")  # the filters with a 9D mode

@@ -10,8 +10,8 @@ import pytest
 from websockets.asyncio.client import connect
 
 from gateway import quaternion as Q
-from gateway.recording import CsvRecorder, read_recording
-from gateway.simulator import simulate
+from gateway.outputs.csv_recording import CsvRecorder, read_recording
+from gateway.sources.simulator import simulate
 from gateway.sources.firmware_sim import HARNESS, MOTION_RATE_HZ, FirmwareSimSource, build_firmware, motion_rows
 
 from conftest import timeout_s

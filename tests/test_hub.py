@@ -8,7 +8,7 @@ import socket
 
 from websockets.asyncio.client import connect
 
-from gateway.hub import Hub
+from gateway.serve.hub import Hub
 from gateway.sources.simulated import SimulatorSource
 
 from conftest import timeout_s

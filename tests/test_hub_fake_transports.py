@@ -1,4 +1,4 @@
-"""Hub (gateway/hub.py) on fake transports, no network: the send cap, the cut of a stalled viewer,
+"""Hub (gateway/serve/hub.py) on fake transports, no network: the send cap, the cut of a stalled viewer,
 batching, subscriptions, roles, the pending limit and the taps; time is the test's own clock."""
 
 from __future__ import annotations
@@ -9,8 +9,8 @@ import math
 import pytest
 from websockets.protocol import State
 
-from gateway import hub as hub_module
-from gateway.hub import PENDING_LIMIT, Decimator, Hub, Subscription
+from gateway.serve import hub as hub_module
+from gateway.serve.hub import PENDING_LIMIT, Decimator, Hub, Subscription
 
 
 class Transport:

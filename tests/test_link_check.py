@@ -6,7 +6,7 @@ import asyncio
 import json
 import urllib.request
 
-from gateway.access import AccessPolicy
+from gateway.serve.access import AccessPolicy
 from gateway.sources.simulated import SimulatorSource
 
 from conftest import timeout_s

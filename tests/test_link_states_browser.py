@@ -9,8 +9,8 @@ import pytest
 from playwright.sync_api import Page, expect
 from websockets.sync.client import connect
 
-from gateway.recording import CsvRecorder
-from gateway.simulator import Simulator
+from gateway.outputs.csv_recording import CsvRecorder
+from gateway.sources.simulator import Simulator
 
 from conftest import free_port, timeout_s
 

@@ -1,4 +1,4 @@
-"""LiveCalibration (gateway/live_calibration.py): a calibration run from the dashboard's messages,
+"""LiveCalibration (gateway/calibration/live.py): a calibration run from the dashboard's messages,
 fed the raw samples the pipeline sees; what it publishes, keeps, saves and discards."""
 
 from __future__ import annotations
@@ -9,9 +9,9 @@ import pytest
 
 from gateway.calibration import store, synthetic
 from gateway.calibration.apply import Calibration
-from gateway.live_calibration import LiveCalibration, steps_unavailable, wire_summary
+from gateway.calibration.live import LiveCalibration, steps_unavailable, wire_summary
 from gateway.sample import ImuSample
-from gateway.simulator import Simulator
+from gateway.sources.simulator import Simulator
 
 
 @pytest.fixture

@@ -1,4 +1,4 @@
-"""gateway/live_calibration.py driven through the simulator's `calibrate` scenario sample by sample
+"""gateway/calibration/live.py driven through the simulator's `calibrate` scenario sample by sample
 (no network): finished steps are kept until saved or discarded, every result is on the wire, the
 sweep's figures only move forward, Finish refuses a bad sweep with what to do, and several
 streams get a calibration device each."""
@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 
 from gateway.calibration import store
-from gateway.cli import default_device
-from gateway.live_calibration import LiveCalibration, steps_unavailable
-from gateway.simulator import Simulator
+from gateway.cli.main import default_device
+from gateway.calibration.live import LiveCalibration, steps_unavailable
+from gateway.sources.simulator import Simulator
 from gateway.sources.simulated import SimulatorSource
 
 RATE_HZ = 100.0

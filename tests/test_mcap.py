@@ -1,5 +1,5 @@
-"""MCAP recording and export (gateway/mcap_recording.py, gateway/export_cli.py) and the live
-Foxglove WebSocket stream (gateway/foxglove_live.py), checked with the `mcap` reader, the ROS 2
+"""MCAP recording and export (gateway/outputs/mcap_recording.py, gateway/cli/export.py) and the live
+Foxglove WebSocket stream (gateway/outputs/foxglove_live.py), checked with the `mcap` reader, the ROS 2
 decoder (mcap_ros2) and a Foxglove WebSocket client written here from the protocol's spec."""
 
 from __future__ import annotations
@@ -23,13 +23,13 @@ from mcap_ros2.decoder import DecoderFactory
 from websockets.asyncio.client import connect
 
 from conftest import ROOT, timeout_s
-from gateway.export_cli import run_export
-from gateway.foxglove_live import FoxgloveLive, check_share, listen_address
-from gateway.mcap_recording import (IMU_TYPE, MAG_TYPE, McapRecorder, McapRows, frame_transform_schema,
+from gateway.cli.export import run_export
+from gateway.outputs.foxglove_live import FoxgloveLive, check_share, listen_address
+from gateway.outputs.mcap_recording import (IMU_TYPE, MAG_TYPE, McapRecorder, McapRows, frame_transform_schema,
                                     open_recorder, stamp)
 from gateway.filters import make_filter
-from gateway.recording import CsvRecorder, RecordingError, read_recording
-from gateway.simulator import Simulator
+from gateway.outputs.csv_recording import CsvRecorder, RecordingError, read_recording
+from gateway.sources.simulator import Simulator
 from gateway.sources import open_source
 from gateway_harness import collect_samples, running_gateway, samples_of
 
@@ -328,7 +328,7 @@ def test_export_round_trips_short_magnetometer_values_exactly(tmp_path):
 def test_export_bad_arguments_give_one_line_and_status_2(tmp_path, args, message):
     (tmp_path / "in.csv").write_text("t,ax,ay,az,gx,gy,gz,mx,my,mz\n")
     (tmp_path / "exists.mcap").write_bytes(b"")
-    proc = subprocess.run([sys.executable, "-m", "gateway.export_cli", *args], cwd=tmp_path,
+    proc = subprocess.run([sys.executable, "-m", "gateway.cli.export", *args], cwd=tmp_path,
                           capture_output=True, text=True, env={**os.environ, "PYTHONPATH": str(ROOT)})
     assert proc.returncode == 2
     assert len(proc.stderr.strip().splitlines()) == 1 and message in proc.stderr
@@ -352,8 +352,8 @@ def test_export_of_a_malformed_csv_names_the_line(tmp_path, capsys):
 RECORD_FOREVER = """
 import sys
 from pathlib import Path
-from gateway.mcap_recording import McapRecorder
-from gateway.simulator import Simulator
+from gateway.outputs.mcap_recording import McapRecorder
+from gateway.sources.simulator import Simulator
 path = Path(sys.argv[1])
 rec = McapRecorder(path, chunk_bytes=64 * 1024)
 announced = False
@@ -386,7 +386,7 @@ def test_a_recorder_killed_mid_recording_leaves_an_mcap_readable_to_its_last_chu
     proc = subprocess.run([sys.executable, "-m", "gateway", "export", str(path), "-o", str(tmp_path / "out.csv")],
                           cwd=ROOT, capture_output=True, text=True) if _cli_has_export() else None
     if proc is None:  # until cli.py dispatches `export`: the same entry point
-        proc = subprocess.run([sys.executable, "-m", "gateway.export_cli", str(path), "-o", str(tmp_path / "out.csv")],
+        proc = subprocess.run([sys.executable, "-m", "gateway.cli.export", str(path), "-o", str(tmp_path / "out.csv")],
                               cwd=ROOT, capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     assert "recovered" in proc.stderr and "cut off" in proc.stderr
@@ -516,7 +516,7 @@ def test_foxglove_address_parsing_and_share_rule():
 
 
 def test_foxglove_port_in_use_is_one_line_error():
-    from gateway.foxglove_live import FoxgloveError
+    from gateway.outputs.foxglove_live import FoxgloveError
     first = FoxgloveLive("127.0.0.1", 0)
     port = first.start()
     try:
@@ -532,7 +532,7 @@ async def test_a_shared_gateway_serves_foxglove_behind_its_tokens():
     gets the Foxglove protocol, relayed to the loopback server, /imu messages included."""
     from websockets.exceptions import InvalidStatus
 
-    from gateway.access import AccessPolicy
+    from gateway.serve.access import AccessPolicy
     live = FoxgloveLive("127.0.0.1", 0)
     port = live.start()
     access = AccessPolicy(share=True)

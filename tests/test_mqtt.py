@@ -1,4 +1,4 @@
-"""gateway/mqtt_publisher.py against real brokers started here on free loopback ports: Mosquitto (with
+"""gateway/outputs/mqtt.py against real brokers started here on free loopback ports: Mosquitto (with
 deploy/mosquitto's configuration and ACL), NATS's MQTT listener (plain MQTT, another implementation)
 and a three-node NATS cluster."""
 
@@ -22,11 +22,11 @@ import paho.mqtt.client as paho
 import pytest
 
 from conftest import ROOT, free_port, stop_process, timeout_s
-from gateway import mqtt_publisher
-from gateway.cli import Parser
-from gateway.hub import Decimator
-from gateway.wire import compact_sample
-from gateway.mqtt_publisher import (OUTBOX_LIMIT, MqttSettings, MqttUrlError,
+from gateway.outputs import mqtt as mqtt_publisher
+from gateway.cli.main import Parser
+from gateway.serve.hub import Decimator
+from gateway.serve.wire import compact_sample
+from gateway.outputs.mqtt import (OUTBOX_LIMIT, MqttSettings, MqttUrlError,
                                     parse_mqtt_url, read_credentials, start_publishers, stop_publishers)
 from gateway.sources import open_source
 from gateway_harness import running_gateway, samples_of
@@ -347,7 +347,7 @@ def test_the_credentials_come_from_a_file_or_the_environment(tmp_path, capsys):
 
 
 def test_the_gateway_command_refuses_a_bad_mqtt_url_in_one_line():
-    """Needs gateway/cli.py to call mqtt_publisher.add_arguments and settings_from_args."""
+    """Needs gateway/cli/main.py to call mqtt_publisher.add_arguments and settings_from_args."""
     result = subprocess.run([sys.executable, "-m", "gateway", "--source", "sim", "--mqtt", "mqtt://u:pw@h/x"],
                             cwd=ROOT, capture_output=True, text=True, timeout=timeout_s(30))
     assert result.returncode == 2, result.stderr

@@ -13,7 +13,7 @@ import pytest
 from playwright.sync_api import Page, expect
 
 from conftest import timeout_s
-from gateway.mqtt_publisher import start_publishers, stop_publishers
+from gateway.outputs.mqtt import start_publishers, stop_publishers
 from gateway.sources import open_source
 from gateway_harness import running_gateway
 from test_mqtt import mosquitto, settings  # noqa: F401 - the fixture
@@ -75,7 +75,7 @@ def served(url: str) -> int:
 def publishing_gateway_thread(mosquitto):  # noqa: F811
     gateway = PublishingGatewayThread(mosquitto.tcp_port)
     status = served(gateway.gateway.http_url + MQTT_BUNDLE)
-    assert status == 200, (f"{MQTT_BUNDLE}: {status}; gateway/http_routes.py ALLOWLIST needs "
+    assert status == 200, (f"{MQTT_BUNDLE}: {status}; gateway/serve/http_routes.py ALLOWLIST needs "
                            '("/vendor/mqtt/dist/", "node_modules/mqtt/dist", (".js",), False)')
     yield gateway
     gateway.close()

@@ -15,10 +15,10 @@ from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 from websockets.asyncio.server import serve
 
-from gateway import wire
+from gateway.serve import wire
 from gateway.filters import FILTERS, make_filter
 from gateway.pipeline import Pipeline
-from gateway.recording import HEADER, CsvRecorder, RecordingError, read_recording
+from gateway.outputs.csv_recording import HEADER, CsvRecorder, RecordingError, read_recording
 from gateway.sample import ImuSample
 from gateway.sources.base import SourceError, SourceStatus
 from gateway.sources.relay import RelaySource

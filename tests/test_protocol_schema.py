@@ -22,8 +22,8 @@ import pytest
 from websockets.asyncio.client import connect
 
 from conftest import ROOT, timeout_s
-from gateway.access import AccessPolicy
-from gateway.recordings import attach
+from gateway.serve.access import AccessPolicy
+from gateway.outputs.recordings import attach
 from gateway.sources.firmware_sim import FirmwareSimSource
 from gateway.sources.relay import RelaySource
 from gateway.sources.simulated import SimulatorSource

@@ -8,8 +8,8 @@ import sys
 import pytest
 from websockets.asyncio.client import connect
 
-from gateway.recording import HEADER, CsvRecorder, RecordingError, read_recording
-from gateway.simulator import Simulator
+from gateway.outputs.csv_recording import HEADER, CsvRecorder, RecordingError, read_recording
+from gateway.sources.simulator import Simulator
 from gateway.sources.replay import ReplaySource
 from gateway.sources.simulated import SimulatorSource
 
@@ -141,7 +141,7 @@ def test_gateway_filter_on_a_bad_file_fails_cleanly_and_leaves_no_output(tmp_pat
 
 
 def test_the_fast_array_reader_agrees_with_the_checking_reader(tmp_path):
-    from gateway.recording import read_arrays
+    from gateway.outputs.csv_recording import read_arrays
     path = tmp_path / "arr.csv"
     with CsvRecorder(path) as rec:
         for s in Simulator("bumps", 100.0, seed=4).samples(3.0):

@@ -14,10 +14,10 @@ from pathlib import Path
 import pytest
 from websockets.asyncio.client import connect
 
-from gateway.access import AccessPolicy
-from gateway.mcap_recording import McapRecorder
-from gateway.recording import CsvRecorder, read_recording
-from gateway.recordings import RecordingsDir, attach, default_recordings_dir, recording_name
+from gateway.serve.access import AccessPolicy
+from gateway.outputs.mcap_recording import McapRecorder
+from gateway.outputs.csv_recording import CsvRecorder, read_recording
+from gateway.outputs.recordings import RecordingsDir, attach, default_recordings_dir, recording_name
 from gateway.sample import ImuSample
 from gateway.sources.simulated import SimulatorSource
 
@@ -194,7 +194,7 @@ async def test_bad_record_requests_get_clear_errors(recordings):
 
 
 async def test_an_mcap_recording_from_the_dashboard_is_complete_when_stopped(recordings):
-    from gateway.mcap_recording import McapRows
+    from gateway.outputs.mcap_recording import McapRows
     async with running_gateway(SimulatorSource("motion", 100.0)) as gw:
         attach(gw, recordings)
         async with connect(gw.url) as ws:
@@ -331,8 +331,8 @@ async def test_list_download_range_and_delete_over_http(recordings):
 
 
 async def test_a_file_over_the_download_cap_goes_in_byte_ranges(recordings, monkeypatch):
-    import gateway.recordings
-    monkeypatch.setattr(gateway.recordings, "MAX_DOWNLOAD_BYTES", 100)
+    import gateway.outputs.recordings
+    monkeypatch.setattr(gateway.outputs.recordings, "MAX_DOWNLOAD_BYTES", 100)
     write_csv(recordings / "big.csv", [i / 100 for i in range(20)])
     content = (recordings / "big.csv").read_bytes()
     async with running_gateway(SimulatorSource("rest", 50.0)) as gw:

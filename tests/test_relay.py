@@ -6,7 +6,7 @@ import json
 import pytest
 from websockets.asyncio.client import connect
 
-from gateway.access import AccessPolicy
+from gateway.serve.access import AccessPolicy
 from gateway.sources import SourceError, open_source
 from gateway.sources.relay import RelaySource
 from gateway.sources.simulated import SimulatorSource
@@ -59,7 +59,7 @@ async def test_a_relay_reports_a_lost_upstream_and_comes_back():
                     m = json.loads(await viewer.recv())
                     if m["type"] == "status" and m["state"] == "lost":
                         break
-            from gateway.server import Gateway  # the upstream starts on that port
+            from gateway.serve.server import Gateway  # the upstream starts on that port
             from gateway.filters import make_filter
             from gateway.pipeline import Pipeline
             upstream = Gateway(SimulatorSource("rest", 100.0), Pipeline(make_filter("complementary")))

@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 from websockets.asyncio.client import connect
 
-from gateway.access import AccessPolicy
+from gateway.serve.access import AccessPolicy
 from gateway.filters import make_filter
-from gateway.recording import CsvRecorder, read_recording
+from gateway.outputs.csv_recording import CsvRecorder, read_recording
 from gateway.replay_control import Checkpoints, copy_filter
-from gateway.simulator import Simulator
+from gateway.sources.simulator import Simulator
 from gateway.sources.replay import ReplaySource, load_replay_arrays
 from gateway.sources.simulated import SimulatorSource
 

@@ -1,11 +1,11 @@
-"""RestDetector (gateway/rest_detector.py): still for a whole window, and only then; the mean gyro at rest."""
+"""RestDetector (gateway/filters/rest_detector.py): still for a whole window, and only then; the mean gyro at rest."""
 
 import math
 
 import numpy as np
 import pytest
 
-from gateway.rest_detector import RestDetector, RestParams
+from gateway.filters.rest_detector import RestDetector, RestParams
 
 RATE_HZ = 100.0
 DT = 1.0 / RATE_HZ

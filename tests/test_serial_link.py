@@ -10,7 +10,7 @@ import pytest
 from websockets.asyncio.client import connect
 
 from gateway.decoders import protocol_v1 as p
-from gateway.recording import CsvRecorder, read_recording
+from gateway.outputs.csv_recording import CsvRecorder, read_recording
 from gateway.sources.raw_replay import RawReplaySource
 from gateway.sources.serial_port import SerialSource
 from gateway.units import RAD_PER_DEG, STANDARD_GRAVITY_M_S2 as G

@@ -146,7 +146,7 @@ async def test_oversized_client_message_closes_with_1009_and_server_lives_on():
 
 
 def test_the_rate_is_the_sample_rate_by_sensor_time_not_a_burst_of_arrivals():
-    from gateway.server import RateMeter
+    from gateway.serve.server import RateMeter
     meter = RateMeter(window_s=2.0)
     for i in range(200):  # 1 s of a 200 Hz device, arriving in 0.5 s (a link catching up)
         meter.tick(10.0 + i * 0.0025, i / 200.0)

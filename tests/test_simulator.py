@@ -1,4 +1,4 @@
-"""Tests for gateway.simulator: determinism, physics consistency, sensor model, scenarios."""
+"""Tests for gateway.sources.simulator: determinism, physics consistency, sensor model, scenarios."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from scipy.spatial.transform import Rotation
 
 from gateway import quaternion_np as QN
 from gateway.sample import ImuSample
-from gateway.simulator import (
+from gateway.sources.simulator import (
     G_MPS2,
     SCENARIOS,
     SensorModel,

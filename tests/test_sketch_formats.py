@@ -11,7 +11,7 @@ import sys
 
 import pytest
 
-from gateway.calibrate_cli import run_calibrate
+from gateway.cli.calibrate import run_calibrate
 from gateway.calibration import store
 from gateway.calibration.apply import Calibration
 from gateway.calibration.errors import CalibrationError

@@ -8,7 +8,7 @@ from types import SimpleNamespace
 
 import pytest
 
-from gateway.cli import _stream_names, default_device
+from gateway.cli.main import _stream_names, default_device
 from gateway.errors import UsageError
 from gateway.sources import REGISTRY, Source, SourceError, kind_of, open_source
 from gateway.sources.firmware_sim import FirmwareSimSource

@@ -6,8 +6,8 @@ import time
 import pytest
 from playwright.sync_api import Page, expect
 
-from gateway.recording import CsvRecorder, read_recording
-from gateway.simulator import Simulator
+from gateway.outputs.csv_recording import CsvRecorder, read_recording
+from gateway.sources.simulator import Simulator
 
 from conftest import timeout_s
 

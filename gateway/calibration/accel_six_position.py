@@ -1,7 +1,7 @@
 """Accelerometer offset and scale from a guided six-position procedure.
 
 The user holds the board still with each axis in turn pointing up and down (+x, -x, +y, -y, +z,
--z up). `SixPositionCollector.update(sample)` detects rest (gateway/rest_detector.py), tells
+-z up). `SixPositionCollector.update(sample)` detects rest (gateway/filters/rest_detector.py), tells
 which axis points up (the component along it is more than 0.9 of |a|), and collects `hold_s`
 (default 1 s) of samples at rest per face; a face is done once its mean is in. Rest poses that
 are not one of the missing faces (a face already done, or in between) are kept as extra poses for
@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..rest_detector import RestDetector, RestParams
+from ..filters.rest_detector import RestDetector, RestParams
 from ..sample import ImuSample
 from ..units import STANDARD_GRAVITY_M_S2
 from .errors import CalibrationError

@@ -1,7 +1,7 @@
 """Gyro zero-rate offset, estimated live whenever the sensor is at rest (start-up included).
 
 `GyroOffsetEstimator.update(sample)` feeds raw samples (board frame, before any calibration) to
-a `RestDetector` (1 s window; see gateway/rest_detector.py). When rest begins, the estimate is
+a `RestDetector` (1 s window; see gateway/filters/rest_detector.py). When rest begins, the estimate is
 the detector's 1 s window mean; once the rest period has as many samples of its own, it is the
 mean of the samples since rest was detected (the window may still hold the slow end of a
 movement), over the whole rest period, so its noise falls as 1/sqrt(n). When motion starts the
@@ -10,7 +10,7 @@ last estimate is kept. `offset_radps` is None until the first rest is detected.
 
 from __future__ import annotations
 
-from ..rest_detector import RestDetector, RestParams
+from ..filters.rest_detector import RestDetector, RestParams
 from ..sample import ImuSample, Vector3
 
 

@@ -26,7 +26,7 @@ import re
 import tempfile
 from pathlib import Path
 
-from .. import wire
+from ..serve import wire
 from .apply import Calibration
 from .errors import CalibrationError
 

@@ -2,7 +2,7 @@
 
 The simulator's scenarios cannot hold six faces or sweep every orientation, so this builds
 orientation paths for those procedures and measures them with the same model as
-gateway/simulator.py (`Simulator` supplies the seeded device constants: accelerometer offset, gyro
+gateway/sources/simulator.py (`Simulator` supplies the seeded device constants: accelerometer offset, gyro
 offset, hard iron h and soft iron S with m = S m_true + h, and the Earth field; its `SensorModel`
 supplies noise and LSB sizes). An optional accelerometer scale error (the simulator has none) lets
 tests check the scale fit: reading = scale * true + offset.
@@ -16,7 +16,7 @@ import numpy as np
 
 from .. import quaternion_np as qnp
 from ..sample import ImuSample
-from ..simulator import Simulator, _quantize
+from ..sources.simulator import Simulator, _quantize
 from ..units import STANDARD_GRAVITY_M_S2
 
 _FACE_QUATS = {  # w, x, y, z: body orientation with that axis up

@@ -50,7 +50,7 @@ import time
 from collections.abc import Callable
 from operator import attrgetter
 
-from ..csv_row import CellError, parse_sensor_cells
+from ..outputs.csv_row import CellError, parse_sensor_cells
 from ..sample import ImuSample
 from .lines import LineSplitter, complete_lines
 from .protocol_v1 import FrameDecoder, FrameError, ProtocolV1Decoder, decode_block

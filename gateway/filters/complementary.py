@@ -40,7 +40,7 @@ import math
 from dataclasses import dataclass, field
 
 from ..quaternion import integrate_body_rate, multiply, normalize, rotate, rotate_inverse, yaw_rotation
-from ..rest_detector import RestDetector, RestParams
+from .rest_detector import RestDetector, RestParams
 from ..sample import Quaternion, Vector3
 from ..units import STANDARD_GRAVITY_M_S2
 from .base import NUMERIC_ERRORS, FilterStatus, MagHold, OrientationFilter, error_reason
@@ -103,7 +103,7 @@ class ComplementaryParams:
     declination_deg: float = 0.0
     """Magnetic declination (magnetic north east of true north positive), deg: heading is to true north."""
     rest: RestParams = field(default_factory=RestParams)
-    """Rest detection thresholds (see gateway/rest_detector.py)."""
+    """Rest detection thresholds (see gateway/filters/rest_detector.py)."""
 
 
 class ComplementaryFilter(OrientationFilter):

@@ -1,7 +1,7 @@
 """Sources by --source SPEC:
 
     auto                          a connected Arduino if one is found, else the simulator
-    sim[:SCENARIO][@RATE_HZ]      the built-in simulator (scenarios: see gateway.simulator.SCENARIOS)
+    sim[:SCENARIO][@RATE_HZ]      the built-in simulator (scenarios: see gateway.sources.simulator.SCENARIOS)
     serial:PATH_OR_URL[@BAUD]     a serial port or pyserial URL (default 115200 baud)
     replay:FILE[@SPEED]           a recording CSV, at SPEED times its recorded pace (default 1)
     raw:FILE[@SPEED]              a raw serial capture (--record-raw) through the decoder

@@ -19,7 +19,7 @@ import threading
 import time
 from pathlib import Path
 
-from ..simulator import SCENARIOS
+from .simulator import SCENARIOS
 from .base import SourceError, split_at
 from .serial_port import DEFAULT_BAUD, SerialSource, baud_of_spec
 from .simulated import simulator_for

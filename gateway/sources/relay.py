@@ -28,7 +28,7 @@ from urllib.parse import parse_qs, quote, urlsplit, urlunsplit
 from websockets.asyncio.client import connect
 from websockets.exceptions import InvalidHandshake, InvalidStatus, WebSocketException
 
-from .. import wire
+from ..serve import wire
 from ..quaternion import normalize
 from ..sample import MAX_SEQ, QUAT_NORM_MAX, QUAT_NORM_MIN, ImuSample, sample_problem
 from .base import Source, SourceError, SourceEvent, SourceStatus

@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..recording import RecordingError, read_arrays, read_recording
+from ..outputs.csv_recording import RecordingError, read_arrays, read_recording
 from ..sample import ImuSample, first_bad_row, sample_problem
 from .base import Source, SourceError, SourceEvent, SourceStatus, checked_file_and_speed, file_and_speed
 

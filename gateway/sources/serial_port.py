@@ -11,7 +11,7 @@ events reach asyncio through a queue.
   treats the board's restart as a reset and continues the widened counter).
 - `raw_capture`: every byte read, exactly as it came, appended to a file (for bug reports;
   `raw:FILE` plays it back).
-- `device_link` (`gateway/device_link.py`): the rate and full scales asked for (command line,
+- `device_link` (`gateway/device/link.py`): the rate and full scales asked for (command line,
   dashboard) go to a protocol v1 board from this thread, after its INFO and again after a reset or
   a replug; what the board answered becomes a status. A board that speaks another format is told
   apart once, in a status.
@@ -35,7 +35,7 @@ import serial
 
 from ..decoders.detect import AutoDecoder
 from ..decoders.protocol_v1 import InfoFrame, ProtocolV1Decoder
-from ..device_link import DeviceLink
+from ..device.link import DeviceLink
 from .base import Source, SourceError, SourceEvent, SourceFormat, SourceStatus, split_at
 
 READ_TIMEOUT_S = 0.1

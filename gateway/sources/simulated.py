@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from collections.abc import AsyncIterator
 
-from ..simulator import Simulator
+from .simulator import Simulator
 from .base import Pacer, Source, SourceError, SourceEvent, SourceStatus, positive_number, split_at
 
 MAX_RATE_HZ = 2000.0
@@ -32,7 +32,7 @@ class SimulatorSource(Source):
     @classmethod
     def from_spec(cls, rest: str, spec: str) -> SimulatorSource:
         """`sim[:SCENARIO][@RATE_HZ]`: scenario `motion`, 100 Hz by default."""
-        from ..simulator import SCENARIOS
+        from .simulator import SCENARIOS
         scenario, rate = split_at(rest)
         scenario = scenario or "motion"
         if scenario not in SCENARIOS:

@@ -35,12 +35,12 @@ import time
 from pathlib import Path
 from typing import Any, Callable
 
-from . import wire
-from .calibration import store
-from .calibration.apply import Calibration
-from .calibration.errors import CalibrationError
-from .calibration.session import STEPS, CalibrationSession
-from .sample import ImuSample
+from ..serve import wire
+from . import store
+from .apply import Calibration
+from .errors import CalibrationError
+from .session import STEPS, CalibrationSession
+from ..sample import ImuSample
 
 STATUS_INTERVAL_S = 0.1
 CLOUD_INTERVAL_S = 0.5

@@ -30,12 +30,12 @@ from urllib.parse import unquote
 from websockets.datastructures import Headers
 from websockets.http11 import Request, Response
 
-from . import wire
-from .access import OPERATOR, token_of
+from ..serve import wire
+from ..serve.access import OPERATOR, token_of
 from .csv_row import SENSOR_COLUMNS, CellError, parse_number
-from .http_routes import byte_range, shown
-from .recording import RecordingError
-from .redact import public_text
+from ..serve.http_routes import byte_range, shown
+from .csv_recording import RecordingError
+from ..serve.redact import public_text
 
 FORMATS = {"csv": ".csv", "mcap": ".mcap"}
 CONTENT_TYPES = {".csv": "text/csv; charset=us-ascii", ".mcap": "application/octet-stream"}
@@ -344,7 +344,7 @@ class RecordingsControl:
     def _switch_source(self, spec: str) -> dict[str, Any] | None:
         """Opens `spec` and makes it the stream's source (None), or the error. A running recording
         stops first: one file holds one source's samples."""
-        from .sources import SourceError, open_source
+        from ..sources import SourceError, open_source
         try:
             source, _ = open_source(spec)
         except SourceError as exc:

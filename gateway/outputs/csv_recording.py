@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from .csv_row import SENSOR_COLUMNS, CellError, parse_sensor_cells, parse_vector
-from .sample import ImuSample, Quaternion
+from ..sample import ImuSample, Quaternion
 
 if TYPE_CHECKING:
     import numpy as np

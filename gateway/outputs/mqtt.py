@@ -36,9 +36,10 @@ from urllib.parse import urlsplit
 
 import paho.mqtt.client as paho
 
-from . import __version__, wire
-from .hub import Decimator
-from .wire import compact_sample
+from .. import __version__
+from ..serve import wire
+from ..serve.hub import Decimator
+from ..serve.wire import compact_sample
 
 DEFAULT_RATE_HZ = 30.0
 DEFAULT_PREFIX = "imuscope"

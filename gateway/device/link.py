@@ -1,7 +1,7 @@
 """The commands to a protocol v1 board, one at a time (sans-I/O, driven by the serial reader thread).
 
 - `DeviceLink` (one per serial source, `source.device_link`): keeps the wanted settings
-  (`gateway/device_settings.py`), sends SET_ODR / SET_FS / START / STOP one at a time, and nothing
+  (`gateway/device/settings.py`), sends SET_ODR / SET_FS / START / STOP one at a time, and nothing
   before the board's INFO. Each is retried after ACK_TIMEOUT_S without an ACK (MAX_TRIES in all),
   then GET_INFO, and a job ends with the INFO that follows (or after INFO_TIMEOUT_S).
 - Whenever a new INFO differs from what is wanted (the boot INFO after a reset or a replug, a
@@ -19,9 +19,9 @@ import threading
 from dataclasses import dataclass, field
 from typing import Any
 
-from .decoders.protocol_v1 import (AckFrame, AckStatus, FrameType, InfoFrame, Target, encode_get_info,
+from ..decoders.protocol_v1 import (AckFrame, AckStatus, FrameType, InfoFrame, Target, encode_get_info,
                                    encode_set_fs, encode_set_odr, encode_start, encode_stop)
-from .device_settings import Wanted
+from .settings import Wanted
 
 ACK_TIMEOUT_S = 0.5  # PROTOCOL.md: retry after ~100 ms without an ACK; a loaded host needs more
 MAX_TRIES = 3

@@ -22,22 +22,24 @@ from websockets.datastructures import Headers
 from websockets.exceptions import ConnectionClosed
 from websockets.http11 import Request, Response
 
-from . import device_config, replay_control, wire
-from .filters import FILTERS
+from ..device import config as device_config
+from .. import replay_control
+from . import wire
+from ..filters import FILTERS
 from .access import OPERATOR, VIEWER, AccessPolicy, RateLimiter, token_of
 from .admission import OPEN_TIMEOUT_S, Admission, Limits, connection_factory
 from .redact import public_text
-from . import foxglove_relay
+from ..outputs import foxglove_relay
 from .http_routes import static_response
-from .recordings import is_recordings_path, recordings_response
+from ..outputs.recordings import is_recordings_path, recordings_response
 from .hub import FULL, Hub, Subscription
-from .live_calibration import LiveCalibration
-from .pipeline import Pipeline
-from .sources import Source
-from .stream import RateMeter, Stream, StreamRegistry  # noqa: F401 - RateMeter: tests import it from here
+from ..calibration.live import LiveCalibration
+from ..pipeline import Pipeline
+from ..sources import Source
+from ..stream import RateMeter, Stream, StreamRegistry  # noqa: F401 - RateMeter: tests import it from here
 
 PROTOCOL_VERSION = wire.PROTOCOL_VERSION
-WEB_ROOT = Path(__file__).resolve().parent.parent / "web"
+WEB_ROOT = Path(__file__).resolve().parents[2] / "web"
 MAX_CLIENT_MESSAGE_BYTES = 4096
 CLIENT_MESSAGE_MAX_DEPTH = 8  # control messages are flat objects
 CLOSE_TIMEOUT_S = 2.0  # a closing handshake that takes longer (a peer that does not read) is cut

@@ -34,13 +34,13 @@ from pathlib import Path
 
 import serial
 
-from .decoders.detect import PROTOCOL_V1, THESIS_LINES, AutoDecoder
-from .decoders.protocol_v1 import InfoFrame, ProtocolV1Decoder
-from .sources.autodetect import find_boards
-from .cli_errors import EXIT_RUNTIME, Parser
+from ..decoders.detect import PROTOCOL_V1, THESIS_LINES, AutoDecoder
+from ..decoders.protocol_v1 import InfoFrame, ProtocolV1Decoder
+from ..sources.autodetect import find_boards
+from ..cli.errors import EXIT_RUNTIME, Parser
 
 PROG = "python -m gateway flash"
-FIRMWARE = Path(__file__).resolve().parents[1] / "firmware"
+FIRMWARE = Path(__file__).resolve().parents[2] / "firmware"
 BOOTLOADER_BAUD = 115200  # Optiboot on the UNO
 FIRMWARE_BAUDS = (115200, 500000, 1000000)  # firmware/PROTOCOL.md section 4
 DEFAULT_TIMEOUT_S = 10.0  # bootloader window (~1 s) + sensor setup + INFO, with room for a slow machine

@@ -16,9 +16,9 @@ import time
 from pathlib import Path
 from typing import Callable, TextIO
 
-from .mcap_recording import McapRecorder, McapRows, is_mcap_path
-from .recording import CsvRecorder, RecordingError, read_recording
-from .cli_errors import EXIT_RUNTIME, Parser as _Parser
+from ..outputs.mcap_recording import McapRecorder, McapRows, is_mcap_path
+from ..outputs.csv_recording import CsvRecorder, RecordingError, read_recording
+from .errors import EXIT_RUNTIME, Parser as _Parser
 
 PROG = "python -m gateway export"
 PROGRESS_EVERY_S = 0.2

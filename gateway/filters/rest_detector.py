@@ -13,7 +13,7 @@ import math
 from collections import deque
 from dataclasses import dataclass
 
-from .sample import Vector3
+from ..sample import Vector3
 
 _RESUM_EVERY = 10_000  # recompute the running sums now and then so rounding cannot accumulate
 

@@ -26,7 +26,7 @@ import re
 from itertools import accumulate
 from typing import Any
 
-from .errors import ImuscopeError
+from ..errors import ImuscopeError
 
 PROTOCOL_VERSION = 1
 MAX_DEPTH = 32  # our deepest message ({"samples": [{"q": {...}}]}) has 3 levels

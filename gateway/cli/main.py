@@ -13,11 +13,11 @@ import signal
 import sys
 from pathlib import Path
 
-from . import __version__
-from .filters import DEFAULT_FILTER, FILTERS, make_filter
-from .recording import QUAT_COLUMNS, RecordingError
-from .cli_errors import Parser, fail
-from .errors import RuntimeFailure, UsageError
+from .. import __version__
+from ..filters import DEFAULT_FILTER, FILTERS, make_filter
+from ..outputs.csv_recording import QUAT_COLUMNS, RecordingError
+from .errors import Parser, fail
+from ..errors import RuntimeFailure, UsageError
 
 GATEWAY_PROG = "imuscope"  # the runtime failures' prefix, like the console's lines
 
@@ -33,16 +33,16 @@ def _port(text: str) -> int:
 
 
 def _scenarios_help() -> str:
-    """The simulator's scenarios for --help, from its registry (gateway.simulator.SCENARIOS)."""
+    """The simulator's scenarios for --help, from its registry (gateway.sources.simulator.SCENARIOS)."""
     import inspect
-    from .simulator import SCENARIOS, Simulator
+    from ..sources.simulator import SCENARIOS, Simulator
     default = inspect.signature(Simulator).parameters["scenario"].default
     names = ", ".join(f"{n} (default)" if n == default else n for n in SCENARIOS)
     return f"\n  simulator scenarios (sim:SCENARIO, firmware-sim:SCENARIO): {names}\n"
 
 
 def gateway_parser() -> Parser:
-    from .sources import SPEC_HELP
+    from ..sources import SPEC_HELP
     p = Parser(
         prog="python -m gateway",
         formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -68,7 +68,7 @@ def gateway_parser() -> Parser:
     p.add_argument("--port", type=_port, default=8080, help="port to listen on; 0 picks a free one (default: 8080)")
     p.add_argument("--filter", default=DEFAULT_FILTER, choices=sorted(FILTERS),
                    help=f"orientation filter for raw sensor sources (default: {DEFAULT_FILTER})")
-    from .decoders.sketch_lines import DEFAULT_EULER_ORDER, EULER_ORDERS
+    from ..decoders.sketch_lines import DEFAULT_EULER_ORDER, EULER_ORDERS
     p.add_argument("--euler-order", default=DEFAULT_EULER_ORDER, choices=sorted(EULER_ORDERS),
                    help="the order of the angles of a sketch's `Orientation:` lines: "
                         + "; ".join(f"{k}: {v}" for k, v in EULER_ORDERS.items()) + f" (default: {DEFAULT_EULER_ORDER})")
@@ -103,7 +103,8 @@ def gateway_parser() -> Parser:
     p.add_argument("--calibration", metavar="FILE", type=Path,
                    help="calibration file to use (and to save to from the dashboard)")
     p.add_argument("--force", action="store_true", help="let --record / --record-raw overwrite an existing file")
-    from . import device_settings, foxglove_live, mqtt_publisher
+    from ..device import settings as device_settings
+    from ..outputs import foxglove_live, mqtt as mqtt_publisher
     device_settings.add_arguments(p)
     mqtt_publisher.add_arguments(p)
     foxglove_live.add_arguments(p)
@@ -127,30 +128,30 @@ def main(argv: list[str] | None = None) -> int:
     if argv and argv[0] == "filter":
         return run_filter(argv[1:])
     if argv and argv[0] == "export":
-        from .export_cli import run_export
+        from .export import run_export
         return run_export(argv[1:])
     if argv and argv[0] == "calibrate":
-        from .calibrate_cli import run_calibrate
+        from .calibrate import run_calibrate
         return run_calibrate(argv[1:])
     if argv and argv[0] == "flash":
-        from .flash import run_flash
+        from ..device.flash import run_flash
         return run_flash(argv[1:])
     return run_gateway(argv)
 
 
 def run_gateway(argv: list[str]) -> int:
-    from .access import AccessPolicy, is_loopback
-    from .admission import Admission, Limits, parse_networks
-    from .calibration.errors import CalibrationError
-    from .hub import Hub
-    from .live_calibration import LiveCalibration
-    from .pipeline import Pipeline
-    from .server import WEB_ROOT, Gateway, serve_streams
-    from .sources import SourceError, open_source
+    from ..serve.access import AccessPolicy, is_loopback
+    from ..serve.admission import Admission, Limits, parse_networks
+    from ..calibration.errors import CalibrationError
+    from ..serve.hub import Hub
+    from ..calibration.live import LiveCalibration
+    from ..pipeline import Pipeline
+    from ..serve.server import WEB_ROOT, Gateway, serve_streams
+    from ..sources import SourceError, open_source
 
-    from . import foxglove_live, mqtt_publisher
-    from .mcap_recording import open_recorder
-    from .recordings import attach as attach_recordings, default_recordings_dir
+    from ..outputs import foxglove_live, mqtt as mqtt_publisher
+    from ..outputs.mcap_recording import open_recorder
+    from ..outputs.recordings import attach as attach_recordings, default_recordings_dir
 
     parser = gateway_parser()
     args = parser.parse_args(argv)
@@ -214,14 +215,14 @@ def run_gateway(argv: list[str]) -> int:
         sources.append((source, choice))
         if hasattr(source, "decoder") and hasattr(source.decoder, "set_euler_order"):  # byte-stream sources
             source.decoder.set_euler_order(args.euler_order)
-    from .device_settings import apply_to_sources, wanted_from_args
+    from ..device.settings import apply_to_sources, wanted_from_args
     wanted = wanted_from_args(args)
     refusal = apply_to_sources(wanted, [s for s, _ in sources]) if wanted is not None else None
     if refusal is not None:
         for opened, _ in sources:
             opened.close()
         parser.error(refusal)
-    from .sources.serial_port import SerialSource
+    from ..sources.serial_port import SerialSource
     if args.record_raw is not None and not isinstance(sources[0][0], SerialSource):
         for opened, _ in sources:
             opened.close()
@@ -280,7 +281,7 @@ def run_gateway(argv: list[str]) -> int:
         host = f"[{args.host}]" if ":" in args.host else args.host
         print(f"imuscope: dashboard at {scheme}://{host}:{port}/  (WebSocket /ws, health /healthz)", flush=True)
         if args.share:
-            from .host_addresses import link_hosts
+            from ..serve.host_addresses import link_hosts
             # one link per address of this machine (IP addresses first: other machines may not resolve its name)
             for what, token in (("viewer link (read-only)", access.viewer_token),
                                 ("operator link (full control; keep it private; open this one yourself)",
@@ -293,7 +294,7 @@ def run_gateway(argv: list[str]) -> int:
             names = ",".join(g.name for g in gateways)
             page = f"{scheme}://{host}:{port}/side-by-side.html?streams={names}"
             if args.share:  # a link others can open: this machine's address and the viewer token
-                from .host_addresses import link_hosts
+                from ..serve.host_addresses import link_hosts
                 page = (f"{scheme}://{link_hosts(args.host)[0]}:{port}/side-by-side.html?streams={names}"
                         f"&token={access.viewer_token}")
             print(f"imuscope: streams: {names.replace(',', ', ')} (/?stream=NAME); side by side: {page}", flush=True)
@@ -357,7 +358,7 @@ def _stream_names(specs: list[str], parser) -> list[tuple[str, str]]:
     named after their kinds (sim, serial, sim-2...)."""
     import re
 
-    from .sources import kind_of
+    from ..sources import kind_of
     named, seen = [], set()
     for spec in specs:
         m = re.fullmatch(r"([A-Za-z][A-Za-z0-9_-]{0,31})=(.+)", spec)
@@ -383,8 +384,8 @@ def default_device(source, stream: str | None = None) -> str:
 def run_filter(argv: list[str]) -> int:
     import numpy as np
 
-    from .recording import read_arrays
-    from .sample import first_bad_row
+    from ..outputs.csv_recording import read_arrays
+    from ..sample import first_bad_row
 
     parser = filter_parser()
     args = parser.parse_args(argv)

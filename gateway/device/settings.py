@@ -10,7 +10,7 @@ budget, and the command-line options that carry them to the sources.
   UNO's 2.1 % baud error at 115200. 400 Hz at 115200 is refused ("400 Hz needs 120,000 bit/s; the
   link has 115,200 ..."), 300 Hz fits (78 %).
 - `Wanted`: the settings asked for (by the command line or the `device` control), what a source's
-  `device_link` (`gateway/device_link.py`) sends to the board.
+  `device_link` (`gateway/device/link.py`) sends to the board.
 - The command line: `--rate`, `--accel-fs`, `--gyro-fs`, `--mag-fs` (`add_arguments`), given to every
   source once they are checked against its kind and its baud (`apply_to_sources`).
 """

@@ -42,9 +42,9 @@ from mcap.writer import CompressionType, Writer
 from foxglove.messages import FrameTransform, Quaternion as FgQuaternion, Timestamp, Vector3 as FgVector3
 from mcap_ros2.decoder import DecoderFactory
 
-from . import __version__
-from .recording import CsvRecorder, RecordingError
-from .sample import ImuSample, Quaternion, Vector3
+from .. import __version__
+from .csv_recording import CsvRecorder, RecordingError
+from ..sample import ImuSample, Quaternion, Vector3
 
 TOPIC_IMU, TOPIC_MAG, TOPIC_TF, TOPIC_INFO = "/imu", "/mag", "/tf", "/imuscope"
 FRAME_WORLD, FRAME_BOARD = "world", "board"
@@ -301,7 +301,7 @@ class McapRecorder:
         self._config_key = key
         filter_info = calibration = None
         if p is not None:
-            from .live_calibration import wire_summary
+            from ..calibration.live import wire_summary
             filter_info = None if p.source_sends_fused is True else p.filter.describe()
             calibration = wire_summary(p.calibration)
         self._add(TOPIC_INFO, log_time, 0, _json(info_config(filter_info, calibration, self._source)))

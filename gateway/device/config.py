@@ -2,12 +2,12 @@
 hello/config, and the `device` control (`register(gateway)`).
 
 - `device_summary`: null for a source without a board (or one speaking the thesis / legacy lines);
-  else the baud, the link budget, the allowed values (`gateway/device_settings.py`) and the board's
+  else the baud, the link budget, the allowed values (`gateway/device/settings.py`) and the board's
   last INFO.
 - The `device` control (the operator's):
   `{"type":"device","action":"set","rate_hz":N,"accel_fs_g":G,"gyro_fs_dps":D,"mag_fs_gauss":X}`
   (any subset) or `{"type":"device","action":"start"|"stop"}`, checked here and handed to the
-  source's `device_link` (`gateway/device_link.py`); answered with
+  source's `device_link` (`gateway/device/link.py`); answered with
   `{"type":"ack","request":"device","action":..,"results":[..],"device":{..}}` or an error
   (`bad-value`, or `device` when the board refused, did not answer, or the source has no board);
   every viewer gets `{"type":"device","action":..,"ok":..,"results":[..],"detail":..,"device":{..}}`
@@ -19,10 +19,10 @@ from __future__ import annotations
 import asyncio
 from typing import Any
 
-from . import wire
-from .decoders.detect import PROTOCOL_V1
-from .device_link import DeviceLink
-from .device_settings import (ACCEL_FS_G, GYRO_FS_DPS, LINK_SHARE, MAG_FS_GAUSS, RATE_CHOICES_HZ, DeviceConfigError,
+from ..serve import wire
+from ..decoders.detect import PROTOCOL_V1
+from .link import DeviceLink
+from .settings import (ACCEL_FS_G, GYRO_FS_DPS, LINK_SHARE, MAG_FS_GAUSS, RATE_CHOICES_HZ, DeviceConfigError,
                               Wanted, budget_refusal, check_accel_fs, check_gyro_fs, check_mag_fs, check_rate,
                               link_use, max_rate_hz)
 

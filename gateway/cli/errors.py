@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .errors import ImuscopeError, UsageError
+from ..errors import ImuscopeError, UsageError
 
 EXIT_USAGE = 2
 EXIT_RUNTIME = 1

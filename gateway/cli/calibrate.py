@@ -32,13 +32,13 @@ import sys
 import time
 from pathlib import Path
 
-from .calibration import Calibration, CalibrationError, CalibrationSession, store
-from .calibration.mounting import ALIGNMENTS
-from .calibration.sketch_formats import FORMATS as SKETCH_FORMATS
-from .calibration.session import STEPS
-from .cli_errors import EXIT_RUNTIME, Parser
-from .sample import ImuSample
-from .units import mps2_to_g
+from ..calibration import Calibration, CalibrationError, CalibrationSession, store
+from ..calibration.mounting import ALIGNMENTS
+from ..calibration.sketch_formats import FORMATS as SKETCH_FORMATS
+from ..calibration.session import STEPS
+from .errors import EXIT_RUNTIME, Parser
+from ..sample import ImuSample
+from ..units import mps2_to_g
 
 PROG = "python -m gateway calibrate"
 BAR_WIDTH = 30
@@ -166,7 +166,7 @@ def run_calibrate(argv: list[str]) -> int:
         parser.error(f"--import: unknown format {args.import_from[0][:40]!r}; choose from {', '.join(SKETCH_FORMATS)}")
     try:
         if args.mounting is not None:
-            from .calibration.mounting import normalize_name
+            from ..calibration.mounting import normalize_name
             normalize_name(args.mounting)
         if args.device is not None:
             store.file_name(args.device)
@@ -242,7 +242,7 @@ def _export(cal: Calibration, fmt: str | None) -> int:
     """Prints `cal` in a sketch's form (nothing for None); a calibration with nothing to export is an error."""
     if fmt is None:
         return 0
-    from .calibration.sketch_formats import export_text
+    from ..calibration.sketch_formats import export_text
     try:
         sys.stdout.write(export_text(cal, fmt))
     except CalibrationError as exc:
@@ -256,7 +256,7 @@ MAX_IMPORT_BYTES = 4 * 2**20  # what --import reads at most
 
 def _import(args, device: str, target: Path, base: Calibration | None) -> int:
     """`--import FORMAT FILE|-`: the values into the device's file (the other parts kept), then saved."""
-    from .calibration.sketch_formats import import_bytes, to_calibration
+    from ..calibration.sketch_formats import import_bytes, to_calibration
     fmt, source = args.import_from
     name = "stdin" if source == "-" else source
     try:
@@ -318,7 +318,7 @@ def _show(what: str, parser: Parser, export: str | None = None) -> int:
 
 
 def _from_recording(path: Path, session: CalibrationSession, bar: ProgressBar) -> None:
-    from .recording import RecordingError, read_recording
+    from ..outputs.csv_recording import RecordingError, read_recording
     try:
         for sample, _ in read_recording(path):
             if not sample.has_raw:
@@ -331,7 +331,7 @@ def _from_recording(path: Path, session: CalibrationSession, bar: ProgressBar) -
 
 
 def _live(spec: str, session: CalibrationSession, bar: ProgressBar, timeout_s: float | None, parser: Parser) -> int:
-    from .sources import SourceError, SourceStatus, open_source
+    from ..sources import SourceError, SourceStatus, open_source
     try:
         source, choice = open_source(spec)
     except SourceError as exc:

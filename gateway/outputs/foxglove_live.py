@@ -1,7 +1,7 @@
 """`--foxglove [HOST:]PORT`: the live stream over the Foxglove WebSocket protocol
 (`foxglove.websocket.v1`, served by the foxglove-sdk), for Foxglove and Lichtblick.
 
-Channels as in a `.mcap` recording (gateway/mcap_recording.py): `/imu` sensor_msgs/msg/Imu and `/mag`
+Channels as in a `.mcap` recording (gateway/outputs/mcap_recording.py): `/imu` sensor_msgs/msg/Imu and `/mag`
 sensor_msgs/msg/MagneticField (CDR, ROS 2 schemas), `/tf` foxglove.FrameTransform world -> board
 (protobuf), `/imuscope` JSON (per sample seq, t, rx, health; `config` and `status` messages). The
 values are the ones the gateway's /ws viewers get (calibrated, tared, rounded as on the wire).
@@ -13,7 +13,7 @@ client (a bounded backlog, the oldest dropped), so the tap never blocks.
 Access: the sdk's server checks no token and no Origin, so it binds loopback by default and
 `--share` is refused unless `--foxglove` names a loopback address (`check_share`); with `--share`
 others reach it through the gateway's own port at `/foxglove?token=...`, where the gateway's access
-rules apply (gateway/foxglove_relay.py).
+rules apply (gateway/outputs/foxglove_relay.py).
 """
 
 from __future__ import annotations

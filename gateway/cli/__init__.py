@@ -1,0 +1,1 @@
+"""The command line: `python -m gateway` (or `imuscope`) and its subcommands `filter`, `export`, `calibrate`, `flash`."""
