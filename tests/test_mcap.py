@@ -397,7 +397,7 @@ def test_a_recorder_killed_mid_recording_leaves_an_mcap_readable_to_its_last_chu
 
 
 def _cli_has_export() -> bool:
-    return "export" in (ROOT / "gateway" / "cli.py").read_text()
+    return "export" in (ROOT / "gateway" / "cli" / "main.py").read_text()
 
 
 # -- live Foxglove WebSocket --------------------------------------------------------------------
