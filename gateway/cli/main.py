@@ -7,7 +7,6 @@ from __future__ import annotations
 import argparse
 import asyncio
 import gc
-import os
 import re
 import signal
 import sys
@@ -15,9 +14,9 @@ from pathlib import Path
 
 from .. import __version__
 from ..filters import DEFAULT_FILTER, FILTERS, make_filter
-from ..outputs.csv_recording import QUAT_COLUMNS, RecordingError
+from ..outputs.csv_recording import RecordingError
 from .errors import Parser, fail
-from ..errors import RuntimeFailure, UsageError
+from ..errors import RuntimeFailure
 
 GATEWAY_PROG = "imuscope"  # the runtime failures' prefix, like the console's lines
 
@@ -111,21 +110,10 @@ def gateway_parser() -> Parser:
     return p
 
 
-def filter_parser() -> Parser:
-    p = Parser(prog="python -m gateway filter",
-               description="Runs an orientation filter over a recording CSV and writes t,qw,qx,qy,qz, "
-                           "one row per input row.")
-    p.add_argument("input", type=Path, metavar="IN.csv", help="a recording (CSV v1) with sensor columns")
-    p.add_argument("-o", "--output", type=Path, required=True, metavar="OUT.csv", help="where to write")
-    p.add_argument("--filter", default=DEFAULT_FILTER, choices=sorted(FILTERS),
-                   help=f"filter to run (default: {DEFAULT_FILTER})")
-    p.add_argument("--force", action="store_true", help="overwrite OUT.csv if it exists")
-    return p
-
-
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     if argv and argv[0] == "filter":
+        from .filter import run_filter
         return run_filter(argv[1:])
     if argv and argv[0] == "export":
         from .export import run_export
@@ -379,43 +367,3 @@ def default_device(source, stream: str | None = None) -> str:
     """The calibration device name a source implies: with several streams the stream's name (two
     simulators must not share one file), else the one the source names (`Source.device_name`)."""
     return stream if stream is not None else source.device_name()
-
-
-def run_filter(argv: list[str]) -> int:
-    import numpy as np
-
-    from ..outputs.csv_recording import read_arrays
-    from ..sample import first_bad_row
-
-    parser = filter_parser()
-    args = parser.parse_args(argv)
-    if args.output.exists() and not args.force:
-        parser.error(f"{args.output} already exists; not overwriting it (pass --force)")
-    if args.output.resolve() == args.input.resolve():
-        parser.error("the output would overwrite the input")
-    if not args.output.parent.is_dir():
-        parser.error(f"{args.output}: no such directory: {args.output.parent}")
-    orientation_filter = make_filter(args.filter)
-    partial = args.output.with_name(args.output.name + ".partial")
-    try:
-        rec = read_arrays(args.input)
-        missing = np.flatnonzero(~np.isfinite(rec.accel_mps2).all(axis=1) | ~np.isfinite(rec.gyro_radps).all(axis=1))
-        if len(missing):
-            raise RecordingError(f"{args.input}:{missing[0] + 2}: no accelerometer/gyro values to filter")
-        bad = first_bad_row(rec.t_s, rec.accel_mps2, rec.gyro_radps, rec.mag_uT)
-        if bad is not None:  # a value no sensor of the board can read: refused, never filtered into NaN
-            raise RecordingError(f"{args.input}:{bad[0] + 2}: {bad[1]} (beyond the sensors' limits)")
-        q = orientation_filter.run_batch(rec.t_s, rec.gyro_radps, rec.accel_mps2, rec.mag_uT)
-        with open(partial, "w", encoding="ascii", newline="") as out:
-            out.write("t," + ",".join(QUAT_COLUMNS) + "\n")
-            # t to the microsecond up to 10^5 s; 9 significant digits are 1e-9 on a unit quaternion
-            np.savetxt(out, np.column_stack([rec.t_s, q]), fmt=["%.12g"] + ["%.9g"] * 4, delimiter=",")
-        os.replace(partial, args.output)
-    except RecordingError as exc:  # the input is no recording the filter can run over
-        partial.unlink(missing_ok=True)
-        return fail(parser.prog, UsageError(str(exc)))
-    except OSError as exc:
-        partial.unlink(missing_ok=True)
-        return fail(parser.prog, exc)
-    print(f"{len(rec.t_s)} rows filtered with {args.filter} -> {args.output}", file=sys.stderr)
-    return 0
