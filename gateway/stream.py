@@ -114,7 +114,7 @@ class Stream:
         self.mqtt = None  # the stream's MQTT publisher, if any (it sets itself here)
         self.recorder = recorder  # CsvRecorder (or another with write(raw, q), close(), path); set once bound
         self.recording_error: str | None = None
-        self.recordings = None  # RecordingsControl: dashboard recordings (gateway/outputs/recordings.py attach)
+        self.recordings = None  # RecordingsControl: dashboard recordings (gateway/outputs/recordings_control.py attach)
         self.out_of_range = 0  # samples refused at the boundary (values no sensor of this kind gives)
         self.last_out_of_range: str | None = None
         self.sample_errors = 0  # samples whose processing failed (the filter was reset)

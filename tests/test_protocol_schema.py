@@ -23,7 +23,7 @@ from websockets.asyncio.client import connect
 
 from conftest import ROOT, timeout_s
 from gateway.serve.access import AccessPolicy
-from gateway.outputs.recordings import attach
+from gateway.outputs.recordings_control import attach
 from gateway.sources.firmware_sim import FirmwareSimSource
 from gateway.sources.relay import RelaySource
 from gateway.sources.simulated import SimulatorSource

@@ -17,7 +17,8 @@ from websockets.asyncio.client import connect
 from gateway.serve.access import AccessPolicy
 from gateway.outputs.mcap_recording import McapRecorder
 from gateway.outputs.csv_recording import CsvRecorder, read_recording
-from gateway.outputs.recordings import RecordingsDir, attach, default_recordings_dir, recording_name
+from gateway.outputs.recordings_control import attach
+from gateway.outputs.recordings_dir import RecordingsDir, default_recordings_dir, recording_name
 from gateway.sample import ImuSample
 from gateway.sources.simulated import SimulatorSource
 
@@ -331,8 +332,8 @@ async def test_list_download_range_and_delete_over_http(recordings):
 
 
 async def test_a_file_over_the_download_cap_goes_in_byte_ranges(recordings, monkeypatch):
-    import gateway.outputs.recordings
-    monkeypatch.setattr(gateway.outputs.recordings, "MAX_DOWNLOAD_BYTES", 100)
+    import gateway.outputs.recordings_http
+    monkeypatch.setattr(gateway.outputs.recordings_http, "MAX_DOWNLOAD_BYTES", 100)
     write_csv(recordings / "big.csv", [i / 100 for i in range(20)])
     content = (recordings / "big.csv").read_bytes()
     async with running_gateway(SimulatorSource("rest", 50.0)) as gw:

@@ -139,7 +139,8 @@ def run_gateway(argv: list[str]) -> int:
 
     from ..outputs import foxglove_live, mqtt as mqtt_publisher
     from ..outputs.mcap_recording import open_recorder
-    from ..outputs.recordings import attach as attach_recordings, default_recordings_dir
+    from ..outputs.recordings_control import attach as attach_recordings
+    from ..outputs.recordings_dir import default_recordings_dir
 
     parser = gateway_parser()
     args = parser.parse_args(argv)

@@ -31,7 +31,7 @@ from .admission import OPEN_TIMEOUT_S, Admission, Limits, connection_factory
 from .redact import public_text
 from ..outputs import foxglove_relay
 from .http_routes import static_response
-from ..outputs.recordings import is_recordings_path, recordings_response
+from ..outputs.recordings_http import is_recordings_path, recordings_response
 from .hub import FULL, Hub, Subscription
 from ..calibration.live import LiveCalibration
 from ..pipeline import Pipeline
