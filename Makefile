@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 ARGS   ?=
 
-.PHONY: run test bench system-deps firmware clean
+.PHONY: run test bench dist system-deps firmware clean
 
 # --- Python environment (a venv in .venv, exact versions from the lock files) --------------
 $(VENV)/.stamp-run: requirements.lock pyproject.toml
@@ -40,5 +40,17 @@ test: system-deps $(VENV)/.stamp-test web/node_modules/.package-lock.json
 bench: $(VENV)/.stamp-test web/node_modules/.package-lock.json
 	$(PY) -m benchmarks
 
+# --- the package: dist/imuscope-VERSION-py3-none-any.whl and the sdist -------------------------
+# The wheel carries the dashboard (the pages and exactly the npm files they load) and the firmware
+# images (115200 and 1 Mbaud) in gateway/package_data/ (scripts/bundle_package_data.py); it needs no
+# node, npm, make or compiler where it is installed: `pipx install dist/imuscope-*.whl`.
+dist: $(VENV)/.stamp-test web/node_modules/.package-lock.json
+	$(MAKE) -s -C firmware
+	$(MAKE) -s -C firmware BUILD=build/baud1000000 BAUD=1000000
+	$(PY) scripts/bundle_package_data.py >/dev/null
+	rm -rf dist
+	$(PY) -m build --no-isolation --outdir dist . >/dev/null
+	@$(PY) -c 'import pathlib; [print(f"{p}: {p.stat().st_size / 1024:.0f} KiB") for p in sorted(pathlib.Path("dist").iterdir())]'
+
 clean:
-	rm -rf $(VENV) web/node_modules .pytest_cache
+	rm -rf $(VENV) web/node_modules .pytest_cache dist gateway/package_data

@@ -31,6 +31,7 @@ from .admission import OPEN_TIMEOUT_S, Admission, Limits, connection_factory
 from .redact import public_text
 from ..outputs import foxglove_relay
 from .http_routes import static_response
+from .dashboard_root import dashboard_root
 from ..outputs.recordings_http import is_recordings_path, recordings_response
 from .hub import FULL, Hub, Subscription
 from ..calibration.live import LiveCalibration
@@ -39,7 +40,7 @@ from ..sources import Source
 from ..stream import RateMeter, Stream, StreamRegistry  # noqa: F401 - RateMeter: tests import it from here
 
 PROTOCOL_VERSION = wire.PROTOCOL_VERSION
-WEB_ROOT = Path(__file__).resolve().parents[2] / "web"
+WEB_ROOT = dashboard_root()
 MAX_CLIENT_MESSAGE_BYTES = 4096
 CLIENT_MESSAGE_MAX_DEPTH = 8  # control messages are flat objects
 CLOSE_TIMEOUT_S = 2.0  # a closing handshake that takes longer (a peer that does not read) is cut
