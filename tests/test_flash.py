@@ -199,9 +199,31 @@ def test_a_wrong_port_is_one_line_and_status_1(built, port, reason):
 
 
 def test_avrdude_missing_is_one_line_and_status_1(tmp_path):
-    result = run_flash("--port", "/dev/null", env={**os.environ, "PATH": str(tmp_path)})
-    assert (result.returncode, result.stderr) == (1, f"{PROG}: avrdude not found: install it "
-                                                     "(Debian/Ubuntu: sudo apt-get install avrdude)\n")
+    home = tmp_path / "home"  # (no Arduino IDE there either)
+    result = run_flash("--port", "/dev/null", env={**os.environ, "PATH": str(tmp_path), "HOME": str(home)})
+    assert (result.returncode, result.stderr) == (1, f"{PROG}: avrdude not found: install it (Debian/Ubuntu: "
+                                                     "sudo apt-get install avrdude; macOS: brew install avrdude; "
+                                                     "Windows: install the Arduino IDE, which brings its own), or "
+                                                     "open firmware/imuscope/imuscope.ino in the Arduino IDE and "
+                                                     "press Upload\n")
+
+
+def test_the_arduino_ides_avrdude_is_found_with_its_own_config(tmp_path):
+    from gateway.device.flash import find_avrdude
+    tools = tmp_path / "home" / ".arduino15" / "packages" / "arduino" / "tools" / "avrdude"
+    for version in ("6.3.0-arduino17", "8.0.0-arduino1"):
+        (tools / version / "bin").mkdir(parents=True)
+        (tools / version / "etc").mkdir()
+        (tools / version / "etc" / "avrdude.conf").write_text("# conf\n")
+        program = tools / version / "bin" / "avrdude"
+        program.write_text("#!/bin/sh\n")
+        program.chmod(0o755)
+    env = {"PATH": str(tmp_path / "empty"), "HOME": str(tmp_path / "home")}
+    with pytest.MonkeyPatch.context() as mp:
+        for key, value in env.items():
+            mp.setenv(key, value)
+        newest = tools / "8.0.0-arduino1"
+        assert find_avrdude("linux") == [str(newest / "bin" / "avrdude"), "-C", str(newest / "etc" / "avrdude.conf")]
 
 
 @pytest.mark.parametrize("args", [["--baud", "9600"], ["--timeout", "0"], ["--bogus"]])
@@ -222,3 +244,15 @@ def test_the_harness_refuses_a_bootloader_that_does_not_fit_the_boot_section(bui
     result = subprocess.run([str(HARNESS), "--boot", str(image), "--pty"], capture_output=True, text=True,
                             timeout=timeout_s(20))
     assert result.returncode == 1 and reason in result.stderr, result.stderr
+
+
+def test_an_installation_without_the_image_for_a_baud_rate_says_which_it_carries(tmp_path):
+    from gateway.device.flash import FlashError, packaged_image
+    for name in ("imuscope-115200.hex", "imuscope-1000000.hex", "imuscope_legacy-115200.hex"):
+        (tmp_path / name).write_text(":00000001FF\n")
+    assert packaged_image(False, 1000000, tmp_path) == tmp_path / "imuscope-1000000.hex"
+    with pytest.raises(FlashError) as caught:
+        packaged_image(False, 500000, tmp_path)
+    assert str(caught.value) == ("this installation carries firmware images for 115200 and 1000000 baud, not 500000: "
+                                 "build that one in a checkout (make -C firmware BAUD=500000) or open "
+                                 "firmware/imuscope/imuscope.ino in the Arduino IDE")

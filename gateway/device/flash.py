@@ -5,9 +5,12 @@
 1. The port: `--port`, else the first board the `auto` source would pick (sources/autodetect.py:
    Arduino VIDs first, then USB-serial bridges; /dev/serial/by-id paths). It is opened once,
    exclusively, to prove no other program (a running gateway, a serial monitor) holds it.
-2. The image: `make -C firmware` (build/imuscope.hex, or build/imuscope_legacy.hex with --legacy;
-   with --baud N != 115200, `make BUILD=build/baudN BAUD=N`): a no-op when up to date.
-3. Debian's avrdude with the UNO's bootloader settings (Optiboot, STK500v1 at 115200 baud):
+2. The image: in a checkout, `make -C firmware` (build/imuscope.hex, or build/imuscope_legacy.hex
+   with --legacy; with --baud N != 115200, `make BUILD=build/baudN BAUD=N`): a no-op when up to date.
+   Installed from the wheel (no firmware/ beside the package): the images it carries,
+   gateway/package_data/firmware/imuscope[_legacy]-BAUD.hex (115200 and 1000000 baud).
+3. avrdude (on PATH, else the one the Arduino IDE installs: AVRDUDE_LOCATIONS) with the UNO's
+   bootloader settings (Optiboot, STK500v1 at 115200 baud):
    `avrdude -p atmega328p -c arduino -P PORT -b 115200 -D -U flash:w:FILE.hex:i`; its progress
    goes to stderr as it comes. Opening the port resets the UNO (DTR) into the bootloader.
 4. The check: the port opened again at the firmware's baud (the board resets and boots the new
@@ -24,6 +27,8 @@ from __future__ import annotations
 
 import argparse
 import errno
+import glob
+import os
 import re
 import shlex
 import shutil
@@ -40,7 +45,22 @@ from ..sources.autodetect import find_boards
 from ..cli.errors import EXIT_RUNTIME, Parser
 
 PROG = "python -m gateway flash"
-FIRMWARE = Path(__file__).resolve().parents[2] / "firmware"
+FIRMWARE = Path(__file__).resolve().parents[2] / "firmware"  # in a checkout
+PACKAGED_FIRMWARE = Path(__file__).resolve().parents[1] / "package_data" / "firmware"  # in the wheel
+SKETCH = "firmware/imuscope/imuscope.ino"
+# Where the Arduino IDE puts its avrdude (IDE 2 and the boards manager: Arduino15/packages/...; IDE 1.8:
+# hardware/tools/avr/), per OS; `~` and environment variables are expanded, the newest version wins.
+AVRDUDE_LOCATIONS = {
+    "win32": ["%LOCALAPPDATA%/Arduino15/packages/arduino/tools/avrdude/*/bin/avrdude.exe",
+              "%ProgramFiles(x86)%/Arduino/hardware/tools/avr/bin/avrdude.exe",
+              "%ProgramFiles%/Arduino/hardware/tools/avr/bin/avrdude.exe"],
+    "darwin": ["~/Library/Arduino15/packages/arduino/tools/avrdude/*/bin/avrdude",
+               "/Applications/Arduino.app/Contents/Java/hardware/tools/avr/bin/avrdude"],
+    "linux": ["~/.arduino15/packages/arduino/tools/avrdude/*/bin/avrdude"],
+}
+NO_AVRDUDE = ("avrdude not found: install it (Debian/Ubuntu: sudo apt-get install avrdude; macOS: brew install "
+              "avrdude; Windows: install the Arduino IDE, which brings its own), or open " + SKETCH +
+              " in the Arduino IDE and press Upload")
 BOOTLOADER_BAUD = 115200  # Optiboot on the UNO
 FIRMWARE_BAUDS = (115200, 500000, 1000000)  # firmware/PROTOCOL.md section 4
 DEFAULT_TIMEOUT_S = 10.0  # bootloader window (~1 s) + sensor setup + INFO, with room for a slow machine
@@ -106,11 +126,27 @@ def run_flash(argv: list[str]) -> int:
 # the port
 
 
-def find_avrdude() -> str:
+def find_avrdude(platform: str = sys.platform) -> list[str]:
+    """The avrdude command: the one on PATH, else the Arduino IDE's (with its own avrdude.conf, which
+    an IDE's avrdude may not find by itself). FlashError (NO_AVRDUDE) when there is none."""
     path = shutil.which("avrdude")
-    if path is None:
-        raise FlashError("avrdude not found: install it (Debian/Ubuntu: sudo apt-get install avrdude)")
-    return path
+    if path is not None:
+        return [path]
+    key = "linux" if platform.startswith("linux") else platform
+    for pattern in AVRDUDE_LOCATIONS.get(key, []):
+        expanded = os.path.expanduser(os.path.expandvars(pattern))
+        if "%" in expanded or "$" in expanded:  # a variable this machine does not set
+            continue
+        for found in sorted(glob.glob(expanded), key=_version_key, reverse=True):
+            if os.path.isfile(found) and os.access(found, os.X_OK):
+                conf = Path(found).parent.parent / "etc" / "avrdude.conf"
+                return [found, "-C", str(conf)] if conf.is_file() else [found]
+    raise FlashError(NO_AVRDUDE)
+
+
+def _version_key(path: str) -> list:
+    """Sort key: the path's numbers as numbers (6.3.0-arduino17 before 7.1)."""
+    return [int(n) for n in re.findall(r"\d+", path)]
 
 
 def find_board_port() -> str:
@@ -160,8 +196,24 @@ def image_path(legacy: bool, baud: int) -> Path:
     return build / ("imuscope_legacy.hex" if legacy else "imuscope.hex")
 
 
+def packaged_image(legacy: bool, baud: int, folder: Path = PACKAGED_FIRMWARE) -> Path:
+    """The image the installed package carries; FlashError for a baud rate it has no image for."""
+    image = folder / f"{'imuscope_legacy' if legacy else 'imuscope'}-{baud}.hex"
+    if not image.is_file():
+        carried = sorted({int(m.group(1)) for f in folder.glob("*.hex") if (m := re.search(r"-(\d+)\.hex$", f.name))})
+        bauds = " and ".join(map(str, carried)) or "no"
+        raise FlashError(f"this installation carries firmware images for {bauds} baud, not {baud}: build that one "
+                         f"in a checkout (make -C firmware BAUD={baud}) or open {SKETCH} in the Arduino IDE")
+    print(f"image: {image.name} from the package ({'legacy' if legacy else 'protocol v1'}, {baud} baud)",
+          flush=True)
+    return image
+
+
 def build_image(legacy: bool, baud: int) -> Path:
-    """`make -C firmware` (both modes, size budget checked); a no-op when up to date."""
+    """`make -C firmware` (both modes, size budget checked); a no-op when up to date. Installed from
+    the wheel (no firmware/Makefile beside the package): the packaged image, nothing is built."""
+    if not (FIRMWARE / "Makefile").is_file():
+        return packaged_image(legacy, baud)
     variant = [] if baud == 115200 else [f"BUILD=build/baud{baud}", f"BAUD={baud}"]
     cmd = ["make", "-s", "-C", str(FIRMWARE), *variant]
     try:
@@ -183,8 +235,8 @@ def build_image(legacy: bool, baud: int) -> Path:
 # avrdude
 
 
-def avrdude_command(avrdude: str, port: str, image: Path) -> list[str]:
-    return [avrdude, "-p", "atmega328p", "-c", "arduino", "-P", port, "-b", str(BOOTLOADER_BAUD), "-D",
+def avrdude_command(avrdude: list[str], port: str, image: Path) -> list[str]:
+    return [*avrdude, "-p", "atmega328p", "-c", "arduino", "-P", port, "-b", str(BOOTLOADER_BAUD), "-D",
             "-U", f"flash:w:{image}:i"]
 
 
@@ -198,7 +250,7 @@ def relay_output(stream, sink) -> str:
     return seen.decode("utf-8", "replace")
 
 
-def upload(avrdude: str, port: str, image: Path) -> float:
+def upload(avrdude: list[str], port: str, image: Path) -> float:
     """Runs avrdude, its output on stderr; returns its wall time in seconds. FlashError on failure."""
     cmd = avrdude_command(avrdude, port, image)
     print(f"$ {shlex.join(cmd)}", flush=True)
