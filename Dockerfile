@@ -1,18 +1,12 @@
-# imuscope gateway + dashboard. Built by docker-compose.yml (`docker compose up`).
-# Stage 1: the dashboard's npm packages (three.js, uPlot) from the lock file.
-FROM node:20-bookworm-slim AS web
-WORKDIR /app/web
-COPY web/package.json web/package-lock.json ./
-RUN npm ci --no-audit --no-fund --loglevel=error
-
-# Stage 2: the Python gateway, serving the dashboard from /app/web.
+# imuscope gateway + dashboard, installed from the same wheel users install: run `make dist` first
+# (it builds dist/imuscope-VERSION-py3-none-any.whl, which carries the dashboard and the firmware images).
+# Built by docker-compose.yml (`make dist && docker compose up`).
 FROM python:3.11-slim-bookworm
 WORKDIR /app
 COPY requirements.lock ./
 RUN pip install --no-cache-dir -r requirements.lock
-COPY gateway ./gateway
-COPY web ./web
-COPY --from=web /app/web/node_modules ./web/node_modules
+COPY dist/imuscope-*-py3-none-any.whl /tmp/
+RUN pip install --no-cache-dir --no-deps /tmp/imuscope-*-py3-none-any.whl && rm /tmp/imuscope-*.whl
 # a non-root user; the `dialout` group may open serial devices mapped into the container
 RUN useradd --create-home --groups dialout imuscope
 USER imuscope

@@ -3,6 +3,7 @@
 # `docker compose --profile proxy up`          a shared gateway behind nginx (TLS), see below
 # `docker compose --profile broker up`         Mosquitto and a gateway publishing to it (deploy/mosquitto/)
 # Then open http://127.0.0.1:8080/. The port is published on the host's loopback only.
+# The image installs the wheel from `make dist` (dist/imuscope-*.whl): run that first.
 services:
   gateway:
     build: .

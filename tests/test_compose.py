@@ -47,7 +47,14 @@ def test_the_validator_rejects_a_broken_file(tmp_path):
 def test_the_dockerfile_runs_the_gateway_on_all_interfaces_inside_the_container():
     text = (ROOT / "Dockerfile").read_text()
     assert 'ENTRYPOINT ["python", "-m", "gateway", "--host", "0.0.0.0", "--port", "8080"]' in text
-    assert "npm ci" in text and "requirements.lock" in text
+    assert "requirements.lock" in text
+
+
+def test_the_image_installs_the_wheel_that_make_dist_builds():
+    text = (ROOT / "Dockerfile").read_text()
+    assert "COPY dist/imuscope-*-py3-none-any.whl /tmp/" in text
+    assert "pip install --no-cache-dir --no-deps /tmp/imuscope-*-py3-none-any.whl" in text
+    assert "COPY gateway" not in text and "COPY web" not in text and "npm" not in text  # one install path
 
 
 def test_the_proxy_profile_puts_nginx_with_our_template_in_front_of_a_shared_gateway():
