@@ -1,4 +1,4 @@
-"""Protocol v1 decoder (gateway/decoders/protocol_v1.py) and format detection (detect.py).
+"""Protocol v1 decoder (gateway/decoders/protocol_v1/) and format detection (detect.py).
 
 Golden vectors: firmware/protocol/golden_vectors.json, the single source of truth.
 """
@@ -17,6 +17,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from gateway.decoders import protocol_v1 as p
+from gateway.decoders.protocol_v1 import frames as frame_layout
 from gateway.decoders.detect import (CSV, PROTOCOL_V1, THESIS_LINES, AutoDecoder, CsvTextDecoder, detect_format,
                                      parse_csv_line)
 
@@ -521,5 +522,5 @@ def test_auto_decoder_requests_info_and_bounds_undetected_input():
 
 
 def test_struct_sizes_match_the_table():
-    assert p._SAMPLE.size == 25 and p._INFO.size == 45
+    assert frame_layout._SAMPLE.size == 25 and frame_layout._INFO.size == 45
     assert struct.calcsize("<BH") == 3

@@ -2,7 +2,7 @@
 
 Formats:
 
-- `protocol_v1`: binary COBS frames (firmware/PROTOCOL.md), see `protocol_v1.py`.
+- `protocol_v1`: binary COBS frames (firmware/PROTOCOL.md), see `protocol_v1/`.
 - `thesis_lines`: the thesis firmware's (and the legacy build's) `w x y z` lines, see
   `thesis_lines.py`. They carry no time: `t_s` is the arrival time the caller passes to `feed`.
 - `sketch_lines`: the Adafruit_AHRS example sketches' and MotionCal calibration sketch's `Raw:`,
