@@ -112,6 +112,7 @@ class Stream:
         self.started = time.monotonic()
         self.rate = RateMeter()
         self.mqtt = None  # the stream's MQTT publisher, if any (it sets itself here)
+        self.outputs: dict[str, Any] = {}  # other outputs by name (lsl, osc): each sets itself, has snapshot()
         self.recorder = recorder  # CsvRecorder (or another with write(raw, q), close(), path); set once bound
         self.recording_error: str | None = None
         self.recordings = None  # RecordingsControl: dashboard recordings (gateway/outputs/recordings_control.py attach)
@@ -188,6 +189,8 @@ class Stream:
                 "source_failures": self.source_failures}
         if self.mqtt is not None:
             link["broker"] = self.mqtt.snapshot()["state"]  # connected | reconnecting | ...
+        for name, output in self.outputs.items():
+            link[name] = output.snapshot()["state"]
         return link
 
     def _on_sample(self, sample: ImuSample) -> None:
@@ -278,6 +281,7 @@ class Stream:
             "viewers": c["viewers"],
             "hub": vars(self.hub.stats),
             "mqtt": None if self.mqtt is None else self.mqtt.snapshot(),
+            **{name: output.snapshot() for name, output in self.outputs.items()},
             "recording": None if self.recorder is None else str(self.recorder.path),
             "recording_error": self.recording_error,
             "uptime_s": round(now - self.started, 3),
