@@ -107,6 +107,9 @@ def gateway_parser() -> Parser:
     device_settings.add_arguments(p)
     mqtt_publisher.add_arguments(p)
     foxglove_live.add_arguments(p)
+    from ..outputs import lsl, osc
+    lsl.add_arguments(p)
+    osc.add_arguments(p)
     return p
 
 
@@ -145,6 +148,10 @@ def run_gateway(argv: list[str]) -> int:
     parser = gateway_parser()
     args = parser.parse_args(argv)
     mqtt_settings = mqtt_publisher.settings_from_args(args, parser)
+    from ..outputs import lsl, osc
+    lsl.check_arguments(args, parser)
+    osc.check_arguments(args, parser)
+    lab_outputs: list = []  # LSL outlets and OSC senders, one per stream
     publishers: list = []
     foxglove = None
     if args.host is None:
@@ -302,6 +309,19 @@ def run_gateway(argv: list[str]) -> int:
         if mqtt_settings is not None:
             publishers.extend(mqtt_publisher.start_publishers(mqtt_settings, gateways))
             print(f"imuscope: publishing to {mqtt_settings.url} ({', '.join(g.name for g in gateways)})", flush=True)
+        if args.lsl:
+            outlets = lsl.start_outlets(gateways, args.lsl_orientation_only)  # none (one line) without liblsl
+            lab_outputs.extend(outlets)
+            if outlets:
+                print(f"imuscope: LSL outlets {', '.join(o.name for o in outlets)}", flush=True)
+        if args.osc is not None:
+            try:
+                lab_outputs.extend(osc.start_outputs(args.osc, args.osc_rate, args.osc_tcp, gateways))
+                print(f"imuscope: OSC to {'tcp' if args.osc_tcp else 'udp'}://{args.osc[0]}:{args.osc[1]} at "
+                      f"{args.osc_rate:g} Hz (/imuscope/STREAM/...)", flush=True)
+            except OSError as exc:
+                print(f"imuscope: warning: OSC to {args.osc[0]}:{args.osc[1]}: {exc.strerror or exc}; "
+                      "going on without OSC", flush=True)
         print("imuscope: running; Ctrl-C to stop", flush=True)
 
     async def run() -> None:
@@ -313,6 +333,8 @@ def run_gateway(argv: list[str]) -> int:
             await serve_streams(gateways, args.host, args.port, on_ready=ready, ssl_context=ssl_context)
         finally:
             mqtt_publisher.stop_publishers(publishers)  # a retained "offline" goes out first
+            for output in lab_outputs:
+                output.stop()
             if foxglove is not None:
                 foxglove.stop()
 

@@ -13,7 +13,8 @@ The values are those the gateway's /ws viewers get.
 UDP by default (one datagram per bundle); `--osc-tcp`: OSC 1.1 over TCP, SLIP-framed, with a
 reconnect on loss. Packets go only to the address given on the command line (default host
 127.0.0.1); nothing is received. The tap never blocks: a datagram the kernel will not take now, or a
-TCP peer more than WRITE_BUFFER_CAP bytes behind, costs that bundle (counted).
+TCP peer more than WRITE_BUFFER_CAP bytes behind, costs that bundle (`dropped`); so does a TCP peer
+not connected (`offline`).
 """
 
 from __future__ import annotations
@@ -105,7 +106,7 @@ class OscOutput:
         self.base = f"{PREFIX}/{gateway.name}"
         self.state = "starting"  # UDP: sending | failed; TCP: connecting | connected | reconnecting; stopped
         self.last_error: str | None = None
-        self.counts = {"bundles": 0, "dropped": 0, "send_errors": 0, "connects": 0}
+        self.counts = {"bundles": 0, "dropped": 0, "offline": 0, "send_errors": 0, "connects": 0}
         self._decimator = Decimator(rate_hz)
         self._sock: socket.socket | None = None
         self._address = None
@@ -176,8 +177,11 @@ class OscOutput:
             return
         if self.tcp:
             writer = self._writer
-            if writer is None or writer.is_closing() or writer.transport.get_write_buffer_size() > WRITE_BUFFER_CAP:
-                self.counts["dropped"] += 1
+            if writer is None or writer.is_closing():
+                self.counts["offline"] += 1  # not connected (yet, or again): the bundle is not kept
+                return
+            if writer.transport.get_write_buffer_size() > WRITE_BUFFER_CAP:
+                self.counts["dropped"] += 1  # the peer reads too slowly
                 return
             writer.write(slip.encode(bundle_for(self.base, m)))
         else:
@@ -201,9 +205,14 @@ class OscOutput:
 
 
 def start_outputs(address: tuple[str, int], rate_hz: float, tcp: bool, gateways) -> list[OscOutput]:
+    """One sender per stream, started; OSError (the host does not resolve...) leaves none running."""
     outputs = [OscOutput(gateway, *address, rate_hz=rate_hz, tcp=tcp) for gateway in gateways]
-    for output in outputs:
-        output.start()
+    try:
+        for output in outputs:
+            output.start()
+    except OSError:
+        stop_outputs(outputs)
+        raise
     return outputs
 
 

@@ -12,8 +12,9 @@ function fmt(v, digits) {
 }
 
 /** Link health in a few words: frames decoded, CRC errors, resyncs, sequence gaps (serial), then what
- * the gateway refused at its boundary (values out of range, rows rejected) and the broker's state. */
-function linkText(link) {
+ * the gateway refused at its boundary (values out of range, rows rejected), the broker's state and the
+ * lab outlets' (LSL, OSC). */
+export function linkText(link) {
   if (!link) return '—';
   let text = '—';
   if ('frames_ok' in link) {
@@ -32,6 +33,8 @@ function linkText(link) {
   if (link.rejected > 0) extra.push(`${link.rejected} rows rejected`);
   if (link.sample_errors > 0) extra.push(`${link.sample_errors} failed`);
   if (typeof link.broker === 'string') extra.push(`broker ${link.broker}`);
+  if (typeof link.lsl === 'string') extra.push(`LSL ${link.lsl}`);
+  if (typeof link.osc === 'string') extra.push(`OSC ${link.osc}`);
   return extra.length ? `${text} · ${extra.join(' · ')}` : text;
 }
 
