@@ -27,11 +27,11 @@ import argparse
 import asyncio
 import json
 import math
-import signal
 import sys
 import time
 from pathlib import Path
 
+from .stop_signals import cancel_on_stop_signals
 from ..calibration import Calibration, CalibrationError, CalibrationSession, store
 from ..calibration.mounting import ALIGNMENTS
 from ..calibration.sketch_formats import FORMATS as SKETCH_FORMATS
@@ -341,8 +341,7 @@ def _live(spec: str, session: CalibrationSession, bar: ProgressBar, timeout_s: f
     async def run() -> str | None:
         task = asyncio.current_task()
         loop = asyncio.get_running_loop()
-        for sig in (signal.SIGTERM, signal.SIGINT):
-            loop.add_signal_handler(sig, task.cancel)
+        cancel_on_stop_signals(task, loop)  # (Windows' loop has no add_signal_handler)
         deadline = None if timeout_s is None else loop.time() + timeout_s
         agen = source.events()
         try:

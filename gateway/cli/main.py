@@ -8,10 +8,10 @@ import argparse
 import asyncio
 import gc
 import re
-import signal
 import sys
 from pathlib import Path
 
+from .stop_signals import cancel_on_stop_signals
 from .. import __version__
 from ..filters import DEFAULT_FILTER, FILTERS, make_filter
 from ..outputs.csv_recording import RecordingError
@@ -327,8 +327,7 @@ def run_gateway(argv: list[str]) -> int:
     async def run() -> None:
         task = asyncio.current_task()
         loop = asyncio.get_running_loop()
-        for sig in (signal.SIGTERM, signal.SIGINT):
-            loop.add_signal_handler(sig, task.cancel)
+        cancel_on_stop_signals(task, loop)  # (Windows' loop has no add_signal_handler)
         try:
             await serve_streams(gateways, args.host, args.port, on_ready=ready, ssl_context=ssl_context)
         finally:

@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import asyncio
 import ipaddress
-import resource
 import sys
 import time
 from collections import Counter, OrderedDict
@@ -39,8 +38,15 @@ DESCRIPTOR_RESERVE = 64  # descriptors kept for files, the serial port, the simu
 ACCEPT_EPISODE_S = 10.0  # accept() errors closer together than this are one episode (one log line)
 
 
+NO_RLIMIT_TOTAL = 8192  # where there is no descriptor limit to read (Windows has no `resource`)
+
+
 def default_total() -> int:
     """Connections in all: the descriptor limit less a reserve (at least 16)."""
+    try:
+        import resource  # POSIX only
+    except ImportError:
+        return NO_RLIMIT_TOTAL
     soft, _hard = resource.getrlimit(resource.RLIMIT_NOFILE)
     if soft == resource.RLIM_INFINITY:
         soft = 65536

@@ -82,7 +82,7 @@ def why_not_opened(url: str, exc: Exception) -> str:
 
 def _is_tty(path: str) -> bool:
     try:
-        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_NOCTTY)
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0))  # (POSIX flags)
     except OSError:
         return True  # cannot tell: keep pyserial's own reason
     try:
