@@ -103,12 +103,14 @@ class GatewayProcess:
     """`python -m gateway ARGS --port 0` in a subprocess; knows its URL once it is listening. Its output
     is read by a thread, so every wait for a line ends at its (scaled) deadline, even if it goes silent."""
 
-    def __init__(self, *args: str, port: int = 0, cwd: Path = ROOT) -> None:
+    def __init__(self, *args: str, port: int = 0, cwd: Path = ROOT, command: list[str] | None = None,
+                 env: dict[str, str] | None = None) -> None:
+        """command: what runs the gateway (default `python -m gateway`); env: its environment."""
         self.args = list(args)
         self.proc = subprocess.Popen(
-            [sys.executable, "-m", "gateway", *self.args, "--port", str(port)],
+            [*(command or [sys.executable, "-m", "gateway"]), *self.args, "--port", str(port)],
             cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-            env={**os.environ, "PYTHONUNBUFFERED": "1"},
+            env={**(os.environ if env is None else env), "PYTHONUNBUFFERED": "1"},
         )
         self.lines: list[str] = []
         self._output: queue.Queue[str | None] = queue.Queue()  # None: the output ended
