@@ -18,6 +18,7 @@ from websockets.http11 import Request, Response
 
 from ..serve import wire
 from ..serve.access import OPERATOR, token_of
+from ..serve.http_response import NO_STORE, make_response, text_response
 from ..serve.http_routes import byte_range, shown
 from .recordings_control import RecordingsControl
 from .recordings_dir import RECORDING_NAME, RecordingsDir
@@ -27,7 +28,6 @@ CONTENT_TYPES = {".csv": "text/csv; charset=us-ascii", ".mcap": "application/oct
 # ~0.12 s, 298 MiB for ~1.2 s (measured). A larger file goes in byte ranges (curl -r) of this much.
 MAX_DOWNLOAD_BYTES = 64 << 20
 ROUTE = "/recordings"
-TEXT = "text/plain; charset=utf-8"
 
 
 def is_recordings_path(path: str) -> bool:
@@ -157,11 +157,9 @@ def _not_allowed(allow: str) -> Response:
 
 
 def _text(status: http.HTTPStatus, text: str) -> Response:
-    return _response(status, TEXT, text.encode())
+    return text_response(status, text, cache=NO_STORE)
 
 
 def _response(status: http.HTTPStatus, content_type: str, body: bytes) -> Response:
-    headers = Headers([("Content-Type", content_type), ("Content-Length", str(len(body))),
-                       ("Cache-Control", "no-store"), ("X-Content-Type-Options", "nosniff")])
-    return Response(status.value, status.phrase, headers, body)
+    return make_response(status, content_type, body, cache=NO_STORE)  # recordings are kept in no cache
 

@@ -23,6 +23,8 @@ from urllib.parse import unquote
 from websockets.datastructures import Headers
 from websockets.http11 import Response
 
+from .http_response import make_response, text_response
+
 MAX_PATH_CHARS = 1024
 SHOWN_PATH_CHARS = 60
 ALLOWED_METHODS = ("GET", "HEAD")
@@ -38,7 +40,6 @@ ALLOWLIST = (
 )
 INDEX = "/index.html"
 CONTENT_TYPES = {".html": "text/html", ".css": "text/css", ".js": "text/javascript"}
-TEXT = "text/plain; charset=utf-8"
 _CONTROL = re.compile(r"[\x00-\x1f\x7f]")
 _BYTE_RANGE = re.compile(r"bytes=(\d{0,18})-(\d{0,18})", re.IGNORECASE)
 
@@ -54,18 +55,18 @@ def static_response(web_root: Path, method: str, path: str, headers: Headers) ->
 def _answer(web_root: Path, method: str, path: str, headers: Headers) -> Response:
     """static_response's answer, body included."""
     if len(path) > MAX_PATH_CHARS:
-        return _text(http.HTTPStatus.REQUEST_URI_TOO_LONG, f"the path is over {MAX_PATH_CHARS} characters\n")
+        return text_response(http.HTTPStatus.REQUEST_URI_TOO_LONG, f"the path is over {MAX_PATH_CHARS} characters\n")
     url = _decoded(path)
     if url is None:
-        return _text(http.HTTPStatus.BAD_REQUEST, "the path has a control character or bad percent-encoding\n")
+        return text_response(http.HTTPStatus.BAD_REQUEST, "the path has a control character or bad percent-encoding\n")
     if method not in ALLOWED_METHODS:
-        response = _text(http.HTTPStatus.METHOD_NOT_ALLOWED, f"only {' and '.join(ALLOWED_METHODS)} here\n")
+        response = text_response(http.HTTPStatus.METHOD_NOT_ALLOWED, f"only {' and '.join(ALLOWED_METHODS)} here\n")
         response.headers["Allow"] = ", ".join(ALLOWED_METHODS)
         return response
     target = allowed_files(web_root).get(INDEX if url == "/" else url)
     content = _read(target)
     if content is None:
-        return _text(http.HTTPStatus.NOT_FOUND, f"not found: {shown(path)}\n")
+        return text_response(http.HTTPStatus.NOT_FOUND, f"not found: {shown(path)}\n")
     content_type = CONTENT_TYPES[target.suffix]
     if method == "GET":
         return _ranged(content_type, content, headers)
@@ -134,7 +135,7 @@ def _ranged(content_type: str, content: bytes, headers: Headers) -> Response:
     if span is None:
         return _file(http.HTTPStatus.OK, content_type, content)
     if span == ():
-        response = _text(http.HTTPStatus.REQUESTED_RANGE_NOT_SATISFIABLE, "the range is outside the file\n")
+        response = text_response(http.HTTPStatus.REQUESTED_RANGE_NOT_SATISFIABLE, "the range is outside the file\n")
         response.headers["Content-Range"] = f"bytes */{len(content)}"
         return response
     first, last = span
@@ -162,16 +163,6 @@ def byte_range(header: str, size: int) -> tuple[int, int] | tuple[()] | None:
 
 
 def _file(status: http.HTTPStatus, content_type: str, body: bytes) -> Response:
-    response = _response(status, content_type, body)
+    response = make_response(status, content_type, body)
     response.headers["Accept-Ranges"] = "bytes"
     return response
-
-
-def _text(status: http.HTTPStatus, text: str) -> Response:
-    return _response(status, TEXT, text.encode())
-
-
-def _response(status: http.HTTPStatus, content_type: str, body: bytes) -> Response:
-    headers = Headers([("Content-Type", content_type), ("Content-Length", str(len(body))),
-                       ("Cache-Control", "no-cache"), ("X-Content-Type-Options", "nosniff")])
-    return Response(status.value, status.phrase, headers, body)

@@ -18,7 +18,6 @@ from pathlib import Path
 from typing import Any, Callable
 
 from websockets.asyncio.server import ServerConnection, serve
-from websockets.datastructures import Headers
 from websockets.exceptions import ConnectionClosed
 from websockets.http11 import Request, Response
 
@@ -31,6 +30,7 @@ from .admission import OPEN_TIMEOUT_S, Admission, Limits, connection_factory
 from .redact import public_text
 from ..outputs import foxglove_relay
 from .http_routes import static_response
+from .http_response import make_response as _response
 from .dashboard_root import dashboard_root
 from ..outputs.recordings_http import is_recordings_path, recordings_response
 from .hub import FULL, Hub, Subscription
@@ -281,14 +281,6 @@ def host_refusal(access: AccessPolicy, request: Request) -> Response | None:
 
 
 _error = wire.error
-
-
-def _response(status: http.HTTPStatus, content_type: str, body: bytes, allow: str | None = None) -> Response:
-    headers = Headers([("Content-Type", content_type), ("Content-Length", str(len(body))),
-                       ("Cache-Control", "no-cache"), ("X-Content-Type-Options", "nosniff")])
-    if allow is not None:
-        headers["Allow"] = allow
-    return Response(status.value, status.phrase, headers, body)
 
 
 __all__ = ["Gateway", "RateMeter", "Stream", "StreamRegistry", "WEB_ROOT", "host_refusal", "serve_streams"]
