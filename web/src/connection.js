@@ -4,7 +4,7 @@
 // close, so after every close that was not ours the page asks /healthz?token=...: no answer is a gateway
 // out of reach (retrying), `"token": "refused"` a link that will never work (no retrying).
 
-import { ackText, errorText, sourceText } from './toasts.js';
+import { ackText, errorText, sourceText } from './wording.js';
 
 const BACKOFF_MIN_MS = 500;
 const BACKOFF_MAX_MS = 5000;

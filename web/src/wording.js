@@ -1,0 +1,38 @@
+// The page's words for what the gateway answered or what happened (the toasts): one module that the
+// reducers, the connections and the views all take their wording from.
+
+/** An `ack` in plain words, and its topic (the toast it replaces); null: nothing worth saying. */
+export function ackText(msg) {
+  const a = msg.action;
+  switch (msg.request) {
+    case 'tare': return { topic: 'heading', text: 'heading zeroed' };
+    case 'untare': return { topic: 'heading', text: 'heading back to magnetic north' };
+    case 'set_filter': return { topic: 'filter', text: `now running the ${msg.name} filter` };
+    case 'compare': return { topic: 'compare', text: msg.name ? `now comparing with ${msg.name}` : 'comparison off' };
+    case 'record': return { topic: 'record', text: a === 'start' ? `recording to ${msg.name}` : 'recording stopped' };
+    case 'replay': return { topic: 'source', text: `replaying ${msg.name}` };
+    case 'live': return { topic: 'source', text: 'back to the live source' };
+    case 'calibrate': {
+      const words = { start: 'calibration started', cancel: 'calibration cancelled', discard: 'calibration results dropped',
+        finish: 'magnetometer sweep finished', save: 'calibration saved' };
+      return words[a] ? { topic: 'calibration', text: words[a] } : null;
+    }
+    case 'rotate_viewer_token': return { topic: 'share', text: 'new viewer link made: the old one no longer works' };
+    default: return null; // replay_control and others: the page shows their effect itself
+  }
+}
+
+/** An `error` in plain words: the gateway's detail says what and why; only a refusal names itself. */
+export function errorText(msg) {
+  const detail = typeof msg.detail === 'string' && msg.detail ? msg.detail : 'the gateway refused the request';
+  return msg.error === 'forbidden' ? `forbidden: ${detail}` : detail;
+}
+
+/** A source `status` in plain words (null for "connected": the chip says it). */
+export function sourceText(state, detail) {
+  const words = { lost: 'the sensor stopped sending', reconnected: 'the sensor is back', ended: 'the replay reached its end',
+    error: 'the sensor failed; the gateway restarts it' };
+  if (state === 'connected') return null;
+  const what = words[state] || `sensor ${state}`;
+  return detail ? `${what} (${detail})` : what;
+}
