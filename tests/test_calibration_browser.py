@@ -176,14 +176,14 @@ def test_the_sweep_picture_draws_every_missing_region_also_on_the_far_side(page:
     msg = {"type": "calibration", "state": "running", "step": "mag", "progress": 0.3, "message": "",
            "quality": {"gaps_pct": 30.0, "spread_pct": 1.0, "wobble_pct": 2.0, "fit_error_pct": 1.0, "field_uT": 50.0},
            "summary": None, "missing": far, "points": [[50.0 * v for v in d] for d in far[:3]], "field_uT": 50.0}
-    page.evaluate("(m) => window.imuscope._internals.state.applyCalibration(m)", msg)
+    page.evaluate("(m) => window.imuscope._internals.connection.handleMessage(m)", msg)
     canvas = page.get_by_test_id("calibration-cloud")
     expect(canvas).to_be_visible(timeout=timeout_s(10) * 1000)
     page.wait_for_function("window.imuscope._internals.calibration.cloud.patches === 30", timeout=timeout_s(10) * 1000)
     expect(page.get_by_test_id("calibration-result")).to_contain_text("gaps 30 %")
     with_patches = _red_pixels(page, canvas.screenshot())
     msg["missing"], msg["quality"]["gaps_pct"] = [], 0.0
-    page.evaluate("(m) => window.imuscope._internals.state.applyCalibration(m)", msg)
+    page.evaluate("(m) => window.imuscope._internals.connection.handleMessage(m)", msg)
     page.wait_for_function("window.imuscope._internals.calibration.cloud.patches === 0", timeout=timeout_s(10) * 1000)
     without = _red_pixels(page, canvas.screenshot())
     # 30 regions of 100 on the far side: far more red than the axes alone (about 1 % of the canvas each

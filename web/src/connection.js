@@ -1,10 +1,12 @@
-// WebSocket client for protocol v1: connects, parses messages into DashboardState, reconnects with
-// back-off. It only writes state; it never renders.
+// WebSocket client for protocol v1: connects, hands each parsed message to the dispatcher (dispatch.js)
+// that writes DashboardState, reconnects with back-off. It never renders. `onMessageTimed(ms)`, when
+// set, hears how long each message took (parse + state), for the frame budget.
 // Why a socket closed: a browser sees a refused handshake (401: a wrong or expired token) as a bare
 // close, so after every close that was not ours the page asks /healthz?token=...: no answer is a gateway
 // out of reach (retrying), `"token": "refused"` a link that will never work (no retrying).
 
-import { ackText, errorText, sourceText } from './wording.js';
+import { dispatch } from './dispatch.js';
+import { LINK_WORDS } from './wording.js';
 
 const BACKOFF_MIN_MS = 500;
 const BACKOFF_MAX_MS = 5000;
@@ -58,6 +60,8 @@ export class Connection {
     this.stopped = true;
     this._timer = null;
     this.reconnects = 0;
+    /** @type {((ms: number) => void) | null} the timing hook: ms each message took */
+    this.onMessageTimed = null;
   }
 
   start() {
@@ -92,7 +96,7 @@ export class Connection {
   /** Send a client->server message; false when the socket is not open. */
   send(obj) {
     if (!this.ws || this.ws.readyState !== WebSocket.OPEN) {
-      this.state.note('error', 'not connected to the gateway: nothing was sent', 'link');
+      this.state.note('error', LINK_WORDS.notSent, 'link');
       return false;
     }
     this.ws.send(JSON.stringify(obj));
@@ -107,7 +111,7 @@ export class Connection {
     try {
       ws = new WebSocket(this.url);
     } catch (err) {
-      st.note('error', `the gateway's address is not usable: ${err.message}`, 'link');
+      st.note('error', LINK_WORDS.addressUnusable(err.message), 'link');
       this._scheduleRetry();
       return;
     }
@@ -125,7 +129,7 @@ export class Connection {
     };
     ws.onmessage = (ev) => {
       if (ws !== this.ws) return;
-      this._onMessage(ev.data);
+      this._timed(() => this._onMessage(ev.data));
     };
     ws.onclose = () => {
       if (ws !== this.ws) return;
@@ -174,67 +178,26 @@ export class Connection {
     try {
       msg = JSON.parse(data);
     } catch {
-      st.note('error', 'gateway sent a message that is not JSON');
+      st.note('error', LINK_WORDS.notJson);
       return;
     }
     if (!msg || typeof msg !== 'object') return;
     this.handleMessage(msg);
   }
 
+  /** Run one message's handling, timed when the hook is set. */
+  _timed(handle) {
+    if (!this.onMessageTimed) {
+      handle();
+      return;
+    }
+    const t = performance.now();
+    handle();
+    this.onMessageTimed(performance.now() - t);
+  }
+
   /** One parsed protocol v1 message into the state (also used by MqttConnection). */
   handleMessage(msg) {
-    const st = this.state;
-    switch (msg.type) {
-      case 'sample':
-        st.ingest(msg);
-        break;
-      case 'samples':
-        if (Array.isArray(msg.samples)) for (const s of msg.samples) st.ingest(s);
-        break;
-      case 'history':
-        st.ingestHistory(msg.samples);
-        break;
-      case 'hello':
-        st.applyHello(msg);
-        break;
-      case 'status':
-        st.applySourceState(msg.state, msg.detail);
-        if (sourceText(msg.state, msg.detail)) st.note('info', sourceText(msg.state, msg.detail), 'source');
-        break;
-      case 'stats':
-        st.applyStats(msg);
-        break;
-      case 'config':
-        st.applyConfig(msg);
-        break;
-      case 'calibration':
-        st.applyCalibration(msg);
-        break;
-      case 'ack': {
-        st.applyTare(msg.tare_yaw_deg);
-        const said = ackText(msg);
-        if (said) st.note('info', said.text, said.topic);
-        break;
-      }
-      case 'error':
-        st.note('error', errorText(msg), 'refused');
-        st.config.version++; // a refused set_filter / compare: the selects go back to the real config
-        break;
-      case 'recording':
-        st.applyRecording(msg);
-        break;
-      case 'source':
-        st.applySource(msg);
-        break;
-      case 'timeline':
-        st.applyTimeline(msg);
-        break;
-      case 'replay_curves':
-        st.applyCurves(msg);
-        break;
-      default:
-        // Unknown types are ignored: newer gateways may add some.
-        break;
-    }
+    dispatch(this.state, msg);
   }
 }

@@ -138,14 +138,7 @@ function frame(nowMs) {
   profile.frame(nowMs);
 }
 
-if (typeof connection._onMessage === 'function') {
-  const handle = connection._onMessage.bind(connection);
-  connection._onMessage = (data) => {
-    const t = performance.now();
-    handle(data);
-    profile.add('messages', performance.now() - t);
-  };
-}
+connection.onMessageTimed = (ms) => profile.add('messages', ms);
 const chartDrawTotals = () => Object.fromEntries(charts.charts.map((c) => [`chart ${c.spec.id}`, c.timing.ms]));
 let framesDrawn3dAtReset = 0;
 let drawnAtReset = { frames: 0, draw_ms: 0 };

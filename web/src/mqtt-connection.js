@@ -10,6 +10,8 @@
 
 import mqtt from 'mqtt';
 import { Connection } from './connection.js';
+import { setSourceState } from './reducers/source.js';
+import { LINK_WORDS } from './wording.js';
 
 const RECONNECT_MS = 1000;
 const DEFAULT_PREFIX = 'imuscope';
@@ -48,7 +50,7 @@ export class MqttConnection extends Connection {
     const st = this.state;
     const { url, prefix, stream } = this.options;
     if (!/^wss?:\/\//.test(url) || !prefix.split('/').every((l) => TOPIC_LEVEL.test(l)) || !TOPIC_LEVEL.test(stream)) {
-      st.note('error', `?mqtt= needs ws://HOST:PORT (or wss://) and plain ?stream= / ?prefix= names; got ${url.slice(0, 80)}`);
+      st.note('error', LINK_WORDS.brokerOptions(url));
       st.setConnection('disconnected');
       return;
     }
@@ -59,7 +61,7 @@ export class MqttConnection extends Connection {
       client = mqtt.connect(url, { protocolVersion: 4, clean: true, reconnectPeriod: RECONNECT_MS, connectTimeout: 10000,
         clientId: `imuscope-view-${Math.random().toString(16).slice(2, 10)}` });
     } catch (err) {
-      st.note('error', `bad broker URL: ${err.message}`);
+      st.note('error', LINK_WORDS.brokerUrl(err.message));
       st.setConnection('disconnected');
       return;
     }
@@ -69,10 +71,10 @@ export class MqttConnection extends Connection {
       st.link.wsOpen = true; // "connected" once the retained hello says the source is up
       st.setReach('ok', 'broker');
       client.subscribe(topicsFor(this.options), { qos: 0 }, (err) => {
-        if (err) st.note('error', `broker refused the subscription: ${err.message}`);
+        if (err) st.note('error', LINK_WORDS.brokerRefusedSubscription(err.message));
       });
     });
-    client.on('message', (topic, payload) => this._onBrokerMessage(topic, payload));
+    client.on('message', (topic, payload) => this._timed(() => this._onBrokerMessage(topic, payload)));
     client.on('reconnect', () => {
       this.reconnects++;
       if (!st.stale) st.setConnection('reconnecting');
@@ -82,7 +84,7 @@ export class MqttConnection extends Connection {
       // the broker went away (or never answered): what the page shows is stale until it is back
       if (!this.stopped) st.setReach('unreachable', 'broker');
     });
-    client.on('error', (err) => st.note('error', `the broker: ${err.message}`, 'link'));
+    client.on('error', (err) => st.note('error', LINK_WORDS.broker(err.message), 'link'));
   }
 
   stop() {
@@ -96,7 +98,7 @@ export class MqttConnection extends Connection {
 
   /** Read-only: nothing goes back through the broker. */
   send(obj) {
-    this.state.note('error', 'a view through a broker is read-only: nothing was sent', 'link');
+    this.state.note('error', LINK_WORDS.readOnly, 'link');
     return false;
   }
 
@@ -105,7 +107,7 @@ export class MqttConnection extends Connection {
     try {
       msg = JSON.parse(this.decoder.decode(payload));
     } catch {
-      this.state.note('error', `broker sent a message that is not JSON on ${topic}`);
+      this.state.note('error', LINK_WORDS.brokerNotJson(topic));
       return;
     }
     if (!msg || typeof msg !== 'object') return;
@@ -119,10 +121,10 @@ export class MqttConnection extends Connection {
   _onGatewayStatus(msg) {
     const st = this.state;
     if (msg.state === 'offline') {
-      st.applySourceState('lost', `the gateway is offline${msg.reason ? ` (${msg.reason})` : ''}`);
-      st.note('info', 'the gateway is offline: waiting for it to come back', 'source');
+      setSourceState(st, 'lost', LINK_WORDS.gatewayOfflineDetail(msg.reason));
+      st.note('info', LINK_WORDS.gatewayOffline, 'source');
     } else if (msg.state === 'online' && st.source.state === 'lost' && st.link.hello) {
-      st.applySourceState(msg.source_state || st.link.hello.state || 'connected', '');
+      setSourceState(st, msg.source_state || st.link.hello.state || 'connected', '');
     }
   }
 }

@@ -36,3 +36,23 @@ export function sourceText(state, detail) {
   const what = words[state] || `sensor ${state}`;
   return detail ? `${what} (${detail})` : what;
 }
+
+/** A hello in another protocol version than this page's. */
+export function protocolMismatchText(protocol) {
+  return `gateway speaks protocol ${protocol}, dashboard expects 1`;
+}
+
+/** The connections' own notes (connection.js, mqtt-connection.js). */
+export const LINK_WORDS = {
+  notSent: 'not connected to the gateway: nothing was sent',
+  readOnly: 'a view through a broker is read-only: nothing was sent',
+  notJson: 'gateway sent a message that is not JSON',
+  addressUnusable: (why) => `the gateway's address is not usable: ${why}`,
+  brokerNotJson: (topic) => `broker sent a message that is not JSON on ${topic}`,
+  brokerOptions: (url) => `?mqtt= needs ws://HOST:PORT (or wss://) and plain ?stream= / ?prefix= names; got ${url.slice(0, 80)}`,
+  brokerUrl: (why) => `bad broker URL: ${why}`,
+  brokerRefusedSubscription: (why) => `broker refused the subscription: ${why}`,
+  broker: (why) => `the broker: ${why}`,
+  gatewayOffline: 'the gateway is offline: waiting for it to come back',
+  gatewayOfflineDetail: (reason) => `the gateway is offline${reason ? ` (${reason})` : ''}`,
+};

@@ -5,6 +5,7 @@ import { test } from 'node:test';
 import assert from 'node:assert/strict';
 
 import { DashboardState } from '../src/state.js';
+import { dispatch } from '../src/dispatch.js';
 import { figuresText, resultRows } from '../src/calibration-panel.js';
 
 const base = {
@@ -15,10 +16,10 @@ const base = {
 
 test('a sweep message without points keeps the points and updates the missing regions', () => {
   const st = new DashboardState();
-  st.applyCalibration({ ...base, points: [[49, 0, 0], [0, 49, 0], [0, 0, 49], [-49, 0, 0]], missing: [[0, 0, -1], [1, 0, 0]], field_uT: 49 });
+  dispatch(st, { ...base, points: [[49, 0, 0], [0, 49, 0], [0, 0, 49], [-49, 0, 0]], missing: [[0, 0, -1], [1, 0, 0]], field_uT: 49 });
   assert.equal(st.calPointCount, 4);
   assert.equal(st.calMissingCount, 2);
-  st.applyCalibration({ ...base, missing: [[0, 0, -1]] });
+  dispatch(st, { ...base, missing: [[0, 0, -1]] });
   assert.equal(st.calPointCount, 4);
   assert.equal(st.calMissingCount, 1);
   assert.equal(st.cal.radius, 49);
@@ -26,13 +27,13 @@ test('a sweep message without points keeps the points and updates the missing re
 
 test('results, saved path, unavailable steps and faces are read from the message', () => {
   const st = new DashboardState();
-  st.applyCalibration({ ...base, step: 'accel', saved_path: '/x/sim.json', unavailable: { mag: 'needs a real board' },
+  dispatch(st, { ...base, step: 'accel', saved_path: '/x/sim.json', unavailable: { mag: 'needs a real board' },
     accel: { faces_done: ['+z', '-z'], missing: ['+x', '-x', '+y', '-y'], next_face: '+x', next_hint: 'standing on its USB-jack end', current_face: null } });
   assert.deepEqual(st.cal.faces, { done: ['+z', '-z'], next: '+x', hint: 'standing on its USB-jack end' });
   assert.equal(st.cal.savedPath, '/x/sim.json');
   assert.deepEqual(st.cal.unavailable, { mag: 'needs a real board' });
   assert.deepEqual(st.cal.results.gyro.offset_radps, [0.01, -0.02, 0.0]);
-  st.applyCalibration({ ...base, results: 'bad', accel: 7 });
+  dispatch(st, { ...base, results: 'bad', accel: 7 });
   assert.deepEqual(st.cal.results, { gyro: null, accel: null, mag: null });
   assert.equal(st.cal.faces, null);
 });

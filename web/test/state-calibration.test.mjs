@@ -5,6 +5,7 @@ import { test } from 'node:test';
 import assert from 'node:assert/strict';
 
 import { DashboardState } from '../src/state.js';
+import { dispatch } from '../src/dispatch.js';
 
 const sweep = (extra) => ({
   type: 'calibration', state: 'running', step: 'mag', progress: 0.4, message: 'turn the board', quality: null,
@@ -13,7 +14,7 @@ const sweep = (extra) => ({
 
 test('the sphere has the fitted radius the gateway sends, about the origin', () => {
   const st = new DashboardState();
-  st.applyCalibration(sweep({ field_uT: 47.25 }));
+  dispatch(st, sweep({ field_uT: 47.25 }));
   assert.equal(st.cal.radius, 47.25);
   assert.deepEqual(st.cal.centre, [0, 0, 0]);
   assert.equal(st.calPointCount, 5);
@@ -22,6 +23,6 @@ test('the sphere has the fitted radius the gateway sends, about the origin', () 
 
 test('before a fit (field_uT null) the radius is the points\' mean distance from the origin', () => {
   const st = new DashboardState();
-  st.applyCalibration(sweep({ field_uT: null }));
+  dispatch(st, sweep({ field_uT: null }));
   assert.equal(st.cal.radius, 40);
 });

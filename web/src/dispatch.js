@@ -1,0 +1,62 @@
+// The one dispatcher: every protocol v1 message from the gateway (over /ws or through a broker) goes to
+// the reducers of the concerns it touches, in a fixed order, each writing its own part of DashboardState.
+// A `samples` batch is its samples one by one; a `history` is its samples between the counters' mark and
+// their restoring (reducers/latest.js).
+
+import { linkReducer } from './reducers/link.js';
+import { sourceReducer } from './reducers/source.js';
+import { replayReducer } from './reducers/replay.js';
+import { latestReducer, beginHistory, endHistory } from './reducers/latest.js';
+import { comparedReducer } from './reducers/compared.js';
+import { healthReducer } from './reducers/health.js';
+import { configReducer } from './reducers/config.js';
+import { calibrationReducer } from './reducers/calibration.js';
+import { recordingReducer } from './reducers/recording.js';
+import { chartReducer } from './reducers/chart.js';
+import { notesReducer } from './reducers/notes.js';
+
+// The order matters where one concern reads another's: health reads the sample's time (latest);
+// compared and health see the config before the config reducer changes it (a comparison that starts or
+// stops); the chart row is the sample as latest, compared and health left it.
+const REDUCERS = [
+  linkReducer, sourceReducer, replayReducer, latestReducer, comparedReducer, healthReducer, configReducer,
+  calibrationReducer, recordingReducer, chartReducer, notesReducer,
+];
+
+/** message type -> the reducers' handlers for it, in REDUCERS order. Unknown types have none (a newer
+ * gateway may add some). */
+const ROUTES = new Map();
+for (const reducer of REDUCERS) {
+  for (const [type, handler] of Object.entries(reducer)) {
+    if (!ROUTES.has(type)) ROUTES.set(type, []);
+    ROUTES.get(type).push(handler);
+  }
+}
+
+function route(st, type, body) {
+  const handlers = ROUTES.get(type);
+  if (!handlers || !body || typeof body !== 'object') return;
+  for (let i = 0; i < handlers.length; i++) handlers[i](st, body);
+}
+
+/** One parsed message into the state. */
+export function dispatch(st, msg) {
+  if (!msg || typeof msg !== 'object') return;
+  switch (msg.type) {
+    case 'samples':
+      if (Array.isArray(msg.samples)) for (const s of msg.samples) route(st, 'sample', s);
+      return;
+    case 'history': {
+      if (!Array.isArray(msg.samples)) return;
+      const mark = beginHistory(st);
+      for (const s of msg.samples) {
+        st.lastSeq = null; // decimated: no gaps to count
+        route(st, 'sample', s);
+      }
+      endHistory(st, mark);
+      return;
+    }
+    default:
+      route(st, msg.type, msg);
+  }
+}

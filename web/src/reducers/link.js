@@ -1,0 +1,27 @@
+// The page's link to the gateway: its hello (role, shared, the hello itself) and how many watch
+// (stats.viewers). The connection state and reach are set by the connections (DashboardState.setConnection,
+// setReach); this reducer takes what the messages say.
+
+/** connection, as data-testid="connection" shows it: connecting | connected | reconnecting | lost | ended |
+ * disconnected | unreachable | invalid. reach: 'ok', 'unreachable' (the socket closed, retrying, since
+ * sinceMs, wall clock) or 'invalid' (the token was refused: no retrying); `what`: gateway | broker. */
+export function initialLink() {
+  return {
+    connection: 'connecting', wsOpen: false, reach: { state: 'ok', sinceMs: NaN, what: 'gateway' },
+    hello: null, role: 'operator', shared: false,
+    viewers: NaN, // connections to the stream (stats.viewers), this page included
+  };
+}
+
+export const linkReducer = {
+  hello(st, h) {
+    st.link.hello = h;
+    st.link.role = h.role === 'viewer' ? 'viewer' : 'operator';
+    st.link.shared = h.shared === true;
+    st.uiVersion++;
+  },
+  stats(st, m) {
+    st.link.viewers = Number.isInteger(m.viewers) && m.viewers >= 0 ? m.viewers : NaN;
+    st.uiVersion++;
+  },
+};

@@ -1,0 +1,30 @@
+// The replay: its timeline (`timeline` messages; null: the stream is no replay) and the whole
+// recording's filter curves (`replay_curves`, after a filter switch or the first pass).
+// timeline: {state, t_s, start_s, end_s, speed, loop}; version bumps with it, curvesVersion with curves.
+
+export function initialReplay() {
+  return { timeline: null, version: 0, curves: null, curvesVersion: 0 };
+}
+
+const num = (v) => (Number.isFinite(v) ? v : NaN);
+
+export const replayReducer = {
+  /** A fresh session: no replay until the gateway says the stream is one (a `timeline`). */
+  hello(st) {
+    st.replay.timeline = null;
+    st.replay.curves = null;
+    st.replay.version++;
+  },
+  timeline(st, m) {
+    const state = ['playing', 'paused', 'ended'].includes(m.state) ? m.state : 'paused';
+    st.replay.timeline = { state, t_s: num(m.t_s), start_s: num(m.start_s), end_s: num(m.end_s), speed: num(m.speed),
+      loop: m.loop === true };
+    st.replay.version++;
+  },
+  replay_curves(st, m) {
+    const ok = (a) => Array.isArray(a) && a.length === m.t_s.length;
+    if (!Array.isArray(m.t_s) || !m.euler_deg || !ok(m.euler_deg.yaw)) return;
+    st.replay.curves = m;
+    st.replay.curvesVersion++;
+  },
+};
