@@ -17,7 +17,7 @@ from websockets.datastructures import Headers
 from websockets.http11 import Request, Response
 
 from ..serve import wire
-from ..serve.access import OPERATOR, token_of
+from ..serve.access import OPERATOR
 from ..serve.http_response import NO_STORE, make_response, text_response
 from ..serve.http_routes import byte_range, shown
 from .recordings_control import RecordingsControl
@@ -60,7 +60,7 @@ async def recordings_response(gateway, request: Request) -> Response:
 
 def _refusal(gateway, request: Request) -> Response | None:
     """401 without a valid token (shared), 403 for a viewer or a foreign page's Origin."""
-    role = gateway.access.role(token_of(request.path))
+    role = gateway.access.role_of(request.path)
     if role is None:
         return _text(http.HTTPStatus.UNAUTHORIZED, "the recordings are the operator's: open the operator link\n")
     if role != OPERATOR:

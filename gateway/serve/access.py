@@ -97,6 +97,10 @@ class AccessPolicy:
     allowed_origins: tuple[str, ...] = ()  # added with --allow-origin, e.g. "https://imu.example.org"
     allowed_hosts: tuple[str, ...] = ()  # added with --allow-host ("*": any, behind a proxy that checks)
 
+    def role_of(self, path: str) -> str | None:
+        """The role of a request for `path` (by its `?token=`), or None (refuse): every route asks this."""
+        return self.role(token_of(path))
+
     def role(self, token: str | None) -> str | None:
         """The role a connection gets, or None (refuse)."""
         if not self.share:

@@ -25,7 +25,7 @@ from ..device import config as device_config
 from .. import replay_control
 from . import wire
 from ..filters import FILTERS
-from .access import OPERATOR, VIEWER, AccessPolicy, RateLimiter, token_of
+from .access import OPERATOR, VIEWER, AccessPolicy, RateLimiter
 from .admission import OPEN_TIMEOUT_S, Admission, Limits, connection_factory
 from .redact import public_text
 from ..outputs import foxglove_relay
@@ -174,7 +174,7 @@ class Gateway(Stream):
         refused = host_refusal(self.access, request)
         if refused is not None:
             return refused
-        role = self.access.role(token_of(request.path))
+        role = self.access.role_of(request.path)
         if path == foxglove_relay.ROUTE and self.foxglove_port is None:
             return _response(http.HTTPStatus.NOT_FOUND, "text/plain; charset=utf-8",
                              b"no Foxglove server here: start the gateway with --foxglove PORT\n")
@@ -236,7 +236,7 @@ async def serve_streams(gateways: list[Gateway], host: str, port: int, on_ready=
                 return refused
             # the names are the operator's to know
             known = (f"; streams: {', '.join(registry.names())}"
-                     if registry.default.access.role(token_of(request.path)) == OPERATOR else "")
+                     if registry.default.access.role_of(request.path) == OPERATOR else "")
             return _response(http.HTTPStatus.NOT_FOUND, "text/plain; charset=utf-8",
                              f"no stream {public_text(names[0], 40)!r}{known}\n".encode())
         chosen[connection] = gateway
