@@ -338,7 +338,7 @@ def test_export_of_a_file_that_is_not_mcap_fails_with_one_line(tmp_path, capsys)
     (tmp_path / "bad.mcap").write_text("not an mcap\n")
     assert run_export([str(tmp_path / "bad.mcap"), "-o", str(tmp_path / "bad.csv")]) == 1
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "no messages could be read" in err[0]
+    assert len(err) == 1 and "not an MCAP file" in err[0]
     assert not (tmp_path / "bad.csv").exists() and not (tmp_path / "bad.csv.partial").exists()
 
 

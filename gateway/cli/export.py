@@ -16,8 +16,9 @@ import time
 from pathlib import Path
 from typing import Callable, TextIO
 
-from ..outputs.mcap_recording import McapRecorder, McapRows, is_mcap_path
-from ..outputs.csv_recording import CsvRecorder, RecordingError, read_recording
+from ..outputs.mcap_reader import read_imu, split_topic
+from ..outputs.mcap_recording import McapRecorder, is_mcap_path
+from ..outputs.csv_recording import HEADER, RecordingError, read_recording
 from .errors import EXIT_RUNTIME, Parser as _Parser
 
 PROG = "python -m gateway export"
@@ -29,7 +30,8 @@ def export_parser() -> argparse.ArgumentParser:
     p = _Parser(prog=PROG, description="Converts a recording between CSV v1 and MCAP (ROS 2 sensor_msgs/Imu "
                 "on /imu, MagneticField on /mag, foxglove.FrameTransform on /tf, JSON on /imuscope); the "
                 "direction follows the extensions (.csv / .mcap).")
-    p.add_argument("input", type=Path, metavar="IN", help="a recording: FILE.csv (CSV v1) or FILE.mcap")
+    p.add_argument("input", metavar="IN", help="a recording: FILE.csv (CSV v1) or FILE.mcap (FILE.mcap#/TOPIC: "
+                   "which sensor_msgs/msg/Imu topic, when it has several)")
     p.add_argument("-o", "--output", type=Path, required=True, metavar="OUT",
                    help="FILE.mcap for a CSV input, FILE.csv for an MCAP input")
     p.add_argument("--force", action="store_true", help="overwrite OUT if it exists")
@@ -82,21 +84,33 @@ def csv_to_mcap(src: Path, dst: Path, progress: Progress) -> str:
     return f"{count:,} rows -> {dst.name.removesuffix('.partial')}"
 
 
-def mcap_to_csv(src: Path, dst: Path, progress: Progress) -> str:
-    """Writes one CSV v1 row per /imu message (with its /mag and /imuscope), as CsvRecorder does."""
-    with McapRows(src) as reader, CsvRecorder(dst, overwrite=True) as rec:
-        for sample, q in reader:
-            rec.write(sample, q)
-            if rec.rows % 4096 == 0:
-                progress.update(reader.position() / max(reader.size, 1), rec.rows)
-        if reader.stopped is None and not reader.complete:
-            reader.stopped = "no MCAP footer"
-        line = f"{rec.rows:,} rows -> {dst.name.removesuffix('.partial')}"
-        if reader.stopped is not None:
-            line += (f"; recovered {reader.messages:,} messages from a damaged file: {reader.stopped}")
-        if rec.rows == 0 and reader.messages == 0 and reader.stopped is not None:
-            raise RecordingError(f"{src}: no messages could be read: {reader.stopped}")
+def mcap_to_csv(src: Path, dst: Path, progress: Progress, topic: str | None = None) -> str:
+    """Writes one CSV v1 row per IMU message (with its magnetometer reading), in log-time order;
+    what the reader refused or where it stopped is said on the final line."""
+    imu = read_imu(src, topic)
+    progress.update(0.5, 0)
+    rows = write_csv_arrays(dst, imu.t_s, imu.accel_mps2, imu.gyro_radps, imu.mag_uT, imu.quat)
+    line = f"{rows:,} rows -> {dst.name.removesuffix('.partial')}"
+    if imu.notes:
+        line += "; " + imu.summary()
     return line
+
+
+CSV_BLOCK_ROWS = 8192
+
+
+def write_csv_arrays(path: Path, t_s, accel, gyro, mag, quat) -> int:
+    """Writes rows as CsvRecorder does (shortest round-trip floats, empty cells for NaN), in blocks."""
+    import numpy as np
+
+    table = np.column_stack([t_s, accel, gyro, mag, quat])
+    with open(path, "w", encoding="ascii", newline="") as out:
+        out.write(HEADER + "\n")
+        for start in range(0, len(table), CSV_BLOCK_ROWS):
+            block = table[start:start + CSV_BLOCK_ROWS].tolist()
+            text = "\n".join([",".join(map(repr, row)) for row in block]) + "\n"
+            out.write(text.replace("nan", ""))
+    return len(table)
 
 
 def _estimate_rows(path: Path) -> float:
@@ -123,7 +137,8 @@ def _direction(src: Path, dst: Path) -> Callable[[Path, Path, Progress], str] | 
 def run_export(argv: list[str]) -> int:
     parser = export_parser()
     args = parser.parse_args(argv)
-    src, dst = args.input, args.output
+    src_text, topic = split_topic(args.input)
+    src, dst = Path(src_text), args.output
     convert = _direction(src, dst)
     if isinstance(convert, str):
         parser.error(convert)
@@ -138,8 +153,10 @@ def run_export(argv: list[str]) -> int:
     partial = dst.with_name(dst.name + ".partial")
     progress = Progress(sys.stderr, f"{src.name} -> {dst.name}")
     started = time.monotonic()
+    if partial.exists() and not args.force:
+        parser.error(f"{partial} already exists (another export writing it?); not overwriting it (pass --force)")
     try:
-        line = convert(src, partial, progress)
+        line = convert(src, partial, progress, topic) if convert is mcap_to_csv else convert(src, partial, progress)
         os.replace(partial, dst)
     except RecordingError as exc:
         return _fail(progress, partial, str(exc))
@@ -149,6 +166,10 @@ def run_export(argv: list[str]) -> int:
         partial.unlink(missing_ok=True)
         progress.done(f"{PROG}: interrupted; nothing written")
         return 130
+    except MemoryError:
+        return _fail(progress, partial, f"{src}: out of memory reading it")
+    except Exception as exc:  # noqa: BLE001 - a failure no check foresaw: one line, nothing half-written left
+        return _fail(progress, partial, f"{src}: cannot convert ({type(exc).__name__}: {exc})")
     progress.done(f"{PROG}: {line} in {time.monotonic() - started:.1f} s")
     return 0
 

@@ -17,7 +17,8 @@ def filter_parser() -> Parser:
     p = Parser(prog="python -m gateway filter",
                description="Runs an orientation filter over a recording CSV and writes t,qw,qx,qy,qz, "
                            "one row per input row.")
-    p.add_argument("input", type=Path, metavar="IN.csv", help="a recording (CSV v1) with sensor columns")
+    p.add_argument("input", metavar="IN", help="a recording with sensor values: FILE.csv (CSV v1) or FILE.mcap "
+                   "(FILE.mcap#/TOPIC: which sensor_msgs/msg/Imu topic; its raw fields are filtered)")
     p.add_argument("-o", "--output", type=Path, required=True, metavar="OUT.csv", help="where to write")
     p.add_argument("--filter", default=DEFAULT_FILTER, choices=sorted(FILTERS),
                    help=f"filter to run (default: {DEFAULT_FILTER})")
@@ -29,10 +30,13 @@ def run_filter(argv: list[str]) -> int:
     import numpy as np
 
     from ..outputs.csv_recording import read_arrays
+    from ..outputs.mcap_reader import read_imu, split_topic
     from ..sample import first_bad_row
 
     parser = filter_parser()
     args = parser.parse_args(argv)
+    source, topic = split_topic(args.input)
+    args.input = Path(source)
     if args.output.exists() and not args.force:
         parser.error(f"{args.output} already exists; not overwriting it (pass --force)")
     if args.output.resolve() == args.input.resolve():
@@ -42,13 +46,18 @@ def run_filter(argv: list[str]) -> int:
     orientation_filter = make_filter(args.filter)
     partial = args.output.with_name(args.output.name + ".partial")
     try:
-        rec = read_arrays(args.input)
+        if args.input.suffix.lower() == ".mcap":
+            rec = read_imu(args.input, topic)
+            for note in rec.notes:
+                print(f"{parser.prog}: {args.input.name}: {note}", file=sys.stderr)
+        else:
+            rec = read_arrays(args.input)
         missing = np.flatnonzero(~np.isfinite(rec.accel_mps2).all(axis=1) | ~np.isfinite(rec.gyro_radps).all(axis=1))
         if len(missing):
-            raise RecordingError(f"{args.input}:{missing[0] + 2}: no accelerometer/gyro values to filter")
+            raise RecordingError(f"{_where(args.input, rec, missing[0])}: no accelerometer/gyro values to filter")
         bad = first_bad_row(rec.t_s, rec.accel_mps2, rec.gyro_radps, rec.mag_uT)
         if bad is not None:  # a value no sensor of the board can read: refused, never filtered into NaN
-            raise RecordingError(f"{args.input}:{bad[0] + 2}: {bad[1]} (beyond the sensors' limits)")
+            raise RecordingError(f"{_where(args.input, rec, bad[0])}: {bad[1]} (beyond the sensors' limits)")
         q = orientation_filter.run_batch(rec.t_s, rec.gyro_radps, rec.accel_mps2, rec.mag_uT)
         with open(partial, "w", encoding="ascii", newline="") as out:
             out.write("t," + ",".join(QUAT_COLUMNS) + "\n")
@@ -61,5 +70,16 @@ def run_filter(argv: list[str]) -> int:
     except OSError as exc:
         partial.unlink(missing_ok=True)
         return fail(parser.prog, exc)
+    except BaseException:
+        partial.unlink(missing_ok=True)
+        raise
     print(f"{len(rec.t_s)} rows filtered with {args.filter} -> {args.output}", file=sys.stderr)
     return 0
+
+
+def _where(path: Path, rec, row: int) -> str:
+    """A row for people: the CSV line, or the MCAP topic's message and its time."""
+    topic = getattr(rec, "topic", None)
+    if topic is None:
+        return f"{path}:{row + 2}"
+    return f"{path}: {topic} message {row + 1} (t={float(rec.t_s[row]):.6f} s)"

@@ -20,27 +20,21 @@ known (live), else the sensor time. Values are what the CSV recorder writes: raw
 
 Files are chunked (zstd) and streamed: a chunk holds whole samples and is closed at CHUNK_BYTES or
 every FLUSH_INTERVAL_S, then handed to the OS, so a recorder killed mid-run loses at most the last
-second; `read_mcap_rows` reads such a file up to its last complete chunk and says where it stopped.
+second; `mcap_reader.read_imu` reads such a file up to its last complete chunk and says where it stopped.
 """
 
 from __future__ import annotations
 
 import json
-import math
 import os
-import struct
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, BinaryIO
+from typing import Any
 
-from mcap.exceptions import EndOfFile, McapError
-from mcap.records import Channel, Message, Schema
-from mcap.stream_reader import StreamReader
 from mcap.well_known import MessageEncoding, SchemaEncoding
 from mcap.writer import CompressionType, Writer
 from foxglove.messages import FrameTransform, Quaternion as FgQuaternion, Timestamp, Vector3 as FgVector3
-from mcap_ros2.decoder import DecoderFactory
 
 from .. import __version__
 from .csv_recording import CsvRecorder, RecordingError
@@ -353,135 +347,4 @@ def open_recorder(path: str | os.PathLike, overwrite: bool = False, pipeline=Non
     return recorder
 
 
-# -- reading ------------------------------------------------------------------------------------
-
-class McapRows:
-    """Iterates (ImuSample, q or None) over an MCAP written by imuscope (or any MCAP with a
-    sensor_msgs/msg/Imu `/imu` channel), in file order, without loading the file.
-
-    A row starts at each /imu message; the /mag and /imuscope messages after it (same sequence)
-    complete it. A file cut short (a killed recorder) is read up to its last complete chunk:
-    iteration then ends and `stopped` says why; `messages` counts the messages read."""
-
-    def __init__(self, path: str | os.PathLike) -> None:
-        self.path = Path(path)
-        self.messages = 0
-        self.stopped: str | None = None
-        self.complete = False  # the footer was reached
-        try:
-            self._file: BinaryIO = open(self.path, "rb")
-        except OSError as exc:
-            raise RecordingError(f"{self.path}: cannot open: {exc.strerror}") from None
-        self.size = os.fstat(self._file.fileno()).st_size
-
-    def position(self) -> int:
-        """Bytes read so far (for a progress bar)."""
-        return 0 if self._file.closed else self._file.tell()
-
-    def close(self) -> None:
-        self._file.close()
-
-    def __enter__(self) -> "McapRows":
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
-
-    def __iter__(self) -> Iterator[tuple[ImuSample, Quaternion | None]]:
-        row: _Row | None = None
-        for topic, message, decoded in self._messages():
-            if topic == TOPIC_IMU:
-                if row is not None:
-                    yield row.sample()
-                row = _Row(message.sequence, decoded)
-            elif row is not None and message.sequence == row.sequence:
-                row.add(topic, decoded)
-        if row is not None:
-            yield row.sample()
-
-    def _messages(self) -> Iterator[tuple[str, Message, Any]]:
-        schemas: dict[int, Schema] = {}
-        channels: dict[int, Channel] = {}
-        decoders: dict[int, Callable[[bytes], Any] | None] = {}
-        factory = DecoderFactory()
-        records = StreamReader(self._file, validate_crcs=True).records
-        while True:
-            try:
-                record = next(records)
-            except StopIteration:
-                self.complete = True
-                return
-            except (McapError, EOFError, struct.error, ValueError, OSError) as exc:
-                self.stopped = _describe_stop(exc)
-                return
-            if isinstance(record, Schema):
-                schemas[record.id] = record
-            elif isinstance(record, Channel):
-                channels[record.id] = record
-            elif isinstance(record, Message):
-                channel = channels.get(record.channel_id)
-                if channel is None or channel.topic not in (TOPIC_IMU, TOPIC_MAG, TOPIC_INFO):
-                    continue
-                if channel.id not in decoders:
-                    decoders[channel.id] = _decoder(factory, channel, schemas.get(channel.schema_id))
-                decode = decoders[channel.id]
-                if decode is None:
-                    continue
-                try:
-                    decoded = decode(record.data)
-                except Exception as exc:  # noqa: BLE001 - a message that does not decode ends the read
-                    self.stopped = f"a {channel.topic} message does not decode ({type(exc).__name__})"
-                    return
-                self.messages += 1
-                yield channel.topic, record, decoded
-
-
-def _describe_stop(exc: Exception) -> str:
-    if isinstance(exc, (EndOfFile, EOFError, struct.error)):
-        return "the file ends mid-record (cut off: read up to the last complete chunk)"
-    return f"unreadable from here on ({type(exc).__name__}: {exc})"
-
-
-def _decoder(factory: DecoderFactory, channel: Channel, schema: Schema | None):
-    """The decoder for a channel this reader understands, else None (the channel is skipped)."""
-    if channel.topic == TOPIC_INFO and channel.message_encoding == MessageEncoding.JSON:
-        return json.loads
-    expected = {TOPIC_IMU: IMU_TYPE, TOPIC_MAG: MAG_TYPE}.get(channel.topic)
-    if schema is None or schema.name != expected:
-        return None
-    return factory.decoder_for(channel.message_encoding, schema)
-
-
-class _Row:
-    """One sample being put together from its messages."""
-
-    def __init__(self, sequence: int, imu: Any) -> None:
-        self.sequence = sequence
-        self.imu = imu
-        self.mag: Vector3 | None = None
-        self.info: dict | None = None
-
-    def add(self, topic: str, decoded: Any) -> None:
-        if topic == TOPIC_MAG:
-            f = decoded.magnetic_field
-            self.mag = microtesla((f.x, f.y, f.z))
-        elif topic == TOPIC_INFO and isinstance(decoded, dict) and decoded.get("type") == "sample":
-            self.info = decoded
-
-    def sample(self) -> tuple[ImuSample, Quaternion | None]:
-        imu = self.imu
-        t = self.info.get("t") if self.info else None
-        t_s = float(t) if isinstance(t, (int, float)) and math.isfinite(t) else seconds(imu.header.stamp)
-        accel = None if imu.linear_acceleration_covariance[0] == -1 else _tuple(imu.linear_acceleration)
-        gyro = None if imu.angular_velocity_covariance[0] == -1 else _tuple(imu.angular_velocity)
-        o = imu.orientation
-        q = None if imu.orientation_covariance[0] == -1 else (o.w, o.x, o.y, o.z)
-        seq = self.info.get("seq") if self.info else None
-        sample = ImuSample(t_s=t_s, accel_mps2=accel, gyro_radps=gyro, mag_uT=self.mag,
-                           quat=q if accel is None and gyro is None else None,
-                           seq=seq if isinstance(seq, int) else None)
-        return sample, q
-
-
-def _tuple(v) -> tuple[float, float, float]:
-    return (v.x, v.y, v.z)
+from .mcap_reader import McapRows  # noqa: E402,F401 - the reading side, where it was

@@ -1,4 +1,10 @@
-"""`replay:FILE[@SPEED]`: plays a recording CSV back at its recorded pace times SPEED, under control.
+"""`replay:FILE[@SPEED]`: plays a recording (CSV v1, or MCAP: `replay:FILE.mcap[#/TOPIC][@SPEED]`)
+back at its recorded pace times SPEED, under control.
+
+An MCAP is read by `gateway/outputs/mcap_reader.py`: ours, or anyone's sensor_msgs/msg/Imu topic
+(TOPIC picks one of several). Our own files replay like their CSV (the filter runs on the raw
+values); a foreign Imu whose orientation is set plays that orientation as a fused source (`gateway
+filter` re-filters it from its raw fields). What the reader skipped is said once (`notes` in stats).
 
 The recording is loaded once into arrays (float64: t, accel, gyro, mag, and the fused quaternion
 for rows that carry only one: ~115 MB for an hour at 400 Hz), so every sample is addressable by
@@ -19,6 +25,7 @@ with one they wait at the end ("ended") until the operator seeks or plays again.
 from __future__ import annotations
 
 import asyncio
+import logging
 import math
 from collections.abc import AsyncIterator, Callable
 from dataclasses import dataclass
@@ -27,8 +34,11 @@ from pathlib import Path
 import numpy as np
 
 from ..outputs.csv_recording import RecordingError, read_arrays, read_recording
+from ..outputs.mcap_reader import ImuArrays, read_imu, split_topic
 from ..sample import ImuSample, first_bad_row, sample_problem
 from .base import Source, SourceError, SourceEvent, SourceStatus, checked_file_and_speed, file_and_speed
+
+log = logging.getLogger(__name__)
 
 MAX_REPLAY_GAP_S = 5.0  # a longer pause in the recording plays as this long (recorded time)
 INSPECT_SAMPLES = 50  # the rate is measured over this many first samples
@@ -86,9 +96,33 @@ class ReplayArrays:
                          gyro_radps=(float(g[0]), float(g[1]), float(g[2])), mag_uT=mag_v)
 
 
-def load_replay_arrays(path: Path, on_reject: Callable[[str], None]) -> ReplayArrays:
+def is_mcap(path: Path) -> bool:
+    return path.suffix.lower() == ".mcap"
+
+
+def mcap_replay_arrays(imu: ImuArrays) -> ReplayArrays:
+    """An MCAP topic's rows as the replay plays them: ours (and any Imu without an orientation) as
+    raw rows for the filter; a foreign Imu with its orientation set as fused rows."""
+    has_q = ~np.isnan(imu.quat[:, 0])
+    raw = imu.has_raw
+    fused = ~raw if imu.ours else has_q | ~raw
+    if not fused.any():
+        return ReplayArrays(imu.t_s, imu.accel_mps2, imu.gyro_radps, imu.mag_uT, None)
+    accel, gyro = imu.accel_mps2.copy(), imu.gyro_radps.copy()
+    accel[fused], gyro[fused] = np.nan, np.nan
+    return ReplayArrays(imu.t_s, accel, gyro, imu.mag_uT, imu.quat)
+
+
+def load_replay_arrays(path: Path, on_reject: Callable[[str], None], topic: str | None = None,
+                       on_note: Callable[[str], None] | None = None) -> ReplayArrays:
     """The recording's usable rows. Fast (numpy) for a clean file of sensor rows; a file with bad
-    rows or fused-only rows goes through the checking reader, each refused row told to `on_reject`."""
+    rows or fused-only rows goes through the checking reader, each refused row told to `on_reject`.
+    An MCAP: its IMU `topic` (None: the reader's pick); each note of the reader told to `on_note`."""
+    if is_mcap(path):
+        imu = read_imu(path, topic)
+        for note in imu.notes:
+            (on_note or on_reject)(note)
+        return mcap_replay_arrays(imu)
     try:
         arrays = read_arrays(path)
     except RecordingError:
@@ -121,17 +155,23 @@ class ReplaySource(Source):
 
     @classmethod
     def from_spec(cls, rest: str, spec: str) -> ReplaySource:
-        """`replay:FILE[@SPEED]`."""
-        return cls(*file_and_speed(rest, spec, "replay:session.csv@2"), spec=spec)
+        """`replay:FILE[@SPEED]`, `replay:FILE.mcap#/TOPIC[@SPEED]`."""
+        path, speed = file_and_speed(rest, spec, "replay:session.csv@2")
+        path, topic = split_topic(path)
+        return cls(path, speed, spec=spec, topic=topic)
 
-    def __init__(self, path: str, speed: float = 1.0, spec: str = "") -> None:
+    def __init__(self, path: str, speed: float = 1.0, spec: str = "", topic: str | None = None) -> None:
         self.path = checked_file_and_speed("replay", path, speed)
         self.speed = speed
-        self.spec = spec or f"replay:{path}@{speed:g}"
-        self.description = f"replay of {self.path.name} at {speed:g}x"
+        self.topic = topic
+        self.spec = spec or f"replay:{path}{'#' + topic if topic else ''}@{speed:g}"
         self.rejected = 0
         self.last_rejected: str | None = None  # why, with the line (no path: viewers see it)
-        self.rate_hz, self.sends_fused_quaternions = _inspect(self.path)
+        self.notes: list[str] = []  # what the MCAP reader skipped or noticed, one line each
+        self.imu_topics: list[str] = []
+        self.rate_hz, self.sends_fused_quaternions = (_inspect_mcap(self) if is_mcap(self.path)
+                                                      else _inspect(self.path))
+        self.description = self._describe()
         self.arrays: ReplayArrays | None = None  # once loaded (the first events() does it)
         self.keep_open = False  # a controller is attached: wait at the end instead of ending
         self.listeners: list[Callable[[str], None]] = []  # told "changed", "loaded", "wrapped"
@@ -143,14 +183,22 @@ class ReplaySource(Source):
         self._changed = asyncio.Event()
         self._ended_told = False  # "ended" went out: the next sample comes with "connected" again
 
+    def _describe(self) -> str:
+        topic = f" {self.topic}" if self.topic and len(self.imu_topics) > 1 else ""
+        return f"replay of {self.path.name}{topic} at {self.speed:g}x"
+
     def stats(self) -> dict:
-        return {"format": "recording", "rejected": self.rejected, "last_rejected": self.last_rejected}
+        out = {"format": "mcap" if is_mcap(self.path) else "recording", "rejected": self.rejected,
+               "last_rejected": self.last_rejected}
+        if is_mcap(self.path):
+            out["topic"], out["topics"], out["notes"] = self.topic, self.imu_topics, list(self.notes)
+        return out
 
     # -- loading ------------------------------------------------------------------------------
     def load(self) -> ReplayArrays:
         """Reads the whole recording (once); RecordingError if it cannot be read."""
         if self.arrays is None:
-            self.arrays = load_replay_arrays(self.path, self._reject)
+            self.arrays = load_replay_arrays(self.path, self._reject, self.topic, self._note)
         return self.arrays
 
     # -- the operator's controls ----------------------------------------------------------------
@@ -191,7 +239,7 @@ class ReplaySource(Source):
         if not MIN_SPEED <= speed <= MAX_SPEED:
             raise ValueError(f"speed must be from {MIN_SPEED:g} to {MAX_SPEED:g}, got {speed:g}")
         self.speed = speed
-        self.description = f"replay of {self.path.name} at {speed:g}x"
+        self.description = self._describe()
         self._anchor = None
         self._changed_now()
 
@@ -313,12 +361,37 @@ class ReplaySource(Source):
         self._changed.clear()
         return True
 
+    def _note(self, note: str) -> None:
+        note = self._without_path(note)[:300]
+        if note not in self.notes:
+            self.notes.append(note)
+            log.warning("%s: %s", self.path.name, note)
+
     def _reject(self, reason: str) -> None:
         self.rejected += 1
         self.last_rejected = self._without_path(reason)[:200]
 
     def _without_path(self, text: str) -> str:
         return text.replace(f"{self.path}:", "line ").replace(str(self.path), self.path.name)
+
+
+def _inspect_mcap(source: ReplaySource) -> tuple[float | None, bool]:
+    """An MCAP's first rows: rate and format, the IMU topics; refused at start if unreadable."""
+    try:
+        imu = read_imu(source.path, source.topic, max_rows=INSPECT_SAMPLES)
+    except RecordingError as exc:
+        raise SourceError(f"replay: {exc}") from None
+    source.topic, source.imu_topics = imu.topic, imu.imu_topics
+    for note in imu.notes:
+        if note.startswith("IMU topics"):  # the others are said once the whole file is read
+            source._note(note)
+    arrays = mcap_replay_arrays(imu)
+    if not len(arrays):
+        raise SourceError(f"replay: {source.path}: no usable sample in {imu.topic}"
+                          + (f" ({imu.summary()})" if imu.notes else ""))
+    t = arrays.t_s
+    rate = (len(t) - 1) / (t[-1] - t[0]) if len(t) >= 2 and t[-1] > t[0] else None
+    return rate, bool(arrays.quat is not None and np.isnan(arrays.accel_mps2[0, 0]))
 
 
 def _inspect(path: Path) -> tuple[float | None, bool]:
