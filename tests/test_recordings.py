@@ -88,11 +88,14 @@ def recordings(tmp_path):
 
 # -- the directory -----------------------------------------------------------------------------
 
-def test_the_default_directory_is_the_users_data_directory(tmp_path):
-    assert default_recordings_dir({"XDG_DATA_HOME": str(tmp_path)}) == tmp_path / "imuscope" / "recordings"
+def test_the_default_directory_is_the_users_data_directory(tmp_path, monkeypatch):
+    monkeypatch.setenv("XDG_DATA_HOME", str(tmp_path))
+    assert default_recordings_dir() == tmp_path / "imuscope" / "recordings"
     home = Path.home() / ".local" / "share" / "imuscope" / "recordings"
-    assert default_recordings_dir({}) == home
-    assert default_recordings_dir({"XDG_DATA_HOME": "relative/dir"}) == home  # the spec: absolute only
+    monkeypatch.delenv("XDG_DATA_HOME")
+    assert default_recordings_dir() == home
+    monkeypatch.setenv("XDG_DATA_HOME", "relative/dir")
+    assert default_recordings_dir() == home  # the spec: absolute only
 
 
 def test_a_taken_name_gets_the_next_number_and_nothing_is_overwritten(recordings):

@@ -1,8 +1,10 @@
 """Per-device calibration files.
 
 Where: ``<dir>/<device-id>.json`` with ``<dir>`` =
-``$IMUSCOPE_CONFIG_DIR/calibration`` if IMUSCOPE_CONFIG_DIR is set, else
-``$XDG_CONFIG_HOME/imuscope/calibration``, else ``~/.config/imuscope/calibration``; or any path
+``$IMUSCOPE_CONFIG_DIR/calibration`` if IMUSCOPE_CONFIG_DIR is set, else ``calibration`` in this
+OS's config folder (gateway/user_dirs.py: on Linux ``$XDG_CONFIG_HOME/imuscope/calibration``, else
+``~/.config/imuscope/calibration``; macOS ``~/Library/Application Support/imuscope/calibration``;
+Windows ``%LOCALAPPDATA%\\imuscope\\calibration``); or any path
 given explicitly. Characters other than letters, digits, ``.``, ``_`` and ``-`` in the id become
 ``_`` in the file name; the file keeps the real id and `load` checks it (a file of another device
 is refused).
@@ -27,6 +29,7 @@ import tempfile
 from pathlib import Path
 
 from ..serve import wire
+from ..user_dirs import found_dir
 from .apply import Calibration
 from .errors import CalibrationError
 
@@ -37,9 +40,7 @@ def default_dir() -> Path:
     env = os.environ.get(ENV_DIR)
     if env:
         return Path(env).expanduser() / "calibration"
-    xdg = os.environ.get("XDG_CONFIG_HOME")
-    base = Path(xdg).expanduser() if xdg else Path.home() / ".config"
-    return base / "imuscope" / "calibration"
+    return found_dir("config", "calibration")
 
 
 def file_name(device_id: str) -> str:

@@ -74,8 +74,9 @@ def gateway_parser() -> Parser:
     p.add_argument("--record", metavar="FILE", type=Path,
                    help="write every sample to FILE: MCAP for a .mcap name, else recording CSV v1 (see README)")
     p.add_argument("--recordings-dir", metavar="DIR", type=Path, default=None,
-                   help="where the dashboard's recordings go (default: $XDG_DATA_HOME/imuscope/recordings, "
-                        "else ~/.local/share/imuscope/recordings); created by the first recording")
+                   help="where the dashboard's recordings go (default: `recordings` in this OS's data folder: "
+                        "Linux $XDG_DATA_HOME/imuscope or ~/.local/share/imuscope, macOS ~/Library/Application "
+                        "Support/imuscope, Windows %%LOCALAPPDATA%%\\imuscope); created by the first recording")
     p.add_argument("--record-raw", metavar="FILE", type=Path,
                    help="keep every byte read from a serial port, exactly as it came (replay: raw:FILE)")
     p.add_argument("--share", action="store_true",

@@ -1,7 +1,8 @@
 """The recordings directory: where dashboard recordings live, their names, safe look-ups, the
 listing and delete.
 
-- The directory is `--recordings-dir`, by default `$XDG_DATA_HOME/imuscope/recordings` (or
+- The directory is `--recordings-dir`, by default `recordings` in this OS's data folder
+  (gateway/user_dirs.py; on Linux `$XDG_DATA_HOME/imuscope/recordings`, else
   `~/.local/share/imuscope/recordings`); it is created when the first recording starts.
 - The gateway names each file `YYYYMMDD-HHMMSS-STREAM.csv` (`.mcap` when asked; local time) and
   never overwrites one: a taken name gets `-2`, `-3`...
@@ -23,6 +24,7 @@ from typing import Any
 
 from .csv_row import SENSOR_COLUMNS, CellError, parse_number
 from .csv_recording import RecordingError
+from ..user_dirs import found_dir
 
 FORMATS = {"csv": ".csv", "mcap": ".mcap"}
 RECORDING_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,199}\.(?:csv|mcap)")
@@ -30,12 +32,10 @@ NAME_TIME = re.compile(r"(\d{8}-\d{6})-")
 TAIL_BYTES = 8192  # the last row's time is read from this many last bytes
 
 
-def default_recordings_dir(env: dict[str, str] | None = None) -> Path:
-    """`$XDG_DATA_HOME/imuscope/recordings`, else `~/.local/share/imuscope/recordings`."""
-    env = os.environ if env is None else env
-    base = env.get("XDG_DATA_HOME", "")
-    root = Path(base) if base and Path(base).is_absolute() else Path.home() / ".local" / "share"
-    return root / "imuscope" / "recordings"
+def default_recordings_dir() -> Path:
+    """`recordings` in this OS's data folder (gateway/user_dirs.py): on Linux
+    `$XDG_DATA_HOME/imuscope/recordings`, else `~/.local/share/imuscope/recordings`."""
+    return found_dir("data", "recordings")
 
 
 def recording_name(stream: str, fmt: str, when: float, suffix_number: int = 1) -> str:
