@@ -36,7 +36,7 @@ from ..calibration import Calibration, CalibrationError, CalibrationSession, sto
 from ..calibration.mounting import ALIGNMENTS
 from ..calibration.sketch_formats import FORMATS as SKETCH_FORMATS
 from ..calibration.session import STEPS
-from .errors import EXIT_RUNTIME, Parser
+from .errors import EXIT_RUNTIME, Parser, number_in
 from ..sample import ImuSample
 from ..units import mps2_to_g
 
@@ -54,21 +54,8 @@ def _steps(text: str) -> tuple[str, ...]:
     return out
 
 
-def _degrees(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number of degrees: {text!r}") from None
-    if not math.isfinite(v):
-        raise argparse.ArgumentTypeError(f"not a finite number: {text!r}")
-    return v
-
-
-def _seconds(text: str) -> float:
-    v = _degrees(text)
-    if v <= 0:
-        raise argparse.ArgumentTypeError(f"must be > 0: {text!r}")
-    return v
+_degrees = number_in(-math.inf, math.inf, "a number of degrees")
+_seconds = number_in(0, math.inf, "a number of seconds", low_excluded=True)
 
 
 def calibrate_parser() -> Parser:

@@ -15,20 +15,10 @@ from .stop_signals import cancel_on_stop_signals
 from .. import __version__
 from ..filters import DEFAULT_FILTER, FILTERS, make_filter
 from ..outputs.csv_recording import RecordingError
-from .errors import Parser, fail
+from .errors import PORT_NUMBER, Parser, fail
 from ..errors import RuntimeFailure
 
 GATEWAY_PROG = "imuscope"  # the runtime failures' prefix, like the console's lines
-
-
-def _port(text: str) -> int:
-    try:
-        port = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a port number: {text!r}") from None
-    if not 0 <= port <= 65535:
-        raise argparse.ArgumentTypeError(f"port must be 0..65535, got {port}")
-    return port
 
 
 def _scenarios_help() -> str:
@@ -64,7 +54,7 @@ def gateway_parser() -> Parser:
                         "named stream (/ws?stream=NAME; default names from the source kind)")
     p.add_argument("--host", default=None,
                    help="address to listen on (default: 127.0.0.1, this machine only; with --share: 0.0.0.0)")
-    p.add_argument("--port", type=_port, default=8080, help="port to listen on; 0 picks a free one (default: 8080)")
+    p.add_argument("--port", type=PORT_NUMBER, default=8080, help="port to listen on; 0 picks a free one (default: 8080)")
     p.add_argument("--filter", default=DEFAULT_FILTER, choices=sorted(FILTERS),
                    help=f"orientation filter for raw sensor sources (default: {DEFAULT_FILTER})")
     from ..decoders.sketch_lines import DEFAULT_EULER_ORDER, EULER_ORDERS

@@ -28,6 +28,7 @@ from __future__ import annotations
 import argparse
 import errno
 import glob
+import math
 import os
 import re
 import shlex
@@ -42,7 +43,7 @@ import serial
 from ..decoders.detect import PROTOCOL_V1, THESIS_LINES, AutoDecoder
 from ..decoders.protocol_v1 import InfoFrame, ProtocolV1Decoder
 from ..sources.autodetect import find_boards
-from ..cli.errors import EXIT_RUNTIME, Parser
+from ..cli.errors import EXIT_RUNTIME, Parser, number_in
 
 PROG = "python -m gateway flash"
 FIRMWARE = Path(__file__).resolve().parents[2] / "firmware"  # in a checkout
@@ -81,14 +82,7 @@ def _firmware_baud(text: str) -> int:
     return baud
 
 
-def _seconds(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number of seconds: {text!r}") from None
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f"must be more than 0 s, got {text}")
-    return value
+_seconds = number_in(0, math.inf, "a number of seconds", low_excluded=True)
 
 
 def flash_parser() -> Parser:

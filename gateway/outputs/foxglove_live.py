@@ -22,6 +22,8 @@ import argparse
 import ipaddress
 from typing import Any
 
+from ..cli.errors import PORT_NUMBER
+
 from .mcap_recording import (IMU_MSGDEF, IMU_TYPE, INFO_SCHEMA, INFO_SCHEMA_NAME, MAG_MSGDEF,
                              MAG_TYPE, TOPIC_IMU, TOPIC_INFO, TOPIC_MAG, TOPIC_TF, frame_transform,
                              frame_transform_schema, imu_message, info_sample, mag_message, ros2_encoder)
@@ -42,12 +44,10 @@ def listen_address(text: str) -> tuple[str, int]:
         host = DEFAULT_HOST
     host = host.strip("[]") or DEFAULT_HOST
     try:
-        port = int(port_text)
+        int(port_text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"give [HOST:]PORT, e.g. 8765 or 127.0.0.1:8765; got {text!r}") from None
-    if not 0 <= port <= 65535:
-        raise argparse.ArgumentTypeError(f"port must be 0..65535, got {port}")
-    return host, port
+    return host, PORT_NUMBER(port_text)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -37,6 +37,7 @@ from urllib.parse import urlsplit
 import paho.mqtt.client as paho
 
 from .. import __version__
+from ..cli.errors import number_in
 from ..serve import wire
 from ..serve.hub import Decimator
 from ..serve.wire import compact_sample
@@ -113,14 +114,7 @@ def _url_argument(text: str) -> str:
     return text
 
 
-def _rate_argument(text: str) -> float:
-    try:
-        rate = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a rate in Hz: {text!r}") from None
-    if not 0.1 <= rate <= 1000:
-        raise argparse.ArgumentTypeError(f"--mqtt-rate must be 0.1..1000 Hz, got {text}")
-    return rate
+_rate_argument = number_in(0.1, 1000, "a rate", unit=" Hz")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
