@@ -52,21 +52,19 @@ from benchmarks import broad_data
 from benchmarks.accuracy import quat_errors_deg, rmse, run_filter
 from gateway.decoders.protocol_v1 import encode_set_fs
 from gateway.filters import FILTERS
+from gateway.full_scales import ACCEL_FS_G, GYRO_FS_DPS, MAG_FS_GAUSS
 from gateway.outputs.csv_recording import read_arrays
+from gateway.units import STANDARD_GRAVITY_M_S2
 
 ROOT = Path(__file__).resolve().parents[1]
 FIRMWARE = ROOT / "firmware"
 HARNESS = FIRMWARE / "build" / "imuscope_sim"
 CONFIG_H = FIRMWARE / "imuscope" / "config.h"
-G0 = 9.80665
 LEAD_S = 10.0          # a short window starts this long before the trial's first movement sample
 SET_FS_AT_S = 0.1      # simulated time of the first SET_FS frame: after the boot INFO, long before movement
 SET_FS_EVERY_S = 0.1   # and of the next ones, one after the other
 END_MARGIN_S = 5.0     # the harness runs on this long past the window (the pty buffers ~3 s at 200 Hz)
-# full scales the protocol accepts (firmware/PROTOCOL.md, SET_FS), smallest first
-ACCEL_FS_G = (2, 4, 8, 16)
-GYRO_FS_DPS = (245, 500, 2000)
-MAG_FS_MGAUSS = (1300, 1900, 2500, 4000, 4700, 5600, 8100)
+MAG_FS_MGAUSS = tuple(round(g * 1000) for g in MAG_FS_GAUSS)  # SET_FS takes milligauss
 TARGET_ACCEL, TARGET_GYRO, TARGET_MAG = 1, 2, 3
 
 
@@ -171,14 +169,15 @@ def _smallest(choices, peak: float) -> int:
 def fitting_config(w: Window, base: SensorConfig) -> SensorConfig:
     """base with the smallest full scales that hold the window's peaks (per axis)."""
     return SensorConfig(base.accel_odr_hz, base.gyro_odr_hz, base.mag_odr_hz,
-                        _smallest(ACCEL_FS_G, float(np.abs(w.acc).max()) / G0),
+                        _smallest(ACCEL_FS_G, float(np.abs(w.acc).max()) / STANDARD_GRAVITY_M_S2),
                         _smallest(GYRO_FS_DPS, float(np.degrees(np.abs(w.gyr)).max())),
                         _smallest(MAG_FS_MGAUSS, float(np.abs(w.mag).max()) * 10.0))  # uT -> mgauss
 
 
 def clipped_share(w: Window, cfg: SensorConfig) -> float:
     """Share of the window's samples with an axis beyond the configured full scale."""
-    over = ((np.abs(w.acc) > cfg.accel_fs_g * G0).any(axis=1) | (np.degrees(np.abs(w.gyr)) > cfg.gyro_fs_dps).any(axis=1)
+    over = ((np.abs(w.acc) > cfg.accel_fs_g * STANDARD_GRAVITY_M_S2).any(axis=1)
+            | (np.degrees(np.abs(w.gyr)) > cfg.gyro_fs_dps).any(axis=1)
             | (np.abs(w.mag) * 10.0 > cfg.mag_fs_mgauss).any(axis=1))
     return float(over.mean())
 

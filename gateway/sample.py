@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from .full_scales import ACCEL_FS_G, GYRO_FS_DPS, MAG_FS_GAUSS
 from .units import STANDARD_GRAVITY_M_S2, UT_PER_GAUSS
 
 Vector3 = tuple[float, float, float]
@@ -40,9 +41,9 @@ class ImuSample:
 # Physical limits: a reading beyond one of these is no reading (a decoding fault, a broken sensor, an
 # attacker), never a motion. The full scales are the largest the board's chips can be set to; the
 # limits allow twice that, so a slightly mis-scaled reading still passes.
-ACCEL_FULL_SCALE_MPS2 = 16.0 * STANDARD_GRAVITY_M_S2  # LSM303DLHC accelerometer: +-16 g at its largest full scale
-GYRO_FULL_SCALE_RADPS = math.radians(2000.0)  # L3GD20H gyro: +-2000 dps at its largest full scale
-MAG_FULL_SCALE_UT = 8.1 * UT_PER_GAUSS  # LSM303DLHC magnetometer: +-8.1 gauss at its largest range
+ACCEL_FULL_SCALE_MPS2 = max(ACCEL_FS_G) * STANDARD_GRAVITY_M_S2  # +-16 g (full_scales.py)
+GYRO_FULL_SCALE_RADPS = math.radians(max(GYRO_FS_DPS))  # +-2000 dps
+MAG_FULL_SCALE_UT = max(MAG_FS_GAUSS) * UT_PER_GAUSS  # +-8.1 gauss
 MARGIN = 2.0
 ACCEL_LIMIT_MPS2 = MARGIN * ACCEL_FULL_SCALE_MPS2  # per axis
 GYRO_LIMIT_RADPS = MARGIN * GYRO_FULL_SCALE_RADPS

@@ -21,11 +21,10 @@ import argparse
 from dataclasses import dataclass
 from typing import Any
 
+from ..full_scales import ACCEL_FS_G, GYRO_FS_DPS, MAG_FS_GAUSS
+
 RATE_MIN_HZ, RATE_MAX_HZ = 1, 1000
 RATE_CHOICES_HZ = (25, 50, 100, 200, 300, 400, 500, 800, 1000)  # the dashboard's list
-ACCEL_FS_G = (2, 4, 8, 16)
-GYRO_FS_DPS = (245, 500, 2000)
-MAG_FS_GAUSS = (1.3, 1.9, 2.5, 4.0, 4.7, 5.6, 8.1)
 SAMPLE_WIRE_BYTES = 30  # PROTOCOL.md: a SAMPLE frame on the wire
 BITS_PER_BYTE = 10  # 8N1: start bit, 8 data bits, stop bit
 LINK_SHARE = 0.8  # the most of the baud SAMPLE frames may use
