@@ -17,6 +17,7 @@ beyond the sensors' limits (`gateway.sample`) is refused and counted: the same r
 
 from __future__ import annotations
 
+import contextlib
 import io
 import os
 import re
@@ -573,8 +574,9 @@ def _generic_decoder(ch: _Channel, width: int, fail):
     from mcap.records import Schema
     from mcap_ros2.decoder import DecoderFactory
     try:
-        decoder = DecoderFactory().decoder_for(
-            ch.encoding, Schema(id=0, name=ch.schema_name, encoding=ch.schema_encoding, data=ch.msgdef))
+        with contextlib.redirect_stderr(io.StringIO()):  # the parser prints its own traceback-ish line
+            decoder = DecoderFactory().decoder_for(
+                ch.encoding, Schema(id=0, name=ch.schema_name, encoding=ch.schema_encoding, data=ch.msgdef))
     except Exception as exc:  # noqa: BLE001 - the ROS 2 parser's errors (InvalidResourceName, ...)
         raise fail(f"{ch.topic}: its {ch.schema_name} schema cannot be read ({_one_line(exc)})") from None
     if decoder is None:

@@ -1,0 +1,169 @@
+"""Hostile and damaged MCAP files (issue 24, finding 4): every one is refused or read with one line,
+never a traceback, a runaway decompression or a leftover OUT.partial; non-finite values never reach
+a CSV. Files are built here byte by byte (the MCAP spec's records) or with the `mcap` writer."""
+
+from __future__ import annotations
+
+import math
+import struct
+import zlib
+
+import pytest
+import zstandard
+from mcap.writer import CompressionType, Writer
+
+from gateway.cli.export import run_export
+from gateway.outputs.csv_recording import read_recording
+from gateway.outputs.mcap_reader import MAX_CHUNK_MIB, MAGIC, McapReadError, read_imu
+from gateway.sources import open_source
+from gateway.sources.base import SourceError
+from test_mcap_foreign import IMU_DEF, Ros2Writer, T0_NS, imu_msg, write_foreign
+
+
+def record(op: int, body: bytes) -> bytes:
+    return struct.pack("<BQ", op, len(body)) + body
+
+
+def string(text: str | bytes) -> bytes:
+    data = text.encode() if isinstance(text, str) else text
+    return struct.pack("<I", len(data)) + data
+
+
+def header() -> bytes:
+    return record(1, string("ros2") + string("hostile"))
+
+
+def schema_and_channel(msgdef: bytes = IMU_DEF.encode(), name: str = "sensor_msgs/msg/Imu") -> bytes:
+    schema = record(3, struct.pack("<H", 1) + string(name) + string("ros2msg") + string(msgdef))
+    channel = record(4, struct.pack("<HH", 1, 1) + string("/imu") + string("cdr") + struct.pack("<I", 0))
+    return schema + channel
+
+
+def chunk(compression: str, compressed: bytes, declared: int, crc: int = 0) -> bytes:
+    body = struct.pack("<QQQI", 0, 1, declared, crc) + string(compression) + struct.pack("<Q", len(compressed))
+    return record(6, body + compressed)
+
+
+def mcap(*records: bytes) -> bytes:
+    return MAGIC + header() + b"".join(records) + record(2, struct.pack("<QQI", 0, 0, 0)) + MAGIC
+
+
+def export_fails(tmp_path, data: bytes, *words: str, capsys) -> str:
+    src, out = tmp_path / "in.mcap", tmp_path / "out.csv"
+    src.write_bytes(data)
+    assert run_export([str(src), "-o", str(out)]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "Traceback" not in err[0], err
+    for word in words:
+        assert word in err[0], err[0]
+    assert not out.exists() and not (tmp_path / "out.csv.partial").exists()
+    with pytest.raises(SourceError) as exc:  # the replay says the same in one line
+        open_source(f"replay:{src}")
+    assert "\n" not in str(exc.value)
+    return err[0]
+
+
+def zeros_zstd(gib: int) -> bytes:
+    c = zstandard.ZstdCompressor(level=1).compressobj()
+    block = bytes(64 << 20)
+    return b"".join([c.compress(block) for _ in range(gib * 16)] + [c.flush()])
+
+
+def test_a_small_file_declaring_a_2_gib_chunk_is_refused_at_once(tmp_path, capsys):
+    data = mcap(schema_and_channel(), chunk("zstd", zeros_zstd(2), 2 << 30))
+    assert len(data) < 100_000
+    line = export_fails(tmp_path, data, "declares 2048 MiB uncompressed", f"limit {MAX_CHUNK_MIB} MiB", "byte",
+                        capsys=capsys)
+    assert "refused" in line
+
+
+def test_a_chunk_holding_more_than_it_declares_is_not_decompressed_past_it(tmp_path, capsys):
+    export_fails(tmp_path, mcap(schema_and_channel(), chunk("zstd", zeros_zstd(1), 1 << 20)),
+                 "holds more than the 1048576 bytes it declares", capsys=capsys)
+
+
+def test_a_chunk_declaring_a_terabyte_is_refused(tmp_path, capsys):
+    export_fails(tmp_path, mcap(schema_and_channel(), chunk("zstd", b"\x28\xb5\x2f\xfd" + bytes(60), 1 << 40)),
+                 "declares 1048576 MiB uncompressed", capsys=capsys)
+
+
+@pytest.mark.parametrize("compression", ["zstd", "lz4"])
+def test_garbage_compressed_chunks_are_one_line(tmp_path, capsys, compression):
+    export_fails(tmp_path, mcap(schema_and_channel(), chunk(compression, b"garbage!" * 50, 4096)),
+                 "does not decompress", compression, capsys=capsys)
+
+
+def test_a_chunk_with_a_wrong_crc_is_said_damaged(tmp_path, capsys):
+    inner = b"\x00" * 9  # one opcode-0 record of no length
+    export_fails(tmp_path, mcap(schema_and_channel(), chunk("", inner, len(inner), crc=zlib.crc32(inner) ^ 1)),
+                 "CRC mismatch", capsys=capsys)
+
+
+def one_message_file(tmp_path, msgdef: bytes, data: bytes = b"\x00\x01\x00\x00" + bytes(64)) -> bytes:
+    path = tmp_path / "w.mcap"
+    with open(path, "wb") as f:
+        w = Writer(f, compression=CompressionType.ZSTD)
+        w.start(profile="ros2", library="hostile")
+        sid = w.register_schema("sensor_msgs/msg/Imu", "ros2msg", msgdef)
+        cid = w.register_channel("/imu", "cdr", sid)
+        w.add_message(cid, log_time=1, data=data, publish_time=1)
+        w.finish()
+    return path.read_bytes()
+
+
+@pytest.mark.parametrize("msgdef, what", [
+    (b"std_msgs/Header header\nfoo/Bar-Baz! x\n", "schema cannot be read"),  # InvalidResourceName
+    (b"std_msgs/Header header\n\xff\xfe not utf-8\n", "schema cannot be read"),  # UnicodeDecodeError
+    (b"float64 x\nfloat64 y\n", "does not decode as sensor_msgs/msg/Imu"),  # another shape: AttributeError
+])
+def test_schemas_that_the_ros2_parser_rejects_are_one_line(tmp_path, capsys, msgdef, what):
+    export_fails(tmp_path, one_message_file(tmp_path, msgdef), "/imu", what, capsys=capsys)
+
+
+def test_an_existing_partial_is_never_overwritten_without_force(tmp_path, capsys):
+    src = tmp_path / "in.mcap"
+    write_foreign(src, 20)
+    partial = tmp_path / "out.csv.partial"
+    partial.write_text("someone's half-written export\n")
+    with pytest.raises(SystemExit) as exc:
+        run_export([str(src), "-o", str(tmp_path / "out.csv")])
+    assert exc.value.code == 2
+    assert "out.csv.partial already exists" in capsys.readouterr().err
+    assert partial.read_text() == "someone's half-written export\n"
+    assert run_export([str(src), "-o", str(tmp_path / "out.csv"), "--force"]) == 0
+    assert not partial.exists() and len(list(read_recording(tmp_path / "out.csv"))) == 20
+
+
+def test_non_finite_and_absurd_values_are_refused_the_same_on_every_path(tmp_path, capsys):
+    src = tmp_path / "poison.mcap"
+    with open(src, "wb") as f:
+        w = Ros2Writer(f)
+        schema = w.register_msgdef("sensor_msgs/msg/Imu", IMU_DEF)
+        for i in range(50):
+            m = imu_msg(i, T0_NS + i * 5_000_000)
+            if i == 10:
+                m["linear_acceleration"]["x"] = math.nan
+            elif i == 20:
+                m["angular_velocity"]["y"] = math.inf
+            elif i == 30:
+                m["linear_acceleration"]["z"] = 1e308
+            w.write_message("/imu", schema, m, log_time=T0_NS + i * 5_000_000)
+        w.finish()
+    out = tmp_path / "out.csv"
+    assert run_export([str(src), "-o", str(out)]) == 0
+    line = capsys.readouterr().err
+    assert "3 messages refused" in line and "47 rows" in line
+    rows = list(read_recording(out))  # our own reader takes every row back
+    assert len(rows) == 47 and all(math.isfinite(v) for s, _ in rows for v in s.accel_mps2 + s.gyro_radps)
+    assert "nan" not in out.read_text() and "inf" not in out.read_text()
+    source, _ = open_source(f"replay:{src}")
+    assert len(source.load()) == 47 and any("3 messages refused" in n for n in source.notes)
+    imu = read_imu(src)
+    assert len(imu) == 47 and imu.refused == 3
+
+
+def test_a_truncated_header_or_a_record_past_the_end_is_one_line(tmp_path, capsys):
+    export_fails(tmp_path, MAGIC + b"\x01\xff\xff", "no sensor_msgs/msg/Imu topic", capsys=capsys)
+    with pytest.raises(McapReadError, match="not an MCAP file"):
+        (tmp_path / "x.mcap").write_bytes(b"PK\x03\x04 a zip")
+        read_imu(tmp_path / "x.mcap")
