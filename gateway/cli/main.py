@@ -77,9 +77,10 @@ def gateway_parser() -> Parser:
     p.add_argument("--allow-host", action="append", default=[], metavar="NAME",
                    help="another host name this gateway answers to (repeatable; IP addresses, localhost and this "
                         "machine's names always work), e.g. the name a reverse proxy passes on; '*' for any")
-    p.add_argument("--max-viewers", type=int, default=200, metavar="N",
-                   help="viewer connections beyond N are refused with 503 (default: 200); the operator has a "
-                        "reserve of its own")
+    from ..serve.admission import DEFAULT_MAX_VIEWERS
+    p.add_argument("--max-viewers", type=int, default=DEFAULT_MAX_VIEWERS, metavar="N",
+                   help=f"viewer connections beyond N are refused with 503 (default: {DEFAULT_MAX_VIEWERS}); the "
+                        "operator has a reserve of its own")
     p.add_argument("--max-per-client", type=int, default=None, metavar="N",
                    help="WebSocket connections one client address may hold (default: 16 with --share or a "
                         "non-loopback --host, else no cap)")

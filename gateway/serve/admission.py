@@ -74,9 +74,12 @@ def _in(address: str | None, networks) -> bool:
     return any(ip in net for net in networks)
 
 
+DEFAULT_MAX_VIEWERS = 200  # viewer connections beyond this get 503 (--max-viewers)
+
+
 @dataclass
 class Limits:
-    max_viewers: int = 200
+    max_viewers: int = DEFAULT_MAX_VIEWERS
     max_operators: int = 16
     per_client: int | None = None  # WebSockets from one client; None: no cap (not shared, loopback)
     per_peer: int | None = None  # TCP connections from one peer address; None: no cap

@@ -26,7 +26,7 @@ from .. import replay_control
 from . import wire
 from ..filters import FILTERS
 from .access import OPERATOR, VIEWER, AccessPolicy, RateLimiter
-from .admission import OPEN_TIMEOUT_S, Admission, Limits, connection_factory
+from .admission import DEFAULT_MAX_VIEWERS, OPEN_TIMEOUT_S, Admission, Limits, connection_factory
 from .redact import public_text
 from ..outputs import foxglove_relay
 from .http_routes import static_response
@@ -44,7 +44,6 @@ WEB_ROOT = dashboard_root()
 MAX_CLIENT_MESSAGE_BYTES = 4096
 CLIENT_MESSAGE_MAX_DEPTH = 8  # control messages are flat objects
 CLOSE_TIMEOUT_S = 2.0  # a closing handshake that takes longer (a peer that does not read) is cut
-MAX_VIEWERS = 200  # connections beyond this get 503 (--max-viewers)
 CONTROL_RATE_PER_S, CONTROL_BURST = 5.0, 10.0  # client messages per connection
 CONTROL_ABUSE_LIMIT = 50  # refused messages before the connection is closed (1008)
 
@@ -55,7 +54,7 @@ class Gateway(Stream):
 
     def __init__(self, source: Source, pipeline: Pipeline, hub: Hub | None = None,
                  web_root: Path = WEB_ROOT, calibration: LiveCalibration | None = None,
-                 access: AccessPolicy | None = None, max_viewers: int = MAX_VIEWERS, name: str = "main",
+                 access: AccessPolicy | None = None, max_viewers: int = DEFAULT_MAX_VIEWERS, name: str = "main",
                  admission: Admission | None = None, recorder=None) -> None:
         super().__init__(source, pipeline, hub=hub, calibration=calibration, name=name, recorder=recorder)
         self.access = access or AccessPolicy()
