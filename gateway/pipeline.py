@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 from typing import Any, Callable
 
+from .accel_norm import AccelNormWatch
 from .filters import OrientationFilter, make_filter
 from .quaternion import (IDENTITY, QuaternionError, angle_between_deg, from_accel, multiply, normalize, to_euler_deg,
                          yaw_rad, yaw_rotation)
@@ -66,11 +67,43 @@ class Pipeline:
         # its samples carry fused quaternions, so no filter runs (the one "fused" flag; mcap_recording reads it)
         self.source_sends_fused: bool | None = False
         self._last_t_s = 0.0  # the last finite sensor time (sent in place of a non-finite one)
+        self.pushed = AccelNormWatch()  # linear acceleration, whatever the filter does with it
+        # the local field (norm uT, dip deg) the source knows (a simulator), used without a calibration's
+        self.source_mag_reference: tuple[float, float] | None = None
+        self._give_mag_reference(self.filter)
+
+    def mag_reference(self) -> tuple[float, float] | None:
+        """The field the filters start from: the calibration's (its magnetometer step measured norm and
+        dip) if it calibrated the magnetometer, else the source's own; None: the filter learns it."""
+        cal = self.calibration
+        if cal is not None and cal.mag_hard_iron_uT is not None:
+            if cal.mag_field_uT is not None and cal.mag_dip_deg is not None:
+                return (cal.mag_field_uT, cal.mag_dip_deg)
+            return None
+        return self.source_mag_reference
+
+    def mag_reference_origin(self) -> str | None:
+        """Where `mag_reference` comes from: "calibration", "source" or None."""
+        cal = self.calibration
+        if cal is not None and cal.mag_hard_iron_uT is not None:
+            return "calibration" if self.mag_reference() is not None else None
+        return "source" if self.source_mag_reference is not None else None
+
+    def set_source_mag_reference(self, reference: tuple[float, float] | None) -> None:
+        self.source_mag_reference = reference
+        self._give_mag_reference(self.filter, self.compare_filter)
+
+    def _give_mag_reference(self, *filters: OrientationFilter | None) -> None:
+        ref = self.mag_reference()
+        for f in filters:
+            if f is not None and ref is not None and f.mag_reference != ref:
+                f.set_mag_reference(*ref)
 
     def set_calibration(self, calibration: Calibration | None) -> None:
         """The calibration applied from the next sample on (None: uncalibrated). Its owner is the
         stream's LiveCalibration (or the command line's file): the pipeline only applies it."""
         self.calibration = calibration
+        self._give_mag_reference(self.filter, self.compare_filter)
 
     def set_source_format(self, fused: bool | None) -> None:
         """The source's format became known or changed (None: not known yet)."""
@@ -79,10 +112,12 @@ class Pipeline:
     def set_filter(self, name: str) -> None:
         """Switch the primary filter (a fresh instance: it starts from the next sample's tilt)."""
         self.filter = make_filter(name)
+        self._give_mag_reference(self.filter)
 
     def set_compare(self, name: str | None) -> None:
         """Run a second filter on the same samples (None: stop)."""
         self.compare_filter = None if name is None else make_filter(name)
+        self._give_mag_reference(self.compare_filter)
 
     def restore_filters(self, primary: OrientationFilter, compare: OrientationFilter | None = None) -> None:
         """Go on from these filter instances, whose state is the one wanted for the next sample (a
@@ -102,10 +137,12 @@ class Pipeline:
         health = q2 = health2 = None
         if sample.quat is None and sample.has_raw:
             q = self.filter.update(sample.t_s, sample.gyro_radps, sample.accel_mps2, sample.mag_uT)
-            health = self.filter.health_flags()  # the full health goes out once a second in `stats`
+            # the full health goes out once a second in `stats`; `pushed` is the reading's, not the filter's
+            pushed = self.pushed.update(sample.t_s, sample.accel_mps2)
+            health = {**self.filter.health_flags(), "pushed": pushed}
             if self.compare_filter is not None:
                 q2 = self.compare_filter.update(sample.t_s, sample.gyro_radps, sample.accel_mps2, sample.mag_uT)
-                health2 = self.compare_filter.health_flags()
+                health2 = {**self.compare_filter.health_flags(), "pushed": pushed}
         else:  # fused upstream (the board, another gateway): passed on as it is; or tilt only
             q = _orientation_of(sample)  # None: nothing usable to tell the orientation by
         if q is None:

@@ -99,6 +99,7 @@ class Stream:
         self.source = source
         self.pipeline = pipeline
         pipeline.set_source_format(source.sends_fused_quaternions)  # then each SourceFormat event
+        pipeline.set_source_mag_reference(source.mag_reference())
         self.calibration = calibration
         if calibration is not None:
             pipeline.set_calibration(calibration.calibration)
@@ -311,6 +312,7 @@ class Stream:
             listener(source)
         old, self.source = self.source, source
         self.pipeline.set_source_format(source.sends_fused_quaternions)
+        self.pipeline.set_source_mag_reference(source.mag_reference())
         if self._pump_task is not None:
             self._pump_task.cancel()
         old.close()

@@ -120,6 +120,8 @@ def test_the_whole_flow_saves_the_simulators_constants_and_shows_every_result(tm
     assert np.allclose(saved.accel_offset_mps2, sim.accel_offset_mps2, atol=0.01)
     assert np.allclose(saved.mag_hard_iron_uT, sim.mag_hard_iron_uT, atol=0.5)
     assert np.allclose(saved.gyro_offset_radps, sim.gyro_offset_radps, atol=5e-4)
+    # the field's dip, measured through the fit: with the norm, the reference a filter starts from
+    assert saved.mag_dip_deg == pytest.approx(sim.sensors.mag_inclination_deg, abs=1.5)
 
 
 def test_a_sweep_that_sees_only_a_still_board_covers_nothing(tmp_path):

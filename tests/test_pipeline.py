@@ -55,7 +55,7 @@ def test_a_raw_sample_runs_the_filter_and_becomes_one_message():
     assert wire_q(m) == pytest.approx(TURNED, abs=1e-6)
     assert (m["euler_deg"]["roll"], m["euler_deg"]["pitch"], m["euler_deg"]["yaw"]) == pytest.approx((10, -20, 30), abs=1e-3)
     assert m["accel_mps2"] == [0.0, 0.0, 9.81] and m["gyro_radps"] == [0.01, 0.02, 0.03] and m["mag_uT"] == [20, 0, -40]
-    assert m["health"] == {"mode": "9D"} and "q2" not in m
+    assert m["health"] == {"mode": "9D", "pushed": False} and "q2" not in m
     assert p.process(raw(t=0.26), rx=0.0)["seq"] == 1 and p.samples == 2 and p.q == TURNED
     json.dumps(m, allow_nan=False)
 
@@ -114,7 +114,7 @@ def test_a_compare_filter_runs_on_the_same_samples():
     p = Pipeline(FixedFilter())
     p.compare_filter = FixedFilter(q=Q.multiply(Q.yaw_rotation(math.radians(12.0)), TURNED), mode="6D")
     m = p.process(raw(), 0.0)
-    assert m["angle_deg"] == pytest.approx(12.0, abs=1e-3) and m["health2"] == {"mode": "6D"}
+    assert m["angle_deg"] == pytest.approx(12.0, abs=1e-3) and m["health2"] == {"mode": "6D", "pushed": False}
     assert p.compare_filter.seen == p.filter.seen
     p.set_compare(None)
     assert "q2" not in p.process(raw(), 0.0)

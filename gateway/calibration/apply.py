@@ -96,6 +96,7 @@ class Calibration:
     mag_hard_iron_uT: tuple[float, float, float] | None = None
     mag_soft_iron: tuple[tuple[float, float, float], ...] | None = None
     mag_field_uT: float | None = None
+    mag_dip_deg: float | None = None  # the field's dip below the horizon (mag_dip.py); None: not measured
     mag_quality: dict | None = None
     alignment: str = _m.IDENTITY
     heading_offset_deg: float = 0.0
@@ -184,10 +185,11 @@ class Calibration:
         self.accel_quality = dict(fit.quality)
         self._compile()
 
-    def set_mag(self, fit) -> None:
+    def set_mag(self, fit, dip_deg: float | None = None) -> None:
         self.mag_hard_iron_uT = tuple(fit.hard_iron_uT)
         self.mag_soft_iron = tuple(tuple(r) for r in fit.soft_iron)
         self.mag_field_uT = float(fit.field_uT)
+        self.mag_dip_deg = None if dip_deg is None else float(dip_deg)
         self.mag_quality = dict(fit.quality)
         self._compile()
 
@@ -213,6 +215,8 @@ class Calibration:
             mag = {"hard_iron_uT": list(self.mag_hard_iron_uT),
                    "soft_iron": [list(r) for r in (self.mag_soft_iron or ((1, 0, 0), (0, 1, 0), (0, 0, 1)))],
                    "field_uT": self.mag_field_uT, "quality": self.mag_quality or {}}
+            if self.mag_dip_deg is not None:
+                mag["dip_deg"] = self.mag_dip_deg
         return {
             "version": FORMAT_VERSION,
             "device": self.device,
@@ -274,6 +278,11 @@ class Calibration:
                 raise CalibrationError(f"mag.field_uT: {b:.4g} uT is not a field the magnetometer can measure "
                                        f"(0..{FIELD_MAX_UT:g} uT)")
             kw["mag_field_uT"] = None if b is None else float(b)
+            dip = mag.get("dip_deg")
+            if dip is not None and (not isinstance(dip, (int, float)) or isinstance(dip, bool)
+                                    or not math.isfinite(dip) or not -90.0 <= dip <= 90.0):
+                raise CalibrationError(f"mag.dip_deg must be an angle within +-90 deg, got {str(dip)[:40]!r}")
+            kw["mag_dip_deg"] = None if dip is None else float(dip)
             kw["mag_quality"] = mag.get("quality") if isinstance(mag.get("quality"), dict) else {}
         mnt = d.get("mounting") or {}
         if not isinstance(mnt, dict):
@@ -293,7 +302,7 @@ class Calibration:
             else [round(math.degrees(v), 3) for v in self.gyro_offset_radps],
             "accel": None if self.accel_offset_mps2 is None else {"quality": self.accel_quality},
             "mag": None if self.mag_hard_iron_uT is None else
-            {"field_uT": self.mag_field_uT, "hard_iron_uT": list(self.mag_hard_iron_uT), "quality": self.mag_quality},
+            {"field_uT": self.mag_field_uT, "dip_deg": self.mag_dip_deg, "hard_iron_uT": list(self.mag_hard_iron_uT), "quality": self.mag_quality},
             "mounting": {"alignment": self.alignment, "heading_offset_deg": self.heading_offset_deg},
         }
 

@@ -104,6 +104,7 @@ class LiveCalibration:
         self.session: CalibrationSession | None = None
         self._harvested: set[str] = set()  # the running session's steps already moved into `finished`
         self.finished: dict[str, Any] = {}  # step -> result (gyro offset, AccelFit, MagFit), not saved yet
+        self.finished_mag_dip_deg: float | None = None  # the finished sweep's field dip (mag_dip.py)
         self.saved_path: str | None = None
         self.state = "idle"
         self.note = ""  # what just happened (a step finished, a finish refused, a save): shown as the message
@@ -145,6 +146,8 @@ class LiveCalibration:
             if result is not None and step in self.session.steps and step not in self._harvested:
                 self._harvested.add(step)
                 self.finished[step] = result
+                if step == "mag":
+                    self.finished_mag_dip_deg = self.session.mag_dip_deg
                 got.append(step)
         if got:
             self.note = f"{', '.join(STEP_WORDS[s] for s in got)} finished"
@@ -278,7 +281,7 @@ class LiveCalibration:
         if "accel" in self.finished:
             cal.set_accel(self.finished["accel"])
         if "mag" in self.finished:
-            cal.set_mag(self.finished["mag"])
+            cal.set_mag(self.finished["mag"], dip_deg=self.finished_mag_dip_deg)
         return cal
 
     def _fail(self, reason: str) -> None:
@@ -298,7 +301,7 @@ def _clear_part(cal: Calibration, step: str) -> None:
     elif step == "accel":
         cal.accel_offset_mps2 = cal.accel_scale = cal.accel_matrix = None
     elif step == "mag":
-        cal.mag_hard_iron_uT = cal.mag_soft_iron = cal.mag_field_uT = None
+        cal.mag_hard_iron_uT = cal.mag_soft_iron = cal.mag_field_uT = cal.mag_dip_deg = None
     cal._compile()
 
 

@@ -20,6 +20,7 @@ six faces (`accel_full`: and 3 more still poses, for the full 3x3 fit).
 from __future__ import annotations
 
 from .accel_six_position import SixPositionCollector
+from .mag_dip import DipSamples
 from .apply import Calibration
 from .errors import CalibrationError
 from .gyro_offset import GyroOffsetEstimator
@@ -41,6 +42,8 @@ class CalibrationSession:
         self.gyro = GyroOffsetEstimator(nominal_rate_hz=nominal_rate_hz)
         self.accel = SixPositionCollector(nominal_rate_hz=nominal_rate_hz)
         self.mag = MagSweep(target_gaps_pct=mag_target_gaps_pct)
+        self.dip = DipSamples()
+        self.mag_dip_deg: float | None = None
         self.gyro_rest_s = gyro_rest_s
         self.accel_full = accel_full
         self._i = 0
@@ -72,8 +75,10 @@ class CalibrationSession:
                 self._i += 1
         elif phase == "mag":
             self.mag.add(sample.mag_uT)
+            self.dip.add(sample)
             if self.mag.done:
                 self.mag_fit = self.mag.solve()
+                self.mag_dip_deg = self.dip.dip_deg(self.mag_fit)
                 self._i += 1
         return self.status()
 
@@ -86,6 +91,7 @@ class CalibrationSession:
         if require_good:
             fit.require_good()
         self.mag_fit = fit
+        self.mag_dip_deg = self.dip.dip_deg(fit)
         self._i += 1
         return self.mag_fit
 
@@ -138,5 +144,5 @@ class CalibrationSession:
         if self.accel_fit is not None:
             cal.set_accel(self.accel_fit)
         if self.mag_fit is not None:
-            cal.set_mag(self.mag_fit)
+            cal.set_mag(self.mag_fit, dip_deg=self.mag_dip_deg)
         return cal

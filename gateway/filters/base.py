@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import abc
 import dataclasses
+import math
 from typing import Any, ClassVar, Literal
 
 from ..quaternion import IDENTITY, from_accel
@@ -116,6 +117,8 @@ class OrientationFilter(abc.ABC):
         self._last_t_s: float | None = None
         self.resets = 0  # times the filter started afresh from a non-finite or exploded state
         self.last_reset: str | None = None  # why it did, the last time
+        # the local field (norm uT, dip deg) known beforehand (set_mag_reference); None: learned, if at all
+        self.mag_reference: tuple[float, float] | None = None
 
     @abc.abstractmethod
     def update(self, t_s: float, gyro_radps: Vector3, accel_mps2: Vector3,
@@ -129,10 +132,27 @@ class OrientationFilter(abc.ABC):
         """Starts afresh (as a new filter: the next sample's tilt sets the orientation), counts it in
         `resets`, and returns the last good orientation for the sample that broke the state."""
         held = self.q if is_unit(self.q) else IDENTITY
-        resets = self.resets + 1
+        resets, reference = self.resets + 1, self.mag_reference
         self.__init__(self.params)
         self.q, self.resets, self.last_reset = held, resets, reason[:120]
+        if reference is not None:
+            self.set_mag_reference(*reference)
         return held
+
+    def set_mag_reference(self, norm_uT: float, dip_deg: float) -> bool:
+        """The local magnetic field, known beforehand: its norm (uT) and dip (deg below the horizon,
+        positive down), from a magnetometer calibration or a simulator that knows its field. A filter
+        that checks readings against a reference field starts from this one instead of learning it
+        (VQF learns one only while the board turns: at rest it never would). True if the filter uses it."""
+        if not (math.isfinite(norm_uT) and norm_uT > 0.0 and math.isfinite(dip_deg) and -90.0 <= dip_deg <= 90.0):
+            raise ValueError(f"a magnetic reference needs a norm > 0 and a dip within +-90 deg, "
+                             f"got {norm_uT!r} uT, {dip_deg!r} deg")
+        self.mag_reference = (float(norm_uT), float(dip_deg))
+        return self._use_mag_reference(*self.mag_reference)
+
+    def _use_mag_reference(self, norm_uT: float, dip_deg: float) -> bool:
+        """Hands the reference to the library (a filter without one: False, nothing to do)."""
+        return False
 
     def _reset_health(self) -> dict[str, Any]:
         return {"resets": self.resets, "last_reset": self.last_reset}

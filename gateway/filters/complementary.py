@@ -155,6 +155,11 @@ class ComplementaryFilter(OrientationFilter):
             self._mag_correction(t_s, mag_uT)
         return self.q
 
+    def _use_mag_reference(self, norm_uT: float, dip_deg: float) -> bool:
+        """The reference the gating compares readings with, from the start (it goes on refining it)."""
+        self._mag_ref = (norm_uT, math.radians(dip_deg))
+        return True
+
     def status(self) -> FilterStatus:
         p = self.params
         if self._accepted.recent(self._last_t_s):

@@ -101,6 +101,16 @@ class VQFFilter(OrientationFilter):
                             magDistRejectionEnabled=p.mag_disturbance_rejection)
         if old is not None:
             self._vqf.state = old.state  # a rate change: orientation, bias and references carry over
+        elif self.mag_reference is not None:
+            self._use_mag_reference(*self.mag_reference)
+
+    def _use_mag_reference(self, norm_uT: float, dip_deg: float) -> bool:
+        """VQF's `setMagRef(norm, dip)` (dip in rad, positive down as VQF computes it): the heading is
+        trusted from the first readings that agree with it, no turn needed. Before VQF exists (its
+        sample time is not known yet) `_make` hands it over."""
+        if self._vqf is not None:
+            self._vqf.setMagRef(norm_uT, math.radians(dip_deg))
+        return True
 
     def _note_step(self, step_s: float) -> None:
         """Without `rate_hz`: a rate that changed while streaming rebuilds VQF at the new one."""

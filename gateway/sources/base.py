@@ -79,6 +79,11 @@ class Source(abc.ABC):
         """The calibration device this source implies when none is named (`--device`)."""
         return self.kind
 
+    def mag_reference(self) -> tuple[float, float] | None:
+        """The local magnetic field this source knows without measuring it, (norm uT, dip deg positive
+        down), for its already calibrated magnetometer: only a simulator knows its world. None: not known."""
+        return None
+
     @abc.abstractmethod
     def events(self) -> AsyncIterator[SourceEvent]:
         """Samples as they come, with a SourceStatus whenever the state changes.

@@ -29,6 +29,14 @@ class SimulatorSource(Source):
         self.spec = spec or f"sim:{scenario}@{rate_hz:g}"
         self.description = f"simulator, scenario {scenario}, {rate_hz:g} Hz"
 
+    def mag_reference(self) -> tuple[float, float] | None:
+        """The simulated Earth field (norm, inclination) for the scenarios whose magnetometer is
+        calibrated; the `calibrate` scenario's has iron to find, so its readings do not match it."""
+        sim = self.simulator
+        if not sim.mag_calibrated:
+            return None
+        return (sim.sensors.mag_field_uT, sim.sensors.mag_inclination_deg)
+
     @classmethod
     def from_spec(cls, rest: str, spec: str) -> SimulatorSource:
         """`sim[:SCENARIO][@RATE_HZ]`: scenario `motion`, 100 Hz by default."""
