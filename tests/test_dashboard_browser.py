@@ -199,7 +199,7 @@ def test_filters_are_switched_and_compared_live_from_the_page(page: Page, gatewa
     page.wait_for_function("window.imuscope.compareAngle() !== null", timeout=timeout_s(10) * 1000)
     ghost = page.evaluate("window.imuscope.ghostQuaternion()")
     assert abs(sum(v * v for v in ghost) - 1) < 1e-3
-    expect(page.get_by_test_id("health")).to_contain_text("D")  # 6D / 9D mode chip
+    expect(page.get_by_test_id("health")).to_contain_text("compass")  # the heading chip (9D / 6D in words)
     page.get_by_test_id("compare-select").select_option("none")
     page.wait_for_function("window.imuscope.ghostQuaternion() === null", timeout=timeout_s(10) * 1000)
 

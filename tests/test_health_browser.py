@@ -55,22 +55,20 @@ def overlap(a, b) -> bool:
     return a["left"] < b["right"] and b["left"] < a["right"] and a["top"] < b["bottom"] and b["top"] < a["bottom"]
 
 
-def test_at_rest_the_chips_say_settling_not_disturbed_in_one_form_of_units(page: Page, gateway_process):
-    g = gateway_process("--source", "sim:rest@100")  # the default filter, vqf
+def test_at_rest_the_chips_say_compass_heading_not_disturbed_in_one_form_of_units(page: Page, gateway_process):
+    g = gateway_process("--source", "sim:rest@100")  # the default filter, vqf, given the simulator's field
     errors = open_dashboard(page, g)
     wait_sensor_time(page, 5.0)  # past VQF's 3 s warm-up
     health = page.get_by_test_id("health")
-    expect(health).to_contain_text("heading settling: turn the board once", timeout=timeout_s(10) * MS)
+    expect(health).to_contain_text("compass heading", timeout=timeout_s(10) * MS)
     expect(health).to_contain_text("at rest", timeout=timeout_s(10) * MS)
-    expect(health).to_contain_text("9D")
-    # the bias, in the gyro chart's unit, once the first stats arrived
-    gyro_unit = page.get_by_test_id("chart-gyro").locator(".chart-unit").inner_text()
-    expect(health).to_contain_text(re.compile(r"bias -?\d+\.\d{4} -?\d+\.\d{4} -?\d+\.\d{4} " + re.escape(gyro_unit)),
+    # the bias, in °/s like every angular rate a person reads here, once the first stats arrived
+    expect(health).to_contain_text(re.compile(r"gyro bias -?\d+\.\d{2} -?\d+\.\d{2} -?\d+\.\d{2} °/s"),
                                    timeout=timeout_s(10) * MS)
     wait_sensor_time(page, 12.0)
     text = health.inner_text()
-    assert "disturb" not in text and "6D" not in text, text
-    assert "°/s" not in text
+    assert "disturb" not in text and "no compass" not in text and "not yet trusted" not in text, text
+    assert "rad/s" not in text
     # one form for angles: "°", never "deg", anywhere visible
     assert not re.search(r"\bdeg\b", page.inner_text("body"))
     assert errors == []
@@ -158,7 +156,7 @@ def test_comparing_labels_both_boards_notes_the_warm_up_and_shows_both_filters_h
 
     # the comparison filter's own health, after the main one's
     health = page.get_by_test_id("health")
-    expect(health).to_contain_text(re.compile(r"\| vs fusion: 9D"), timeout=timeout_s(10) * MS)
+    expect(health).to_contain_text(re.compile(r"\| vs fusion: compass heading"), timeout=timeout_s(10) * MS)
     page.get_by_test_id("compare-select").select_option("gyro")
     expect(health).to_contain_text("vs gyro: gyro only: drifts", timeout=timeout_s(10) * MS)
 
@@ -183,13 +181,13 @@ def test_accelerometer_spikes_show_an_accel_rejected_chip_long_enough_to_read(pa
       new MutationObserver(() => window.__healthLog.push([performance.now(), el.textContent]))
         .observe(el, { childList: true, subtree: true, characterData: true });
     }""")
-    page.wait_for_function("window.__healthLog.some(([, t]) => t.includes('accel rejected'))",
+    page.wait_for_function("window.__healthLog.some(([, t]) => t.includes('pushed: tilt from gyro'))",
                            timeout=timeout_s(30) * MS)
     wait_sensor_time(page, 25.0, timeout=40)
     log = page.evaluate("window.__healthLog")
     spans, start = [], None
     for t_ms, text in log:
-        on = "accel rejected" in text
+        on = "pushed" in text
         if on and start is None:
             start = t_ms
         elif not on and start is not None:
@@ -218,10 +216,10 @@ def test_with_the_charts_hidden_the_comparison_chips_still_follow_both_filters(p
     page.evaluate("window.imuscope.setCompare('gyro')")
     health = page.get_by_test_id("health")
     expect(health).to_contain_text("vs gyro: gyro only: drifts", timeout=timeout_s(10) * MS)
-    expect(health).to_contain_text(re.compile(r"^9D"))  # the main filter's chips stay too
+    expect(health).to_contain_text(re.compile(r"^compass heading"))  # the main filter's chips stay too
     # a change of the comparison shows, not the old filter's chips
     page.evaluate("window.imuscope.setCompare('fusion')")
-    expect(health).to_contain_text(re.compile(r"\| vs fusion: 9D"), timeout=timeout_s(10) * MS)
+    expect(health).to_contain_text(re.compile(r"\| vs fusion: compass heading"), timeout=timeout_s(10) * MS)
     assert "gyro only" not in health.inner_text()
     compact = [f for url, got in frames.items() if "fields=q" in url for f in got]
     compared = [f for f in compact if '"q2":' in f]

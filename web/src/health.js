@@ -1,42 +1,64 @@
 // Filter health chips (data-testid="health"), in words a user acts on, from the filter's own flags
-// (the sample's `health`, see gateway/filters/base.py FilterStatus), then the same for the comparison
-// filter (`health2`) after "vs NAME:". Only the chips that apply are shown, separated by " · ", e.g.
-// "9D · heading settling: turn the board once · at rest · bias 0.0044 -0.0127 0.0419 rad/s".
-// - heading: "9D" (the magnetometer corrects the heading), "heading settling: turn the board once"
-//   (the filter has not learned its magnetic reference yet; VQF learns it only while the board turns),
-//   "magnetic disturbance" (the field differs from that reference: heading held by the gyro),
-//   "6D: no magnetometer", "gyro only: drifts";
-// - "accel rejected" (held HOLD_S of sensor time after the last sample that had it: a 20 ms push would
-//   otherwise show for one frame, or fall between two frames), "at rest", "warming up";
-// - the gyro bias, in the gyro chart's unit (rad/s).
+// (the sample's `health`, see gateway/filters/base.py FilterStatus) and the gateway's reading of the
+// accelerometer (`pushed`, gateway/accel_norm.py), then the comparison filter's (`health2`) after
+// "vs NAME:". Only the chips that change what the user should believe are shown, separated by " · ",
+// e.g. "compass heading · at rest · gyro bias 1.19 -1.95 0.87 °/s". Each chip's title says more.
+// - heading: "compass heading" (9D: the magnetometer corrects the heading), "compass heading, not yet
+//   trusted" (the filter has no reference field yet: VQF learns one only while the board turns, and
+//   meanwhile corrects at reduced weight; a magnetometer calibration or the simulator gives it one, so
+//   this shows only where neither could), "magnetic disturbance: heading from gyro", "no compass:
+//   heading drifts slowly" (6D), "gyro only: drifts";
+// - "pushed: accel ≠ g" / "pushed: tilt from gyro" (the filter also set the reading aside): held
+//   HOLD_S of sensor time after the last sample that had it, a 20 ms push would otherwise show for one
+//   frame; "at rest"; "starting up";
+// - the gyro bias the filter removes, in °/s (the unit of every angular rate a person reads here).
+// No chip asks for what the user cannot do (a simulator cannot be turned): the titles explain instead.
 // update() runs per frame but touches the DOM only when the shown text changed.
 
-const HOLD_S = 1.0; // an "accel rejected" stays this long (sensor time) after the last flagged sample
+const HOLD_S = 1.0; // a push stays shown this long (sensor time) after the last flagged sample
+
+const TITLES = {
+  ok: '9D: gyro, accelerometer and magnetometer fused; the magnetometer corrects the heading',
+  settling: 'The filter corrects the heading by the magnetometer at reduced weight: it has no reference field yet. '
+    + 'VQF takes one once the field stayed the same while the board turned (about 5 s faster than 20 °/s); '
+    + 'a magnetometer calibration (its field strength and dip) gives it one at once.',
+  disturbed: 'The field differs from the reference in strength or dip (iron, a magnet or a motor nearby): '
+    + 'the gyro holds the heading until the field agrees again',
+  none: '6D: gyro and accelerometer only (no recent magnetometer reading): the heading drifts slowly',
+  gyro: 'the gyro alone: tilt and heading drift',
+  startup: 'the filter\'s first seconds: its estimate is still converging',
+  pushed: 'the accelerometer reads more (or less) than gravity: the board is being pushed, so the tilt it '
+    + 'gives is off while this lasts',
+  rejected: 'the accelerometer reads more than gravity (a push): the filter set it aside and holds the tilt by the gyro',
+  rest: 'the board is still: the filter refines its gyro bias estimate',
+  bias: 'the gyro offset the filter estimated and removes from every reading',
+};
 
 function fmtBias(v) {
   if (!Number.isFinite(v)) return '—';
-  const s = v.toFixed(4);
-  return s === '-0.0000' ? '0.0000' : s;
+  const s = v.toFixed(2);
+  return s === '-0.00' ? '0.00' : s;
 }
 
-/** The chips for one filter's health (readFilterHealth in state.js), as [{cls, text}]. */
-export function healthChips(h, accelRejectedRecently) {
+/** The chips for one filter's health (readFilterHealth in state.js), as [{cls, text, title}].
+ * pushed: the accelerometer was off g recently (the gateway's reading, held); rejected: and this
+ * filter set such a reading aside recently. */
+export function healthChips(h, rejectedRecently, pushedRecently = false) {
   const chips = [];
   if (!h) return chips;
-  const warn = (text) => chips.push({ cls: 'chip-warn', text });
-  if (h.mode === 'gyro') chips.push({ cls: 'chip-mode', text: 'gyro only: drifts' });
-  else if (h.heading === 'ok') chips.push({ cls: 'chip-mode', text: '9D' });
-  else if (h.heading === 'settling') {
-    chips.push({ cls: 'chip-mode', text: '9D' });
-    // while the filter starts up, its own start-up explains it; after that the user can help
-    if (!h.warmingUp) warn('heading settling: turn the board once');
-  } else if (h.heading === 'disturbed') {
-    chips.push({ cls: 'chip-mode', text: '6D' });
-    warn('magnetic disturbance');
-  } else if (h.heading === 'none') chips.push({ cls: 'chip-mode', text: '6D: no magnetometer' });
-  if (h.warmingUp) chips.push({ cls: 'chip-info', text: 'warming up' });
-  if (accelRejectedRecently) warn('accel rejected');
-  if (h.atRest === true) chips.push({ cls: 'chip-ok', text: 'at rest' });
+  const add = (cls, text, title) => chips.push({ cls, text, title });
+  if (h.mode === 'gyro') add('chip-mode', 'gyro only: drifts', TITLES.gyro);
+  else if (h.heading === 'ok') add('chip-mode', 'compass heading', TITLES.ok);
+  else if (h.heading === 'settling' || (h.heading === 'disturbed' && h.warmingUp)) {
+    // during the start-up its own start-up explains it (the tilt, so the field's dip, still settles)
+    if (h.warmingUp) add('chip-mode', 'compass heading', TITLES.ok);
+    else add('chip-info', 'compass heading, not yet trusted', TITLES.settling);
+  } else if (h.heading === 'disturbed') add('chip-warn', 'magnetic disturbance: heading from gyro', TITLES.disturbed);
+  else if (h.heading === 'none') add('chip-mode', 'no compass: heading drifts slowly', TITLES.none);
+  if (h.warmingUp) add('chip-info', 'starting up', TITLES.startup);
+  if (rejectedRecently) add('chip-warn', 'pushed: tilt from gyro', TITLES.rejected);
+  else if (pushedRecently) add('chip-warn', 'pushed: accel ≠ g', TITLES.pushed);
+  if (h.atRest === true) add('chip-ok', 'at rest', TITLES.rest);
   return chips;
 }
 
@@ -50,6 +72,7 @@ export class Health {
     this.state = state;
     this.version = -1;
     this.text = null;
+    this.rejectedInPush = false;
   }
 
   /** Chips of the main filter, then "vs NAME:" and the comparison filter's. */
@@ -60,17 +83,22 @@ export class Health {
       const main = {
         mode: st.health.mode, heading: st.health.heading, atRest: st.health.atRest, warmingUp: st.health.warmingUp,
       };
-      chips.push(...healthChips(main, st.health.accelRejected === true || st.t - st.health.accelRejectedAtT <= HOLD_S));
+      const rejected = st.health.accelRejected === true || st.t - st.health.accelRejectedAtT <= HOLD_S;
+      const pushed = rejected || st.t - st.health.pushedAtT <= HOLD_S;
+      // one push, one wording: "tilt from gyro" from the moment the filter set a reading aside until it ends
+      this.rejectedInPush = pushed && (rejected || this.rejectedInPush);
+      chips.push(...healthChips(main, this.rejectedInPush, pushed));
     }
-    const b = st.health.gyroBiasDps; // deg/s in the state; shown in rad/s, the gyro chart's unit
+    const b = st.health.gyroBiasDps; // deg/s
     if (Number.isFinite(b[0]) || Number.isFinite(b[1]) || Number.isFinite(b[2])) {
-      const r = (v) => fmtBias((v * Math.PI) / 180);
-      chips.push({ cls: 'chip-bias', text: `bias ${r(b[0])} ${r(b[1])} ${r(b[2])} rad/s` });
+      chips.push({ cls: 'chip-bias', text: `gyro bias ${fmtBias(b[0])} ${fmtBias(b[1])} ${fmtBias(b[2])} °/s`,
+        title: TITLES.bias });
     }
     const c = st.health.compare;
     if (st.config.compare !== null && c) {
       chips.push({ cls: 'chip-cmp', text: `vs ${st.config.compare.name}:`, cmp: true });
       const recent = c.accelRejected === true || st.t - st.health.compareAccelRejectedAtT <= HOLD_S;
+      // (a push is the sample's, not a filter's: shown once, with the main filter)
       for (const chip of healthChips(c, recent)) chips.push({ ...chip, cmp: true });
     }
     return chips;
@@ -101,11 +129,13 @@ export class Health {
       const s = document.createElement('span');
       s.className = `chip ${c.cls}`;
       if (c.cmp) s.dataset.compare = 'true';
+      if (c.title) s.title = c.title;
       s.textContent = c.text;
       nodes.push(s);
     });
     this.el.replaceChildren(...nodes);
-    this.el.dataset.accelRejected = String(text.includes('accel rejected'));
+    this.el.dataset.accelRejected = String(text.includes('pushed: tilt from gyro'));
+    this.el.dataset.pushed = String(text.includes('pushed'));
     this.el.dataset.magDisturbed = String(st.health.magDisturbed);
   }
 }

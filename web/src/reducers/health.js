@@ -15,27 +15,29 @@ export function initialHealth() {
   return {
     has: false, fromSamples: false, mode: null, heading: null, accelRejected: false, magDisturbed: false,
     atRest: false, warmingUp: false, accelRejectedAtT: -Infinity, compare: null, compareAccelRejectedAtT: -Infinity,
+    pushedAtT: -Infinity, // sensor time of the last sample whose accelerometer norm was off g (health.pushed)
     gyroBiasDps: [NaN, NaN, NaN], version: 0,
   };
 }
 
 /**
  * A sample's `health` (or `health2`) object: {mode, heading, accelRejected, magDisturbed, atRest,
- * warmingUp}. accelRejected / atRest are null when the filter never reports them (its library has no
- * such flag).
+ * warmingUp, pushed}. accelRejected / atRest are null when the filter never reports them (its library has no
+ * such flag); pushed is the gateway's own reading of the accelerometer norm (the same for both filters).
  */
 export function readFilterHealth(h) {
   const mode = h.mode === '9D' || h.mode === '6D' || h.mode === 'gyro' ? h.mode : null;
   const heading = ['settling', 'ok', 'disturbed', 'none'].includes(h.heading) ? h.heading : null;
   const flag = (v) => (v === true ? true : v === false ? false : null);
   return { mode, heading, accelRejected: flag(h.accel_rejected), magDisturbed: heading === 'disturbed',
-    atRest: flag(h.at_rest), warmingUp: h.warming_up === true };
+    atRest: flag(h.at_rest), warmingUp: h.warming_up === true, pushed: flag(h.pushed) };
 }
 
 function setHealth(st, h) {
   const r = readFilterHealth(h);
   const hs = st.health;
   if (r.accelRejected) hs.accelRejectedAtT = st.t;
+  if (r.pushed) hs.pushedAtT = st.t;
   if (r.mode !== hs.mode || r.heading !== hs.heading || r.accelRejected !== hs.accelRejected
     || r.magDisturbed !== hs.magDisturbed || r.atRest !== hs.atRest || r.warmingUp !== hs.warmingUp || !hs.has) {
     hs.mode = r.mode; hs.heading = r.heading; hs.accelRejected = r.accelRejected;

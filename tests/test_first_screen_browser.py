@@ -1,0 +1,96 @@
+"""The first screen a newcomer sees, in a real browser (Debian's chromium) against a real gateway, at
+1280x800, 1024x640 and 390x844 with screenshots (tmp dir): health that tells the truth (issue 20,
+finding 1): calm at rest within 5 s, no chip asking for what the scenario cannot do, no jargon, the
+gyro bias in °/s, a push shown under every filter."""
+
+import re
+
+import pytest
+from playwright.sync_api import Page, expect
+
+from conftest import timeout_s
+
+pytestmark = [pytest.mark.browser, pytest.mark.slow]
+
+MS = 1000
+SIZES = [(1280, 800), (1024, 640), (390, 844)]
+# words that ask the user to do something: no chip may carry one (hover titles explain instead)
+INSTRUCTIONS = re.compile(r"\b(turn|hold|move|rotate|wave|shake|tilt the|put)\b", re.I)
+JARGON = re.compile(r"\b(9D|6D|tare|untare|rad/s)\b")
+
+
+@pytest.fixture
+def fresh_config(tmp_path, monkeypatch):
+    """A config directory of the test's own: no stored calibration of any device."""
+    monkeypatch.setenv("IMUSCOPE_CONFIG_DIR", str(tmp_path / "config"))
+    return tmp_path / "config"
+
+
+def log_health(page: Page) -> None:
+    """From now on window.__health holds [ms, text, [warn chips], [info chips]] per change."""
+    page.evaluate("""() => {
+      const el = document.querySelector('[data-testid="health"]');
+      const snap = () => [performance.now(), el.textContent,
+        [...el.querySelectorAll('.chip-warn')].map((c) => c.textContent),
+        [...el.querySelectorAll('.chip-info')].map((c) => c.textContent)];
+      window.__health = [snap()];
+      new MutationObserver(() => window.__health.push(snap()))
+        .observe(el, { childList: true, subtree: true, characterData: true });
+    }""")
+
+
+def chip_titles(page: Page) -> dict[str, str]:
+    return page.evaluate("""() => Object.fromEntries([...document.querySelectorAll('[data-testid="health"] .chip')]
+        .map((c) => [c.textContent, c.title]))""")
+
+
+@pytest.mark.parametrize("size", SIZES, ids=[f"{w}x{h}" for w, h in SIZES])
+def test_at_rest_the_first_screen_is_calm_within_5_s_in_plain_words(page: Page, gateway_process, fresh_config,
+                                                                     tmp_path, size):
+    page.set_viewport_size({"width": size[0], "height": size[1]})
+    errors: list[str] = []
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    g = gateway_process("--source", "sim:rest@100")  # the default filter (vqf), no calibration stored
+    page.goto(g.http_url + "/")
+    expect(page.get_by_test_id("connection")).to_have_text("connected", timeout=timeout_s(15) * MS)
+    log_health(page)
+    page.wait_for_function("window.imuscope.latest() && window.imuscope.latest().t >= 5.0",
+                           timeout=timeout_s(20) * MS)
+    health = page.get_by_test_id("health")
+    # by 5 s of the gateway's run: a trusted heading, at rest, nothing to warn about or wait for
+    expect(health).to_contain_text("compass heading", timeout=timeout_s(2) * MS)
+    expect(health).to_contain_text("at rest", timeout=timeout_s(2) * MS)
+    page.screenshot(path=str(tmp_path / f"rest-{size[0]}x{size[1]}.png"))
+    calm_from = page.evaluate("performance.now()")
+    page.wait_for_function("window.imuscope.latest().t >= 9.0", timeout=timeout_s(10) * MS)
+    log = page.evaluate("window.__health")
+    after = [entry for entry in log if entry[0] >= calm_from] + [log[-1]]
+    assert all(not warn and not info for _, _, warn, info in after), after
+    for _, text, _, _ in log:  # from the first sample on: no instruction, no jargon
+        assert not INSTRUCTIONS.search(text), text
+        assert not JARGON.search(text), text
+    text = health.inner_text()
+    assert re.search(r"gyro bias -?\d+\.\d\d -?\d+\.\d\d -?\d+\.\d\d °/s", text), text
+    titles = chip_titles(page)
+    assert "9D" in titles["compass heading"]  # the term explained where it is shown
+    assert all(len(t) > 20 for t in titles.values()), titles
+    # the rest of the first screen: no jargon either (the controls' words)
+    assert page.get_by_test_id("tare").inner_text() == "zero heading" or size[0] <= 760
+    assert errors == []
+
+
+@pytest.mark.parametrize("filter_name", ["vqf", "complementary"])
+def test_pushes_show_under_every_filter(page: Page, gateway_process, fresh_config, tmp_path, filter_name):
+    # VQF never sets an accelerometer reading aside: the push is the gateway's own reading of the norm
+    g = gateway_process("--source", "sim:bumps@400", "--filter", filter_name)
+    page.goto(g.http_url + "/")
+    expect(page.get_by_test_id("connection")).to_have_text("connected", timeout=timeout_s(15) * MS)
+    log_health(page)
+    page.wait_for_function("window.__health.some(([, t]) => t.includes('pushed'))", timeout=timeout_s(30) * MS)
+    page.screenshot(path=str(tmp_path / f"bumps-{filter_name}.png"))
+    page.wait_for_function("window.__health.some(([, t]) => !t.includes('pushed'))"
+                           " && window.__health.filter(([, t]) => t.includes('pushed')).length >= 1",
+                           timeout=timeout_s(20) * MS)
+    pushed = [w for _, _, warns, _ in page.evaluate("window.__health") for w in warns if "pushed" in w]
+    assert pushed and all(w in ("pushed: accel ≠ g", "pushed: tilt from gyro") for w in pushed), pushed
+    assert page.get_by_test_id("health").get_attribute("data-pushed") in ("true", "false")
