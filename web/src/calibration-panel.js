@@ -7,12 +7,12 @@
 // update() runs per frame; it writes the DOM only when the state's versions moved, and renders the
 // point cloud only while the panel is open.
 
+import { RAD2DEG } from './frames.js';
 import { PointCloudView } from './point-cloud.js';
 
 const STEPS = ['gyro', 'accel', 'mag'];
 const STEP_WORDS = { gyro: 'gyro', accel: 'accelerometer', mag: 'magnetometer' };
 const FACES = ['+z', '-z', '+x', '-x', '+y', '-y']; // the order the gateway asks for them
-const RAD2DEG = 180 / Math.PI;
 
 function fmt(v, d) {
   return Number.isFinite(v) ? v.toFixed(d) : '?';

@@ -44,7 +44,8 @@ export function wireArrayFromThreeQuaternion(q) {
   return [q.w, q.x, q.y, q.z];
 }
 
-const RAD2DEG = 180 / Math.PI;
+/** Radians -> degrees: the page's one conversion factor. */
+export const RAD2DEG = 180 / Math.PI;
 
 /**
  * Intrinsic Z-Y'-X'' Euler angles (degrees) of a wire-order quaternion: yaw about Up, then pitch about

@@ -3,9 +3,8 @@
 // stats.filter_health. Runs after the latest-sample reducer (it reads the sample's sensor time) and
 // before the config reducer (a new comparison drops the old one's flags).
 
+import { RAD2DEG } from '../frames.js';
 import { compareOf } from './config.js';
-
-const RAD2DEG = 180 / Math.PI;
 
 /** mode: '9D' | '6D' | 'gyro' | null; heading: 'settling' | 'ok' | 'disturbed' | 'none' | null;
  * accelRejected / atRest null: this filter has no such detector; accelRejectedAtT: sensor time of the
