@@ -51,3 +51,17 @@ def test_a_by_id_link_is_preferred(tmp_path):
 def test_without_ports_given_it_asks_pyserial(monkeypatch):
     monkeypatch.setattr(autodetect.list_ports, "comports", lambda: [Port("/dev/ttyACM5", 0x2341, "Uno")])
     assert find_boards(by_id="/nonexistent") == [("/dev/ttyACM5", "Arduino Uno (/dev/ttyACM5)")]
+
+
+def test_windows_and_macos_port_names(tmp_path):
+    none = str(tmp_path / "none")
+    windows = [Port("COM1", None, "Communications Port (COM1)"), Port("COM3", 0x2341, "Arduino Uno (COM3)"),
+               Port("COM12", 0x1A86, "USB-SERIAL CH340 (COM12)")]
+    assert find_boards(windows, by_id=none, platform="win32") == [
+        ("COM3", "Arduino Arduino Uno (COM3)"), ("COM12", "WCH CH340 USB-SERIAL CH340 (COM12)")]
+    macos = [Port("/dev/cu.usbmodem1101", 0x2341, "Arduino Uno"), Port("/dev/tty.usbserial-1420", 0x0403, "FT232R"),
+             Port("/dev/cu.Bluetooth-Incoming-Port", None, "n/a")]
+    assert find_boards(macos, by_id=none, platform="darwin") == [
+        ("/dev/cu.usbmodem1101", "Arduino Arduino Uno (/dev/cu.usbmodem1101)"),
+        ("/dev/cu.usbserial-1420", "FTDI FT232R (/dev/cu.usbserial-1420)")]  # the cu.* twin, never tty.*
+    assert autodetect.callout_device("/dev/tty.usbmodem1", "linux") == "/dev/tty.usbmodem1"  # only macOS maps

@@ -1,8 +1,16 @@
-"""Finds a connected Arduino (or a common USB-serial bridge) with pyserial's list_ports."""
+"""Finds a connected Arduino (or a common USB-serial bridge) with pyserial's list_ports, on every OS.
+
+pyserial names the ports as each OS does: `COM3` on Windows, `/dev/cu.usbmodem1101` or
+`/dev/cu.usbserial-1420` on macOS, `/dev/ttyACM0` or `/dev/ttyUSB0` on Linux. On macOS a `tty.*`
+name is turned into its `cu.*` twin (opening `tty.*` waits for a carrier the board never raises).
+Where /dev/serial/by-id exists (Linux), a board is named by its link there, which survives a replug.
+The boards are told apart by USB VID, as before.
+"""
 
 from __future__ import annotations
 
 import os
+import sys
 
 from serial.tools import list_ports
 
@@ -30,7 +38,14 @@ def stable_path(device: str, by_id: str = BY_ID_DIR) -> str:
     return device
 
 
-def find_boards(ports=None, by_id: str = BY_ID_DIR) -> list[tuple[str, str]]:
+def callout_device(device: str, platform: str = sys.platform) -> str:
+    """macOS: `/dev/tty.X` -> `/dev/cu.X` (the callout device opens at once); any other name as it is."""
+    if platform == "darwin" and device.startswith("/dev/tty."):
+        return "/dev/cu." + device[len("/dev/tty."):]
+    return device
+
+
+def find_boards(ports=None, by_id: str = BY_ID_DIR, platform: str = sys.platform) -> list[tuple[str, str]]:
     """[(path, description)] of likely boards, genuine Arduinos first. `ports`: pyserial's
     ListPortInfo-like objects (device, vid, description); default: the ports this machine has."""
     found = []
@@ -43,5 +58,7 @@ def find_boards(ports=None, by_id: str = BY_ID_DIR) -> list[tuple[str, str]]:
         else:
             continue
         label = f"{maker} {port.description or ''}".strip()
-        found.append((rank, stable_path(port.device, by_id), f"{label} ({port.device})"))
+        device = callout_device(port.device, platform)
+        named = label if f"({device})" in label else f"{label} ({device})"  # (Windows' say "... (COM3)")
+        found.append((rank, stable_path(device, by_id), named))
     return [(path, label) for _, path, label in sorted(found)]
