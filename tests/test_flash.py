@@ -187,8 +187,8 @@ def test_a_port_in_use_is_one_line_and_status_1(built, pty_port):
     finally:
         holder.close()
     assert result.returncode == 1
-    assert result.stderr == f"{PROG}: {name} is in use by another program (a running gateway, a serial monitor?): " \
-                            "close it first\n"
+    assert result.stderr == (f"{PROG}: {name} is in use by another program (the Arduino IDE's serial monitor, "
+                             "another imuscope?): close it first\n")
 
 
 @pytest.mark.parametrize("port, reason", [("/dev/imuscope-no-such-port", "no such port: /dev/imuscope-no-such-port"),

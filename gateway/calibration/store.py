@@ -4,10 +4,11 @@ Where: ``<dir>/<device-id>.json`` with ``<dir>`` =
 ``$IMUSCOPE_CONFIG_DIR/calibration`` if IMUSCOPE_CONFIG_DIR is set, else ``calibration`` in this
 OS's config folder (gateway/user_dirs.py: on Linux ``$XDG_CONFIG_HOME/imuscope/calibration``, else
 ``~/.config/imuscope/calibration``; macOS ``~/Library/Application Support/imuscope/calibration``;
-Windows ``%LOCALAPPDATA%\\imuscope\\calibration``); or any path
-given explicitly. Characters other than letters, digits, ``.``, ``_`` and ``-`` in the id become
-``_`` in the file name; the file keeps the real id and `load` checks it (a file of another device
-is refused).
+Windows ``%LOCALAPPDATA%\\imuscope\\calibration``); or any path given explicitly. Characters
+other than letters, digits, ``.``, ``_`` and ``-`` in the id become ``_`` in the file name, a
+name Windows keeps for a device (``CON``, ``NUL``, ``COM3``...) gets a leading ``_`` and trailing
+dots go, so the name is valid on every OS; the file keeps the real id and `load` checks it (a file
+of another device is refused).
 
 Writing is atomic: the JSON goes to a temporary file in the same directory, is flushed and
 fsync'ed, then `os.replace`d over the target. A calibration already there is never lost: it is
@@ -29,6 +30,7 @@ import tempfile
 from pathlib import Path
 
 from ..serve import wire
+from ..portable_names import portable_stem
 from ..user_dirs import found_dir
 from .apply import Calibration
 from .errors import CalibrationError
@@ -46,7 +48,7 @@ def default_dir() -> Path:
 def file_name(device_id: str) -> str:
     if not isinstance(device_id, str) or not device_id.strip():
         raise CalibrationError("device id must be a non-empty name")
-    name = re.sub(r"[^A-Za-z0-9._-]", "_", device_id.strip())
+    name = portable_stem(re.sub(r"[^A-Za-z0-9._-]", "_", device_id.strip()))  # (CON -> _CON, on Windows too)
     if name.strip(".") == "":
         raise CalibrationError(f"device id {device_id!r} is not usable as a file name")
     return name + ".json"

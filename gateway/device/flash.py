@@ -26,7 +26,6 @@ missing or failing, no answer after flashing): one line on stderr, exit 1.
 from __future__ import annotations
 
 import argparse
-import errno
 import glob
 import math
 import os
@@ -43,6 +42,7 @@ import serial
 from ..decoders.detect import PROTOCOL_V1, THESIS_LINES, AutoDecoder
 from ..decoders.protocol_v1 import InfoFrame, ProtocolV1Decoder
 from ..sources.autodetect import find_boards
+from ..sources.port_errors import BUSY, DENIED, IN_USE, MISSING, NOT_SERIAL, open_problem, permission_advice
 from ..cli.errors import EXIT_RUNTIME, Parser, number_in
 
 PROG = "python -m gateway flash"
@@ -154,19 +154,18 @@ def find_board_port() -> str:
     return path
 
 
-def describe_open_error(port: str, exc: Exception) -> str:
+def describe_open_error(port: str, exc: Exception, platform: str = sys.platform) -> str:
     """One line for a port that cannot be opened: absent, held by another program, forbidden, not serial."""
-    text = str(exc)
-    code = getattr(exc, "errno", None)
-    if code == errno.ENOENT or "No such file" in text:
+    problem = open_problem(exc, platform)
+    if problem == MISSING:
         return f"no such port: {port}"
-    if "exclusively lock" in text or code in (errno.EBUSY, errno.EAGAIN):
-        return f"{port} is in use by another program (a running gateway, a serial monitor?): close it first"
-    if code == errno.EACCES or "Permission denied" in text:
-        return f"no permission to open {port} (on Debian: sudo adduser $USER dialout, then log in again)"
-    if "Inappropriate ioctl" in text or code == errno.ENOTTY:
+    if problem == BUSY:
+        return f"{port} is {IN_USE}"
+    if problem == DENIED:
+        return f"no permission to open {port} ({permission_advice(platform)})"
+    if problem == NOT_SERIAL:
         return f"{port} is not a serial port"
-    return f"cannot open {port}: {text}"
+    return f"cannot open {port}: {exc}"
 
 
 def open_port(port: str, baud: int) -> serial.Serial:

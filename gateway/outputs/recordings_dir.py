@@ -24,10 +24,12 @@ from typing import Any
 
 from .csv_row import SENSOR_COLUMNS, CellError, parse_number
 from .csv_recording import RecordingError
+from ..portable_names import WINDOWS_DEVICE
 from ..user_dirs import found_dir
 
 FORMATS = {"csv": ".csv", "mcap": ".mcap"}
-RECORDING_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,199}\.(?:csv|mcap)")
+# (never a name Windows keeps for a device: NUL.csv, con.mcap...)
+RECORDING_NAME = re.compile(r"(?!" + WINDOWS_DEVICE + r"\.)[A-Za-z0-9][A-Za-z0-9_.-]{0,199}\.(?:csv|mcap)")
 NAME_TIME = re.compile(r"(\d{8}-\d{6})-")
 TAIL_BYTES = 8192  # the last row's time is read from this many last bytes
 

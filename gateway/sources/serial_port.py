@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import asyncio
 import os
+import re
 import stat
 import threading
 import time
@@ -36,6 +37,7 @@ import serial
 from ..decoders.detect import AutoDecoder
 from ..decoders.protocol_v1 import InfoFrame, ProtocolV1Decoder
 from ..device.link import DeviceLink
+from .port_errors import BUSY, DENIED, IN_USE, open_problem, permission_advice
 from .base import Source, SourceError, SourceEvent, SourceFormat, SourceStatus, split_at
 
 READ_TIMEOUT_S = 0.1
@@ -64,9 +66,15 @@ def open_port(url: str, baud: int) -> serial.SerialBase:
 
 
 def why_not_opened(url: str, exc: Exception) -> str:
-    """The reason a port did not open, in words: a path that is no serial port says what it is."""
+    """The reason a port did not open, in words: a path that is no serial port says what it is, a
+    port another program holds names the likely one (port_errors.py, from each OS's error)."""
     if "://" in url:
         return str(exc)
+    problem = open_problem(exc)
+    if problem == BUSY:
+        return IN_USE
+    if problem == DENIED:
+        return f"no permission ({permission_advice()})"
     try:
         mode = os.stat(url).st_mode
     except OSError:
@@ -160,8 +168,10 @@ class SerialSource(Source):
         return cls(path, baud_of_spec(baud, spec), spec=spec)
 
     def device_name(self) -> str:
-        """The port's name (`ttyACM0`; a by-id link's name survives a replug)."""
-        return Path(self.url).name or self.kind
+        """The port's name (`ttyACM0`, `COM3`, `cu.usbmodem1101`; a by-id link's name survives a replug)."""
+        if "://" in self.url:
+            return Path(self.url).name or self.kind
+        return re.split(r"[\\/]", self.url)[-1] or self.kind  # (also `\\.\COM12`, `C:\dir\port`)
 
     def close(self) -> None:
         """Releases the port: closes it if no reader took it yet, else stops the reader, which closes
