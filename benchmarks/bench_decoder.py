@@ -21,7 +21,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from gateway.decoders import protocol_v1 as p  # noqa: E402
+from gateway.decoders import serial_protocol as p  # noqa: E402
 
 INFO = p.InfoFrame(1, (1, 0, 0), True, 200, 115200, p.AccelInfo(0x19, 0x33, 400, 2, 1000.0),
                    p.GyroInfo(0x6B, 0xD7, 400, 245, 1 / 0.00875), p.MagInfo(0x1E, 0x48, 22000, 1300, 1100.0, 980.0))

@@ -19,7 +19,7 @@ from websockets.asyncio.client import connect
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
-from gateway.decoders import protocol_v1 as p  # noqa: E402
+from gateway.decoders import serial_protocol as p  # noqa: E402
 from gateway.sources.serial_port import SerialSource  # noqa: E402
 from gateway_harness import running_gateway, samples_of  # noqa: E402
 from test_serial_link import BOOT, INFO_WIRE, Pty, sample_frame  # noqa: E402

@@ -50,7 +50,7 @@ import numpy as np
 
 from benchmarks import broad_data
 from benchmarks.accuracy import quat_errors_deg, rmse, run_filter
-from gateway.decoders.protocol_v1 import encode_set_fs
+from gateway.decoders.serial_protocol import encode_set_fs
 from gateway.filters import FILTERS
 from gateway.full_scales import ACCEL_FS_G, GYRO_FS_DPS, MAG_FS_GAUSS
 from gateway.outputs.csv_recording import read_arrays

@@ -404,7 +404,7 @@ def test_default_dir_follows_the_environment(monkeypatch, tmp_path):
 
 
 def test_device_id_from_info():
-    from gateway.decoders.protocol_v1 import AccelInfo, GyroInfo, InfoFrame, MagInfo
+    from gateway.decoders.serial_protocol import AccelInfo, GyroInfo, InfoFrame, MagInfo
     info = InfoFrame(1, (1, 0, 0), True, 200, 115200, AccelInfo(0x19, 0x33), GyroInfo(0x6B, 0xD7), MagInfo(0x1E, 0x3C))
     assert store.device_id_from_info(info) == "imu-a33-gd7-m3c"
     assert store.device_id_from_info(info, "9553:034 ab") == "imu-a33-gd7-m3c-sn9553034ab"

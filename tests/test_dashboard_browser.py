@@ -136,7 +136,7 @@ def test_it_reconnects_by_itself_when_the_gateway_restarts(page: Page, gateway_p
 
 
 def test_link_counters_show_on_the_dashboard(page: Page, gateway_process, pty_line_source):
-    from gateway.decoders import protocol_v1 as p
+    from gateway.decoders import serial_protocol as p
     from test_serial_link import BOOT, INFO_WIRE, sample_frame
     master, path = pty_line_source
     g = gateway_process("--source", f"serial:{path}")

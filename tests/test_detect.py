@@ -6,7 +6,7 @@ import random
 
 import pytest
 
-from gateway.decoders import protocol_v1 as p
+from gateway.decoders import serial_protocol as p
 from gateway.decoders.detect import (CSV, PROTOCOL_V1, SKETCH_LINES, THESIS_LINES, AutoDecoder, detect_format,
                                      parse_csv_line)
 

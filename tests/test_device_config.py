@@ -21,7 +21,7 @@ from gateway_harness import ask, running_gateway, samples_of, wait_until
 from gateway.device import link as dl
 from gateway.device import settings as ds
 from gateway.serve.access import AccessPolicy
-from gateway.decoders import protocol_v1 as p
+from gateway.decoders import serial_protocol as p
 from gateway.sources.serial_port import SerialSource
 from gateway.units import RAD_PER_DEG, STANDARD_GRAVITY_M_S2
 

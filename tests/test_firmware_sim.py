@@ -44,7 +44,7 @@ async def _run_until(source, sim_seconds, recorder=None, timeout=120):
     return hellos, statuses, samples, health
 
 
-async def test_protocol_v1_firmware_streams_30_simulated_seconds_without_gaps_and_follows_the_truth(tmp_path):
+async def test_serial_protocol_firmware_streams_30_simulated_seconds_without_gaps_and_follows_the_truth(tmp_path):
     rec = CsvRecorder(tmp_path / "fw.csv")
     source = FirmwareSimSource("motion", ("fast",), seed=1)
     hellos, statuses, samples, health = await _run_until(source, 31.0, recorder=rec)
@@ -123,7 +123,7 @@ def test_a_stalled_reader_loses_nothing(tmp_path):
     import serial
     import time as _time
 
-    from gateway.decoders.protocol_v1 import ProtocolV1Decoder
+    from gateway.decoders.serial_protocol import ProtocolV1Decoder
 
     link = tmp_path / "tty"
     harness = subprocess.Popen([str(HARNESS), "--pty", "--pty-link", str(link), "--fast", "--quiet", "rest"],

@@ -9,7 +9,7 @@ import urllib.request
 import pytest
 from websockets.asyncio.client import connect
 
-from gateway.decoders import protocol_v1 as p
+from gateway.decoders import serial_protocol as p
 from gateway.outputs.csv_recording import CsvRecorder, read_recording
 from gateway.sources.raw_replay import RawReplaySource
 from gateway.sources.serial_port import SerialSource
@@ -52,7 +52,7 @@ async def next_samples(ws, count, timeout=10.0, statuses=None):
     return got
 
 
-async def test_protocol_v1_frames_arrive_as_si_samples_with_counters(pty):
+async def test_serial_protocol_frames_arrive_as_si_samples_with_counters(pty):
     async with running_gateway(SerialSource(pty.path, 115200)) as gw:
         async with connect(gw.url) as ws:
             await ws.recv()

@@ -95,7 +95,7 @@ def test_a_serial_source_refuses_a_baud_pyserial_cannot_set(baud):
 async def test_events_come_in_the_order_their_bytes_came_even_within_one_read(pty_port):
     """One read holding INFO (no gyro), samples, a second INFO (the gyro joined) and more samples:
     the second INFO's statuses come between the two runs of samples, not after both."""
-    from gateway.decoders import protocol_v1 as p
+    from gateway.decoders import serial_protocol as p
     from gateway.sources.base import SourceStatus
     from gateway.sample import ImuSample
 

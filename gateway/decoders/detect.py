@@ -2,7 +2,7 @@
 
 Formats:
 
-- `protocol_v1`: binary COBS frames (firmware/PROTOCOL.md), see `protocol_v1/`.
+- `protocol_v1`: binary COBS frames (firmware/PROTOCOL.md), see `serial_protocol/`.
 - `thesis_lines`: the thesis firmware's (and the legacy build's) `w x y z` lines, see
   `thesis_lines.py`. They carry no time: `t_s` is the arrival time the caller passes to `feed`.
 - `sketch_lines`: the Adafruit_AHRS example sketches' and MotionCal calibration sketch's `Raw:`,
@@ -53,7 +53,7 @@ from operator import attrgetter
 from ..outputs.csv_row import CellError, parse_sensor_cells
 from ..sample import ImuSample
 from .lines import LineSplitter, complete_lines
-from .protocol_v1 import FrameDecoder, FrameError, ProtocolV1Decoder, decode_block
+from .serial_protocol import FrameDecoder, FrameError, ProtocolV1Decoder, decode_block
 from .sketch_lines import DEFAULT_EULER_ORDER, SketchLineDecoder, is_sketch_line
 from .thesis_lines import ThesisLineDecoder, parse_line
 

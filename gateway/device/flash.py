@@ -40,7 +40,7 @@ from pathlib import Path
 import serial
 
 from ..decoders.detect import PROTOCOL_V1, THESIS_LINES, AutoDecoder
-from ..decoders.protocol_v1 import InfoFrame, ProtocolV1Decoder
+from ..decoders.serial_protocol import InfoFrame, ProtocolV1Decoder
 from ..sources.autodetect import find_boards
 from ..sources.port_errors import BUSY, DENIED, IN_USE, MISSING, NOT_SERIAL, open_problem, permission_advice
 from ..cli.errors import EXIT_RUNTIME, Parser, number_in

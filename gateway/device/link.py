@@ -19,7 +19,7 @@ import threading
 from dataclasses import dataclass, field
 from typing import Any
 
-from ..decoders.protocol_v1 import (AckFrame, AckStatus, FrameType, InfoFrame, Target, encode_get_info,
+from ..decoders.serial_protocol import (AckFrame, AckStatus, FrameType, InfoFrame, Target, encode_get_info,
                                    encode_set_fs, encode_set_odr, encode_start, encode_stop)
 from .settings import Wanted
 

@@ -35,7 +35,7 @@ from typing import BinaryIO
 import serial
 
 from ..decoders.detect import AutoDecoder
-from ..decoders.protocol_v1 import InfoFrame, ProtocolV1Decoder
+from ..decoders.serial_protocol import InfoFrame, ProtocolV1Decoder
 from ..device.link import DeviceLink
 from .port_errors import BUSY, DENIED, IN_USE, open_problem, permission_advice
 from .base import Source, SourceError, SourceEvent, SourceFormat, SourceStatus, split_at

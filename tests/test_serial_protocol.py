@@ -1,4 +1,4 @@
-"""Protocol v1 decoder (gateway/decoders/protocol_v1/) and format detection (detect.py).
+"""Protocol v1 decoder (gateway/decoders/serial_protocol/) and format detection (detect.py).
 
 Golden vectors: firmware/protocol/golden_vectors.json, the single source of truth.
 """
@@ -16,8 +16,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from gateway.decoders import protocol_v1 as p
-from gateway.decoders.protocol_v1 import frames as frame_layout
+from gateway.decoders import serial_protocol as p
+from gateway.decoders.serial_protocol import frames as frame_layout
 from gateway.decoders.detect import (CSV, PROTOCOL_V1, THESIS_LINES, AutoDecoder, CsvTextDecoder, detect_format,
                                      parse_csv_line)
 
