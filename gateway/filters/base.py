@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import abc
+import copy
 import dataclasses
 import math
 from typing import Any, ClassVar, Literal
@@ -174,6 +175,16 @@ class OrientationFilter(abc.ABC):
 
     def describe(self) -> dict[str, Any]:
         return {"name": self.name, "params": dataclasses.asdict(self.params)}
+
+    def copy(self) -> OrientationFilter | None:
+        """An independent filter in the same state: fed the same samples, it gives exactly what this
+        one would. None while the state cannot be copied (a library's object that hides part of it);
+        a replay then keeps the state of a later row. This default is a deep copy (pure-Python
+        filters); a filter holding a compiled object copies it through that library's own means."""
+        try:
+            return copy.deepcopy(self)
+        except TypeError:  # an object that cannot be copied
+            return None
 
     def run_batch(self, t_s, gyro_radps, accel_mps2, mag_uT=None):
         """Runs the filter over whole arrays and returns the N x 4 estimates (w, x, y, z), numpy.

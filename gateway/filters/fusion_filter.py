@@ -28,6 +28,7 @@ Status (`status`), from Fusion's flags and internal states as its README documen
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 
 import numpy as np
@@ -92,6 +93,9 @@ class FusionFilter(OrientationFilter):
         p = self.params
         self._ahrs = None
         self._bias = None
+        self._rate_hz: float | None = None  # what _make set Fusion's timing from
+        self._fed = False  # an update reached Fusion's objects
+        self._still_rows: int | None = 0  # the bias module's stationary timer: rows still (None: unknown)
         if p.rate_hz is not None:
             self._make(p.rate_hz)
         self._mag = MagHold(p.mag_hold_s)
@@ -100,6 +104,7 @@ class FusionFilter(OrientationFilter):
 
     def _make(self, rate_hz: float) -> None:
         imufusion, p = self._imufusion, self.params
+        self._rate_hz = rate_hz
         self._ahrs = imufusion.Ahrs()
         self._ahrs.set_settings(self._settings(rate_hz))
         if p.estimate_bias:
@@ -146,6 +151,8 @@ class FusionFilter(OrientationFilter):
             self._make(1.0 / dt)
         if self._bias is not None:
             gyro = self._bias.update(gyro)
+            self._count_still(float(np.max(np.abs(gyro))))
+        self._fed = True
         if dt != self._period_s:
             self._ahrs.set_sample_period(dt)
             self._period_s = dt
@@ -155,6 +162,56 @@ class FusionFilter(OrientationFilter):
             self._ahrs.update_no_magnetometer(gyro, accel)
         q = self._ahrs.get_quaternion()  # float32: normalized again in double (QuaternionError if not finite)
         return normalize((float(q[0]), float(q[1]), float(q[2]), float(q[3])))
+
+    def _count_still(self, peak_dps: float) -> None:
+        """Follows the bias module's stationary timer: zeroed by a row whose gyro less the offset is
+        above the threshold on an axis, else counted up to its timeout. A row too near the threshold
+        to tell what Fusion's float32 comparison saw makes it unknown until the next moving row."""
+        threshold = self.params.bias_threshold_dps
+        if peak_dps > threshold * (1 + 1e-5):
+            self._still_rows = 0
+        elif peak_dps < threshold * (1 - 1e-5) and self._still_rows is not None:
+            self._still_rows = min(self._still_rows + 1, self._bias_timeout_rows() + 2)
+        else:
+            self._still_rows = None
+
+    def _bias_timeout_rows(self) -> int:
+        """The bias module's timeout in rows (its period times the sample rate, in float32 as Fusion)."""
+        return int(np.float32(self.params.bias_period_s) * np.float32(self._rate_hz))
+
+    def copy(self) -> FusionFilter | None:
+        """A twin, re-created: Fusion's C objects cannot be copied, and part of their state is hidden
+        from Python. A new pair is in the same state when the hidden part has its fresh value, which
+        holds after a row where the start-up ramp is over (`skip_startup` gives its end) and no
+        overrange recovery runs, neither rejection's recovery trigger counts (at 0 its threshold is
+        back at the timeout, as after a restart), and the bias module's stationary timer is 0 (the
+        row's gyro less the offset was above the threshold). The orientation (`set_quaternion`) and
+        the bias offset (`set_offset`) carry over exactly, float32 both ways; the rest is Python's.
+        Otherwise None: a replay keeps the state of a later row."""
+        if self._ahrs is not None and self._fed:
+            flags, states = self._ahrs.get_flags(), self._ahrs.get_internal_states()
+            timer_known = self._bias is None or self._still_rows == 0 or (
+                self._still_rows is not None and self._still_rows > self._bias_timeout_rows())
+            if (flags.startup or flags.overrange_recovery or states.acceleration_recovery_trigger
+                    or states.magnetic_recovery_trigger or not timer_known):
+                return None
+        twin = copy.copy(self)
+        twin._mag = copy.copy(self._mag)
+        twin._mag_np = None if self._mag_np is None else self._mag_np.copy()
+        twin._ahrs = twin._bias = None
+        if self._rate_hz is not None:
+            twin._make(self._rate_hz)
+        if self._fed:
+            twin._ahrs.skip_startup()
+            twin._ahrs.set_quaternion(self._ahrs.get_quaternion())
+            if self._period_s is not None:
+                twin._ahrs.set_sample_period(self._period_s)
+            if self._bias is not None:
+                if self._still_rows:  # the timer at its timeout: still rows, then the offset
+                    for _ in range(self._bias_timeout_rows() + 2):
+                        twin._bias.update(np.zeros(3))
+                twin._bias.set_offset(self._bias.get_offset())
+        return twin
 
     def status(self) -> FilterStatus:
         p = self.params

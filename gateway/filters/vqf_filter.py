@@ -36,6 +36,7 @@ Status (`status`), from VQF's own state as its documentation describes it:
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass
 
@@ -111,6 +112,19 @@ class VQFFilter(OrientationFilter):
         if self._vqf is not None:
             self._vqf.setMagRef(norm_uT, math.radians(dip_deg))
         return True
+
+    def copy(self) -> VQFFilter:
+        """A twin with the whole state: VQF's C++ object through its `state` (VQF's documented
+        getter and setter), the rest as a deep copy."""
+        core, self._vqf = self._vqf, None
+        try:
+            twin = copy.deepcopy(self)
+        finally:
+            self._vqf = core
+        if core is not None:
+            twin._make(self._ts_s)  # (a fresh object at the same sample time, then the state)
+            twin._vqf.state = copy.deepcopy(core.state)
+        return twin
 
     def _note_step(self, step_s: float) -> None:
         """Without `rate_hz`: a rate that changed while streaming rebuilds VQF at the new one."""
