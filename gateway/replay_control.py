@@ -5,17 +5,22 @@ and the filter state kept in step with the position.
 
 answered with `{"type":"ack","request":"replay_control","action":..,"from_seq":N,"timeline":{..}}` or
 `{"type":"error","error":"bad-value","detail":..}`. Every viewer gets
-`{"type":"timeline","state":"playing"|"paused"|"ended","t_s":..,"start_s":..,"end_s":..,"speed":..,"loop":..}`
-on every change, every PLAYING_ANNOUNCE_S while playing and every IDLE_ANNOUNCE_S otherwise.
+`{"type":"timeline","state":"playing"|"paused"|"ended","t_s":..,"start_s":..,"end_s":..,"speed":..,"loop":..,
+"filters_progress":..}` on every change, every PLAYING_ANNOUNCE_S while playing and every IDLE_ANNOUNCE_S
+otherwise (`filters_progress`: how far the background pass is, 0..1; null when it is done).
 
 A seek makes the orientation at the cursor the one a straight run of the filter gives there: once
 a recording is loaded, a background pass runs the pipeline's filters (and the comparison) over the
-whole file with their batch path, keeping a copy of their state every CHECKPOINT_EVERY_S (filters
-whose state cannot be copied, like Fusion's C object, have only the start). A seek copies the
-nearest kept state before the cursor and runs on to it. The same pass gives `replay_curves`: the
-filters' Euler angles over the whole recording (CURVE_POINTS points), sent when it ends.
+whole file with their batch path, keeping a copy of their state (`OrientationFilter.copy`) every
+CHECKPOINT_EVERY_ROWS rows (more apart on a file of more than MAX_CHECKPOINTS times that, so what is
+kept is bounded; a filter whose state cannot be copied at a mark, Fusion between the rows where it
+can be re-created, is kept at the next row where it can). A seek copies the nearest kept state
+before the cursor and runs on to it. The same pass gives `replay_curves`: the filters' Euler angles
+over the whole recording (CURVE_POINTS points), sent when it ends.
 Switching filter or comparison starts a new pass; when it ends the filters are put in step with the
-position again.
+position again, in the worker thread (`_resync`): the kept state before the cursor, then the rows
+played meanwhile, until fewer than CATCH_UP_ROWS are left, which the event loop feeds before the
+pipeline takes the filters over. Nothing on the event loop grows with the recording.
 
 `register(gateway)` adds the handler; it looks at `gateway.source` when called, so a replay swapped
 in later (`Gateway.replace_source`) is controlled the same way.
@@ -25,7 +30,6 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
-import copy
 import math
 import threading
 from typing import Any, Callable
@@ -38,7 +42,10 @@ from .filters.vqf_filter import STARTUP_STEPS as VQF_STARTUP_STEPS, VQFFilter
 from .quaternion import angle_between_deg, to_euler_deg
 from .sources.replay import MAX_SPEED, MIN_SPEED, ReplayArrays, ReplaySource
 
-CHECKPOINT_EVERY_S = 5.0  # recorded time between two kept filter states
+CHECKPOINT_EVERY_ROWS = 1000  # rows between two kept filter states (2.5 s at 400 Hz)
+MAX_CHECKPOINTS = 2000  # kept states at most (a longer file keeps them further apart)
+CATCH_UP_ROWS = 50  # rows a resync leaves to the event loop (the rest runs in the worker thread)
+MAX_CATCH_UPS = 20  # worker-thread rounds a resync chases a playing cursor before it gives up
 CURVE_POINTS = 1000  # points of the whole-recording curves (replay_curves)
 # a fresh filter gets its first rows through `update`, as live (VQF sets its sample time from them)
 LIVE_START_ROWS = VQF_STARTUP_STEPS + 2
@@ -50,22 +57,8 @@ FilterPair = tuple[OrientationFilter, OrientationFilter | None]
 # ---------------------------------------------------------------- filter state
 
 def copy_filter(f: OrientationFilter) -> OrientationFilter | None:
-    """An independent copy of a filter with its whole state, or None if its state cannot be copied.
-    VQF's C++ object is copied through its `state` (VQF's documented getter/setter)."""
-    if isinstance(f, VQFFilter):
-        core, f._vqf = f._vqf, None
-        try:
-            twin = copy.deepcopy(f)
-        finally:
-            f._vqf = core
-        if core is not None:
-            twin._make(f._ts_s)
-            twin._vqf.state = copy.deepcopy(core.state)
-        return twin
-    try:
-        return copy.deepcopy(f)
-    except TypeError:  # a C object without copying (Fusion)
-        return None
+    """An independent copy of a filter with its whole state, or None if it cannot be copied now."""
+    return f.copy()
 
 
 def fresh_like(f: OrientationFilter) -> OrientationFilter:
@@ -116,52 +109,81 @@ class Checkpoints:
         self._start: FilterPair = (fresh_like(primary), None if compare is None else fresh_like(compare))
         self.names = (primary.name, None if compare is None else compare.name)
         self.kept: list[tuple[int, FilterPair]] = [(0, self._start)]  # (next row, state), appended by build
-        self.copyable = copy_filter(self._start[0]) is not None and (
-            compare is None or copy_filter(self._start[1]) is not None)
+        self.every = max(CHECKPOINT_EVERY_ROWS, -(-len(arrays) // MAX_CHECKPOINTS))  # rows between marks
+        self.rows_done = 0  # how far the pass is (progress)
         self.cancelled = threading.Event()
         self.done = False
         self.failure: str | None = None
         self.curves: dict[str, Any] | None = None
 
+    @property
+    def progress(self) -> float | None:
+        """How far the pass is, 0..1; None once it is done (or failed)."""
+        if self.done or self.failure is not None:
+            return None
+        return round(self.rows_done / max(len(self.arrays), 1), 3)
+
     def build(self) -> None:
-        """The pass over the whole recording (run it in a thread): kept states and the curves."""
+        """The pass over the whole recording (run it in a thread): kept states and the curves. A mark
+        every `every` rows; where a filter's state cannot be copied at a mark, the pass goes on row
+        by row until it can (at most `every` rows more), so no two kept states are more than twice
+        `every` apart."""
         arrays, n = self.arrays, len(self.arrays)
-        primary, compare = (fresh_like(f) if f is not None else None for f in self._start)
+        pair = tuple(fresh_like(f) if f is not None else None for f in self._start)
         picks = np.unique(np.linspace(0, n - 1, min(CURVE_POINTS, n)).astype(int)) if n else np.empty(0, int)
-        q1, q2 = np.empty((len(picks), 4)), np.empty((len(picks), 4)) if compare is not None else None
-        bounds = self._chunk_bounds()
-        for lo, hi in zip(bounds[:-1], bounds[1:]):
-            if self.cancelled.is_set():
-                return
-            out1 = advance(primary, arrays, lo, hi, self.calibration)
-            out2 = advance(compare, arrays, lo, hi, self.calibration) if compare is not None else None
+        q1, q2 = np.empty((len(picks), 4)), np.empty((len(picks), 4)) if pair[1] is not None else None
+
+        def run(lo: int, hi: int) -> None:
+            out1, out2 = self.advance_pair(pair, lo, hi)
             here = (picks >= lo) & (picks < hi)
             q1[here] = out1[picks[here] - lo]
             if out2 is not None:
                 q2[here] = out2[picks[here] - lo]
-            if self.copyable and hi < n:
-                self.kept.append((int(hi), (copy_filter(primary), None if compare is None else copy_filter(compare))))
+            self.rows_done = hi
+
+        lo = 0
+        while lo < n:
+            if self.cancelled.is_set():
+                return
+            hi = min(lo + self.every, n)
+            run(lo, hi)
+            kept = _copies(pair)
+            while kept is None and hi < n and hi - lo < 2 * self.every:
+                run(hi, hi + 1)
+                hi += 1
+                kept = _copies(pair)
+            if kept is not None and hi < n:
+                self.kept.append((hi, kept))
+            lo = hi
         self.curves = _curves(arrays.t_s[picks], q1, q2)
         self.done = True
 
-    def _chunk_bounds(self) -> list[int]:
-        t = self.arrays.t_s
-        if not len(t):
-            return [0]
-        marks = np.arange(t[0], t[-1], CHECKPOINT_EVERY_S)[1:] if math.isfinite(t[-1] - t[0]) else []
-        inner = np.searchsorted(t, marks, side="left").tolist() if len(marks) else []
-        return sorted({0, *inner, len(t)})
+    def advance_pair(self, pair: FilterPair, lo: int, hi: int) -> tuple[np.ndarray, np.ndarray | None]:
+        """Feeds rows [lo, hi) to both filters of a pair; their orientations."""
+        primary, compare = pair
+        out1 = advance(primary, self.arrays, lo, hi, self.calibration)
+        out2 = advance(compare, self.arrays, lo, hi, self.calibration) if compare is not None else None
+        return out1, out2
 
     def filters_before(self, k: int) -> FilterPair:
         """Copies of the filters in the state a straight run has after rows [0, k)."""
         kept = self.kept[:]  # (the build thread appends)
-        start, (p, c) = max((item for item in kept if item[0] <= k), key=lambda item: item[0])
-        p = copy_filter(p) if start else fresh_like(p)
-        c = None if c is None else (copy_filter(c) if start else fresh_like(c))
-        advance(p, self.arrays, start, k, self.calibration)
-        if c is not None:
-            advance(c, self.arrays, start, k, self.calibration)
-        return p, c
+        start, pair = max((item for item in kept if item[0] <= k), key=lambda item: item[0])
+        pair = _copies(pair) if start else None
+        if pair is None:  # the start (a fresh pair), or a kept state that will not copy (none does)
+            start, pair = 0, tuple(fresh_like(f) if f is not None else None for f in self._start)
+        self.advance_pair(pair, start, k)
+        return pair
+
+
+def _copies(pair: FilterPair) -> FilterPair | None:
+    """Copies of both filters, or None if one cannot be copied now."""
+    primary, compare = pair
+    p = primary.copy()
+    c = None if compare is None else compare.copy()
+    if p is None or (compare is not None and c is None):
+        return None
+    return p, c
 
 
 def _curves(t_s: np.ndarray, q1: np.ndarray, q2: np.ndarray | None) -> dict[str, Any]:
@@ -187,6 +209,8 @@ class ReplayControl:
         self._key: tuple | None = None
         self._attached: set[int] = set()
         self._seek_lock = asyncio.Lock()
+        self._jumps = 0  # seeks and rewinds so far: a resync computed before one is dropped
+        self._resyncs: set[asyncio.Task] = set()
         self.attach(gateway.source)
 
     # -- sources ------------------------------------------------------------------------------
@@ -216,7 +240,8 @@ class ReplayControl:
         self.publish_timeline(source)
 
     def publish_timeline(self, source: ReplaySource) -> None:
-        self.gateway.hub.publish(wire.timeline(source.position()))
+        progress = self.checkpoints.progress if self.checkpoints is not None else None
+        self.gateway.hub.publish(wire.timeline({**source.position(), "filters_progress": progress}))
 
     # -- kept states -----------------------------------------------------------------------
     def ensure_checkpoints(self, source: ReplaySource) -> Checkpoints:
@@ -258,19 +283,53 @@ class ReplayControl:
         if self.ensure_checkpoints(source) is not checkpoints:
             return  # the filters changed during the pass: a new one runs
         if resync:  # a filter switched while replaying: put it where a straight run would be
-            self._resync_filters(source)
+            task = asyncio.ensure_future(self._resync(source, checkpoints))
+            self._resyncs.add(task)
+            task.add_done_callback(self._resyncs.discard)
         primary, compare = checkpoints.names
         self.gateway.hub.publish(wire.replay_curves(filter=primary, compare=compare, curves=checkpoints.curves))
+        self.publish_timeline(source)  # (its filters_progress: done)
 
-    def _resync_filters(self, source: ReplaySource) -> None:
-        if source.state == "playing":
-            self.gateway.pipeline.restore_filters(*self.checkpoints.filters_before(source.position_index))
-        else:  # paused or ended: the board shows the new filter's orientation at the cursor at once
-            self.seek_index(source, source.position_index - 1)
+    def _current(self, source: ReplaySource, checkpoints: Checkpoints, jumps: int) -> bool:
+        """Nothing changed since a resync began: the same source, filters and no jump."""
+        return source is self.gateway.source and checkpoints is self.checkpoints and jumps == self._jumps
+
+    async def _resync(self, source: ReplaySource, checkpoints: Checkpoints) -> None:
+        """The switched filters put where a straight run is at the cursor (see the module docstring):
+        the work in the worker thread, the last few rows on the event loop. Playing, it chases the
+        cursor; paused or ended, the row at the cursor is played again with them (the board shows
+        the new filter's orientation there at once)."""
+        async with self._seek_lock:
+            jumps = self._jumps
+            playing = source.state == "playing"
+            k = source.position_index if playing else max(source.position_index - 1, 0)
+            pair = await asyncio.to_thread(checkpoints.filters_before, k)
+            for _ in range(MAX_CATCH_UPS):
+                if not self._current(source, checkpoints, jumps):
+                    return
+                now = source.position_index if source.state == "playing" else k
+                if now - k <= CATCH_UP_ROWS:
+                    break
+                await asyncio.to_thread(checkpoints.advance_pair, pair, k, now)
+                k = now
+            if not self._current(source, checkpoints, jumps):
+                return
+            if source.state == "playing":
+                now = source.position_index
+                if not 0 <= now - k <= CATCH_UP_ROWS:
+                    return  # the cursor ran away (a machine too busy to catch up): the next pass's
+                checkpoints.advance_pair(pair, k, now)
+                self.gateway.pipeline.restore_filters(*pair)
+            else:
+                self.gateway.pipeline.restore_filters(*pair)
+                self.gateway.history.clear()
+                self._jumps += 1
+                source.seek_index(k)
 
     def seek_index(self, source: ReplaySource, k: int) -> int:
         """Filters in the state before row k, then row k is played (whatever the state)."""
         k = min(max(k, 0), len(source.arrays) - 1)
+        self._jumps += 1
         self.gateway.pipeline.restore_filters(*self.ensure_checkpoints(source).filters_before(k))
         self.gateway.history.clear()  # late joiners: nothing from before the jump
         return source.seek_index(k)
@@ -318,6 +377,7 @@ class ReplayControl:
             filters = await asyncio.to_thread(checkpoints.filters_before, k)
             if source is not self.gateway.source:
                 return _error("the stream's source changed during the seek")
+            self._jumps += 1
             self.gateway.pipeline.restore_filters(*filters)
             self.gateway.history.clear()
             source.seek_index(k)

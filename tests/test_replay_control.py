@@ -5,15 +5,19 @@ from __future__ import annotations
 
 import asyncio
 import json
+import threading
+import tracemalloc
 
 import numpy as np
 import pytest
 from websockets.asyncio.client import connect
 
 from gateway.serve.access import AccessPolicy
-from gateway.filters import make_filter
+from gateway.filters import FILTERS, make_filter
 from gateway.outputs.csv_recording import CsvRecorder, read_recording
-from gateway.replay_control import Checkpoints, copy_filter
+from gateway import replay_control
+from gateway.replay_control import CHECKPOINT_EVERY_ROWS, Checkpoints
+from gateway.sample import ImuSample
 from gateway.sources.simulator import Simulator
 from gateway.sources.replay import ReplaySource, load_replay_arrays
 from gateway.sources.simulated import SimulatorSource
@@ -132,7 +136,7 @@ async def test_seek_gives_the_orientation_of_a_straight_run_at_that_time(recordi
                 async with asyncio.timeout(timeout_s(20)):  # later seeks start from a kept state
                     while not gw.replay_control.checkpoints.done:
                         await asyncio.sleep(0.02)
-            assert len(gw.replay_control.checkpoints.kept) >= 3  # every 5 s of 20 s
+            assert len(gw.replay_control.checkpoints.kept) == 2000 // CHECKPOINT_EVERY_ROWS  # of 2000 rows
 
 
 async def test_the_speed_changes_the_pace(recording):
@@ -272,22 +276,62 @@ async def test_switching_filter_while_paused_recomputes_the_whole_recording(reco
             assert q_of(sample) == pytest.approx(gyro_qs[k].tolist(), abs=2e-6)
 
 
-@pytest.mark.parametrize("filter_name", ["complementary", "vqf", "gyro"])
+@pytest.mark.parametrize("filter_name", list(FILTERS))
 def test_kept_states_give_the_same_as_a_run_from_the_start(recording, filter_name):
+    """Every filter has kept states over the recording (Fusion's too: it is re-created from its
+    orientation and bias at a row where nothing else it holds differs from a fresh one's)."""
     arrays = load_replay_arrays(recording, on_reject=pytest.fail)
     checkpoints = Checkpoints(arrays, make_filter(filter_name), None)
     checkpoints.build()
-    assert checkpoints.done and len(checkpoints.kept) == 4  # 0, 5, 10, 15 s
+    rows = [k for k, _ in checkpoints.kept]
+    assert checkpoints.done and rows[0] == 0 and len(rows) == len(arrays) // CHECKPOINT_EVERY_ROWS
+    assert all(0 < b - a <= 2 * CHECKPOINT_EVERY_ROWS for a, b in zip(rows, rows[1:]))
     _, qs = straight_run(recording, filter_name)
-    f, _ = checkpoints.filters_before(1234)
-    q = f.update(float(arrays.t_s[1234]), tuple(arrays.gyro_radps[1234]), tuple(arrays.accel_mps2[1234]),
-                 tuple(arrays.mag_uT[1234]))
-    assert list(q) == pytest.approx(qs[1234].tolist(), abs=1e-9)
+    for k in (rows[-1] + 3, 1234, rows[1]):
+        f, _ = checkpoints.filters_before(k)
+        q = f.update(float(arrays.t_s[k]), tuple(arrays.gyro_radps[k]), tuple(arrays.accel_mps2[k]),
+                     tuple(arrays.mag_uT[k]))
+        assert list(q) == pytest.approx(qs[k].tolist(), abs=1e-9)
 
 
-def test_a_fusion_filter_has_no_state_to_copy():
-    assert copy_filter(make_filter("fusion")) is None
-    assert copy_filter(make_filter("vqf")) is not None
+@pytest.mark.parametrize("filter_name", list(FILTERS))
+def test_a_filter_copies_itself(recording, filter_name):
+    """`copy()` gives an independent filter that goes on exactly as the original (or None while its
+    state cannot be copied: Fusion's C object, between the rows where it can be re-created)."""
+    samples = [s for s, _ in read_recording(recording)]
+    f = make_filter(filter_name)
+    copies = 0
+    for i, s in enumerate(samples[:1500]):
+        f.update(s.t_s, s.gyro_radps, s.accel_mps2, s.mag_uT)
+        if i % 97 or (twin := f.copy()) is None:
+            continue
+        copies += 1
+        assert twin is not f
+        for later in samples[i + 1:i + 60]:
+            a = f.update(later.t_s, later.gyro_radps, later.accel_mps2, later.mag_uT)
+            b = twin.update(later.t_s, later.gyro_radps, later.accel_mps2, later.mag_uT)
+            assert b == pytest.approx(a, abs=1e-12)
+            assert twin.health() == f.health()
+    assert copies >= 3  # of 15 tries (Fusion: the rows it can be re-created at)
+
+
+def test_checkpoint_marks_count_rows_not_recorded_seconds(tmp_path):
+    """A 3-row recording whose clock jumps by 5e6 s (a device clock from 0 to Unix time) keeps one
+    state: the marks come from the row count, not from the recorded span (5 s marks: a million)."""
+    path = tmp_path / "jump.csv"
+    with CsvRecorder(path) as rec:
+        for t in (0.0, 0.01, 5e6):
+            rec.write(ImuSample(t, (0.0, 0.0, 9.81), (0.01, 0.0, 0.0), (20.0, 0.0, -40.0)), None)
+    arrays = load_replay_arrays(path, on_reject=pytest.fail)
+    tracemalloc.start()
+    try:
+        checkpoints = Checkpoints(arrays, make_filter("vqf"), make_filter("fusion"))
+        checkpoints.build()
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert checkpoints.done and [k for k, _ in checkpoints.kept] == [0]
+    assert peak < 2_000_000, f"{peak / 1e6:.1f} MB for 3 rows"
 
 
 async def test_a_long_seek_does_not_stop_the_stream_for_other_viewers(tmp_path):
@@ -315,3 +359,61 @@ async def test_a_long_seek_does_not_stop_the_stream_for_other_viewers(tmp_path):
         finally:
             await operator_ws.close()
             await watcher_ws.close()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("filter_name", ["fusion", "vqf"])
+async def test_a_filter_switch_while_playing_resyncs_off_the_event_loop(tmp_path, monkeypatch, filter_name):
+    """Switching filter while a long replay plays: the new filter is put where a straight run is at
+    the cursor by work in the worker thread (the kept state before the cursor, then the rows played
+    meanwhile); the event loop feeds it only the last few rows. Fusion too (it kept states)."""
+    path = write_recording(tmp_path / "long.csv", 150.0, rate_hz=400.0)
+    times, qs = straight_run(path, filter_name)
+    on_loop: list[int] = []  # rows the filters were fed on the event loop's thread
+    real_advance = replay_control.advance
+
+    def watched(f, arrays, lo, hi, calibration=None):
+        if threading.current_thread() is loop_thread:
+            on_loop.append(hi - lo)
+        return real_advance(f, arrays, lo, hi, calibration)
+
+    loop_thread = threading.current_thread()
+    monkeypatch.setattr(replay_control, "advance", watched)
+    first = "complementary" if filter_name != "complementary" else "gyro"
+    async with running_gateway(ReplaySource(str(path)), filter_name=first) as gw:
+        client, ws = await open_client(gw.url)
+        async with ws:
+            async with asyncio.timeout(timeout_s(60)):  # the first pass is done: its resync is not measured
+                while not gw.replay_control.checkpoints.done:
+                    await asyncio.sleep(0.05)
+            ack = await client.control(action="seek", t_s=121.3)  # between two kept states
+            assert ack["type"] == "ack" and ack["timeline"]["state"] == "playing"
+            on_loop.clear()
+            await ws.send(json.dumps({"type": "set_filter", "name": filter_name}))
+            # a sample from the switched filter that is the straight run's at its time: it was resynced
+            def resynced(m) -> bool:
+                for s in samples_of(m):
+                    k = int(np.searchsorted(times, s["t"], side="right")) - 1
+                    if gw.pipeline.filter.name == filter_name and s["t"] > 122.0 and \
+                            q_of(s) == pytest.approx(qs[k].tolist(), abs=2e-6):
+                        return True
+                return False
+            await client.until(resynced, timeout=60)
+            assert sum(on_loop) <= replay_control.CATCH_UP_ROWS, on_loop
+
+
+def test_fusion_copies_itself_at_rest_too():
+    """At rest Fusion's bias module counts still rows up to its timeout: a twin is brought there."""
+    samples = list(Simulator("rest", RATE_HZ, seed=3).samples(20.0))
+    f = make_filter("fusion")
+    copies = 0
+    for i, s in enumerate(samples[:1800]):
+        f.update(s.t_s, s.gyro_radps, s.accel_mps2, s.mag_uT)
+        if i % 50 or (twin := f.copy()) is None:
+            continue
+        copies += 1
+        for later in samples[i + 1:i + 200]:
+            a = f.update(later.t_s, later.gyro_radps, later.accel_mps2, later.mag_uT)
+            assert twin.update(later.t_s, later.gyro_radps, later.accel_mps2, later.mag_uT) == pytest.approx(a, abs=1e-12)
+        assert twin.health() == f.health()
+    assert copies >= 20  # of 36 tries: all but the start-up ramp and the first bias period

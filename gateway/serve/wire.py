@@ -131,7 +131,8 @@ def source(*, source: dict[str, Any], sample_rate_hz: float | None, config: dict
 
 
 def timeline(position: dict[str, Any]) -> Message:
-    """A replay's position (state, t_s, start_s, end_s, speed, loop)."""
+    """A replay's position (state, t_s, start_s, end_s, speed, loop; filters_progress: the background
+    pass over the recording, 0..1, null when done)."""
     return {"type": "timeline", **position}
 
 

@@ -83,7 +83,10 @@ export class Timeline {
     const viewer = st.link.role === 'viewer';
     for (const c of [this.play, this.step, this.slider, this.speed, this.loop]) c.disabled = viewer;
     this.bar.dataset.state = tl.state;
-    this.stateLabel.textContent = tl.state;
+    // while the gateway computes the filters over the recording (after a filter switch: the board
+    // follows a straight run once it is done), say how far it is
+    this.stateLabel.textContent = tl.filtersProgress === null ? tl.state
+      : `${tl.state} · computing filters ${Math.round(100 * tl.filtersProgress)} %`;
     this.play.textContent = tl.state === 'playing' ? 'pause' : tl.state === 'ended' ? 'play again' : 'play';
     this.slider.min = String(tl.start_s);
     this.slider.max = String(Math.max(tl.end_s, tl.start_s + 1e-3));

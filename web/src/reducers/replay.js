@@ -1,6 +1,7 @@
 // The replay: its timeline (`timeline` messages; null: the stream is no replay) and the whole
 // recording's filter curves (`replay_curves`, after a filter switch or the first pass).
-// timeline: {state, t_s, start_s, end_s, speed, loop}; version bumps with it, curvesVersion with curves.
+// timeline: {state, t_s, start_s, end_s, speed, loop, filtersProgress (0..1 while the gateway computes the
+// filters over the recording, else null)}; version bumps with it, curvesVersion with curves.
 
 export function initialReplay() {
   return { timeline: null, version: 0, curves: null, curvesVersion: 0 };
@@ -18,7 +19,8 @@ export const replayReducer = {
   timeline(st, m) {
     const state = ['playing', 'paused', 'ended'].includes(m.state) ? m.state : 'paused';
     st.replay.timeline = { state, t_s: num(m.t_s), start_s: num(m.start_s), end_s: num(m.end_s), speed: num(m.speed),
-      loop: m.loop === true };
+      loop: m.loop === true,
+      filtersProgress: Number.isFinite(m.filters_progress) ? Math.min(Math.max(m.filters_progress, 0), 1) : null };
     st.replay.version++;
   },
   replay_curves(st, m) {
