@@ -299,6 +299,7 @@ def test_a_filter_copies_itself(recording, filter_name):
     """`copy()` gives an independent filter that goes on exactly as the original (or None while its
     state cannot be copied: Fusion's C object, between the rows where it can be re-created)."""
     samples = [s for s, _ in read_recording(recording)]
+    _, qs = straight_run(recording, filter_name)
     f = make_filter(filter_name)
     copies = 0
     for i, s in enumerate(samples[:1500]):
@@ -306,13 +307,12 @@ def test_a_filter_copies_itself(recording, filter_name):
         if i % 97 or (twin := f.copy()) is None:
             continue
         copies += 1
-        assert twin is not f
-        for later in samples[i + 1:i + 60]:
-            a = f.update(later.t_s, later.gyro_radps, later.accel_mps2, later.mag_uT)
-            b = twin.update(later.t_s, later.gyro_radps, later.accel_mps2, later.mag_uT)
-            assert b == pytest.approx(a, abs=1e-12)
-            assert twin.health() == f.health()
-    assert copies >= 3  # of 15 tries (Fusion: the rows it can be re-created at)
+        assert twin is not f and twin.health() == f.health()
+        for j in range(i + 1, i + 200):
+            later = samples[j]
+            q = twin.update(later.t_s, later.gyro_radps, later.accel_mps2, later.mag_uT)
+            assert q == pytest.approx(tuple(qs[j]), abs=1e-12)
+    assert copies >= 12  # of 16 tries (Fusion: none during its 3 s start-up ramp)
 
 
 def test_checkpoint_marks_count_rows_not_recorded_seconds(tmp_path):
@@ -405,6 +405,8 @@ async def test_a_filter_switch_while_playing_resyncs_off_the_event_loop(tmp_path
 def test_fusion_copies_itself_at_rest_too():
     """At rest Fusion's bias module counts still rows up to its timeout: a twin is brought there."""
     samples = list(Simulator("rest", RATE_HZ, seed=3).samples(20.0))
+    reference = make_filter("fusion")
+    qs = [reference.update(s.t_s, s.gyro_radps, s.accel_mps2, s.mag_uT) for s in samples]
     f = make_filter("fusion")
     copies = 0
     for i, s in enumerate(samples[:1800]):
@@ -412,8 +414,8 @@ def test_fusion_copies_itself_at_rest_too():
         if i % 50 or (twin := f.copy()) is None:
             continue
         copies += 1
-        for later in samples[i + 1:i + 200]:
-            a = f.update(later.t_s, later.gyro_radps, later.accel_mps2, later.mag_uT)
-            assert twin.update(later.t_s, later.gyro_radps, later.accel_mps2, later.mag_uT) == pytest.approx(a, abs=1e-12)
         assert twin.health() == f.health()
-    assert copies >= 20  # of 36 tries: all but the start-up ramp and the first bias period
+        for j in range(i + 1, i + 200):
+            later = samples[j]
+            assert twin.update(later.t_s, later.gyro_radps, later.accel_mps2, later.mag_uT) == pytest.approx(qs[j], abs=1e-12)
+    assert copies >= 30  # of 36 tries: all but the start-up ramp

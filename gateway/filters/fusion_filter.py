@@ -181,19 +181,18 @@ class FusionFilter(OrientationFilter):
 
     def copy(self) -> FusionFilter | None:
         """A twin, re-created: Fusion's C objects cannot be copied, and part of their state is hidden
-        from Python. A new pair is in the same state when the hidden part has its fresh value, which
-        holds after a row where the start-up ramp is over (`skip_startup` gives its end) and no
-        overrange recovery runs, neither rejection's recovery trigger counts (at 0 its threshold is
-        back at the timeout, as after a restart), and the bias module's stationary timer is 0 (the
-        row's gyro less the offset was above the threshold). The orientation (`set_quaternion`) and
-        the bias offset (`set_offset`) carry over exactly, float32 both ways; the rest is Python's.
+        from Python. A new pair is in the same state when the hidden part is known, which holds
+        after a row where the start-up ramp is over (`skip_startup` gives its end), no overrange
+        recovery runs, neither rejection's recovery trigger counts (at 0 its threshold is back at
+        the timeout, as after a restart), and the bias module's stationary timer is known (zeroed by
+        a moving row, then counted up to its timeout: a fresh module is brought to the same count by
+        as many still rows, and its offset then set). The orientation (`set_quaternion`) and the
+        bias offset (`set_offset`) carry over exactly, float32 both ways; the rest is Python's.
         Otherwise None: a replay keeps the state of a later row."""
         if self._ahrs is not None and self._fed:
             flags, states = self._ahrs.get_flags(), self._ahrs.get_internal_states()
-            timer_known = self._bias is None or self._still_rows == 0 or (
-                self._still_rows is not None and self._still_rows > self._bias_timeout_rows())
             if (flags.startup or flags.overrange_recovery or states.acceleration_recovery_trigger
-                    or states.magnetic_recovery_trigger or not timer_known):
+                    or states.magnetic_recovery_trigger or (self._bias is not None and self._still_rows is None)):
                 return None
         twin = copy.copy(self)
         twin._mag = copy.copy(self._mag)
@@ -207,9 +206,9 @@ class FusionFilter(OrientationFilter):
             if self._period_s is not None:
                 twin._ahrs.set_sample_period(self._period_s)
             if self._bias is not None:
-                if self._still_rows:  # the timer at its timeout: still rows, then the offset
-                    for _ in range(self._bias_timeout_rows() + 2):
-                        twin._bias.update(np.zeros(3))
+                still = np.zeros(3)
+                for _ in range(self._still_rows):  # the timer where it is: as many still rows, then the offset
+                    twin._bias.update(still)
                 twin._bias.set_offset(self._bias.get_offset())
         return twin
 
