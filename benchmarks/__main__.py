@@ -1,6 +1,6 @@
 """`make bench` / `python -m benchmarks`: prints every benchmark's figures.
 
-    python -m benchmarks [gateway|decoder|serial|simulator|offline|export|seek|fanout|mqtt|dashboard|firmware|gain|accuracy] ...
+    python -m benchmarks [gateway|decoder|serial|simulator|offline|export|seek|replay-switch|fanout|mqtt|dashboard|firmware|gain|accuracy] ...
                                                     (default: all but gain and accuracy)
 The gain sweep (`gain`) runs the complementary filter over BROAD and the simulator for several
 gains; it takes several minutes.
@@ -62,6 +62,9 @@ def main(names: list[str]) -> None:
         elif name == "seek":
             from benchmarks import bench_seek
             _print_table("replay seek on 1 h at 400 Hz (the seek handler's work)", bench_seek.run())
+        elif name == "replay-switch":
+            from benchmarks import bench_replay_switch
+            bench_replay_switch.main([])
         elif name == "export":
             from benchmarks import bench_export
             _print_table("gateway export CSV <-> MCAP on 1 h at 400 Hz (a child process per direction)", bench_export.run())
