@@ -473,3 +473,27 @@ async def test_a_number_no_float_can_hold_is_answered_bad_json():
                     while (reply := json.loads(await ws.recv()))["type"] not in ("ack", "error"):
                         pass
                 assert reply["type"] == "error" and reply["error"] == "bad-json", reply
+
+
+@pytest.mark.parametrize("header", ["Host", "Origin", "X-Forwarded-For"])
+async def test_a_repeated_host_origin_or_forwarded_header_is_400_with_one_log_line(header, caplog, capfd):
+    """Two Host, Origin or X-Forwarded-For headers (which one counts is anyone's guess: a proxy and
+    the gateway could each pick another) are refused with 400 before anything reads them; a flood of
+    them logs one line, not a traceback each (websockets' Headers.get raised MultipleValuesError:
+    500 and a traceback per request, before any authentication)."""
+    values = {"Host": "127.0.0.1:{port}", "Origin": "http://127.0.0.1:{port}", "X-Forwarded-For": "10.0.0.{i}"}
+    async with running_gateway(SimulatorSource("rest", 100.0)) as gw:
+        capfd.readouterr()
+        statuses = []
+        for i in range(30):
+            twice = "".join(f"{header}: {values[header].format(port=gw.port, i=i + k)}\r\n" for k in range(2))
+            if header == "Host":  # upgrade_request writes a Host of its own: the second one is this
+                twice = twice.split("\r\n", 1)[1]
+            path = "/ws" if i % 2 else "/healthz"
+            statuses.append(await asyncio.to_thread(raw_status, gw.port, upgrade_request(gw.port, path, extra=twice)))
+        assert statuses == [400] * 30
+        assert (await status_of(gw.url))["type"] == "hello"  # and the gateway goes on
+    err = capfd.readouterr().err
+    assert not [r for r in caplog.records if r.exc_info], "a traceback was logged"
+    assert "Traceback" not in err
+    assert err.count("\n") == 1 and f"repeated {header} header" in err, err

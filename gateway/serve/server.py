@@ -29,6 +29,7 @@ from .access import OPERATOR, VIEWER, AccessPolicy, RateLimiter
 from .admission import DEFAULT_MAX_VIEWERS, OPEN_TIMEOUT_S, Admission, Limits, connection_factory
 from .redact import public_text
 from ..outputs import foxglove_relay
+from .single_headers import SingleHeaders
 from .http_routes import static_response
 from .http_response import make_response as _response
 from .dashboard_root import dashboard_root
@@ -226,7 +227,11 @@ async def serve_streams(gateways: list[Gateway], host: str, port: int, on_ready=
     registry = StreamRegistry(gateways)
     chosen: weakref.WeakKeyDictionary[ServerConnection, Gateway] = weakref.WeakKeyDictionary()
 
+    single = SingleHeaders()
+
     def process_request(connection: ServerConnection, request: Request) -> Response | None:
+        if (refused := single.refusal(request, (connection.remote_address or (None,))[0])) is not None:
+            return refused  # two Host, Origin or X-Forwarded-For headers: before anything reads them
         names = parse_qs(urlsplit(request.path).query).get("stream")
         gateway = registry.get(names[0]) if names else registry.default
         if gateway is None:
