@@ -59,6 +59,12 @@ def _longest_gap_ms(arrivals: list[float]) -> float:
     return max((b - a for a, b in zip(arrivals, arrivals[1:])), default=float("nan")) * 1000
 
 
+def _longest_gap_at_s(arrivals: list[float], since: float) -> float:
+    """When the longest gap began, s after `since`."""
+    gaps = [(b - a, a) for a, b in zip(arrivals, arrivals[1:])]
+    return max(gaps)[1] - since if gaps else float("nan")
+
+
 async def measure(url: str, at_s: float, new_filter: str) -> dict:
     async with connect(url, max_size=None) as ws:
         async def next_message() -> tuple[float, dict]:
@@ -102,7 +108,8 @@ async def measure(url: str, at_s: float, new_filter: str) -> dict:
             if end is None and t - sent > 300:
                 raise RuntimeError("the new filter's pass did not end within 300 s")
         return {"anchor_gap_ms": _longest_gap_ms(anchor), "switch_gap_ms": _longest_gap_ms(arrivals),
-                "ack_ms": ack_ms, "pass_s": pass_s, "samples_in_switch_window": len(arrivals)}
+                "ack_ms": ack_ms, "pass_s": pass_s, "samples_in_switch_window": len(arrivals),
+                "gap_at_s": _longest_gap_at_s(arrivals, sent)}
 
 
 def run_tree(tree: Path, recording: Path, at_s: float, new_filter: str) -> dict:
@@ -132,7 +139,7 @@ def main(argv: list[str] | None = None) -> int:
         for name, tree in trees:
             results[name] = r = run_tree(tree, recording, args.at_min * 60, args.filter)
             print(f"{name:10s} switch to {args.filter} at {args.at_min:g} min: longest gap {r['switch_gap_ms']:.1f} ms "
-                  f"(anchor, nothing switched: {r['anchor_gap_ms']:.1f} ms; ratio "
+                  f"at {r['gap_at_s']:.1f} s (anchor, nothing switched: {r['anchor_gap_ms']:.1f} ms; ratio "
                   f"{r['switch_gap_ms'] / r['anchor_gap_ms']:.2f}); ack {r['ack_ms']:.1f} ms; pass {r['pass_s']:.1f} s; "
                   f"{r['samples_in_switch_window']} sample messages; target < {TARGET_MS:g} ms: "
                   f"{'met' if r['switch_gap_ms'] < TARGET_MS else 'NOT met'}")
