@@ -3,7 +3,7 @@
     .venv/bin/python benchmarks/bench_decoder.py [--frames 100000]
 
 Throughput is measured on the byte pump (FrameDecoder.feed, 4 kB chunks like a serial read) and
-on the full path to ImuSample (ProtocolV1Decoder.feed). Fault figures: 100,000 SAMPLE frames
+on the full path to ImuSample (SerialProtocolDecoder.feed). Fault figures: 100,000 SAMPLE frames
 through a channel with bit flips (BER 1e-4, 1e-3) or byte drops (1e-3); "lost per fault" is
 frames not published divided by fault events (frames hit by at least one fault), and "corrupt"
 counts published samples that differ from the one sent (must be 0).
@@ -49,7 +49,7 @@ def throughput(frames: list[p.SampleFrame]) -> dict[str, float]:
     data = p.encode(INFO) + b"".join(p.encode(f) for f in frames)
     chunks = _chunks(data)
     out: dict[str, float] = {}
-    for name, make in (("frames", p.FrameDecoder), ("samples", p.ProtocolV1Decoder)):
+    for name, make in (("frames", p.FrameDecoder), ("samples", p.SerialProtocolDecoder)):
         best = float("inf")
         for _ in range(3):
             d = make()
@@ -76,7 +76,7 @@ def fault_run(frames: list[p.SampleFrame], kind: str, rate: float, seed: int = 7
         drop = rng.random(buf.size) < rate
         fault_bytes, damaged = np.flatnonzero(drop), buf[~drop].tobytes()
     events = len(set((np.searchsorted(starts, fault_bytes, side="right") - 1).tolist()))
-    d = p.ProtocolV1Decoder()
+    d = p.SerialProtocolDecoder()
     published = []
     for c in _chunks(p.encode(INFO) + damaged):
         published += d.feed(c)

@@ -123,7 +123,7 @@ def test_a_stalled_reader_loses_nothing(tmp_path):
     import serial
     import time as _time
 
-    from gateway.decoders.serial_protocol import ProtocolV1Decoder
+    from gateway.decoders.serial_protocol import SerialProtocolDecoder
 
     link = tmp_path / "tty"
     harness = subprocess.Popen([str(HARNESS), "--pty", "--pty-link", str(link), "--fast", "--quiet", "rest"],
@@ -133,7 +133,7 @@ def test_a_stalled_reader_loses_nothing(tmp_path):
         while not link.exists() and _time.monotonic() < deadline:
             _time.sleep(0.02)
         port = serial.Serial(str(link), 115200, timeout=0.2)
-        decoder = ProtocolV1Decoder()
+        decoder = SerialProtocolDecoder()
         samples = []
 
         def read_until(count):

@@ -225,7 +225,7 @@ def test_seq_widening_across_the_wrap_and_gap_counting():
     assert c.seq_gaps == 2 and c.frames_lost == 2 + 4
     assert c.resets == 0
     # the same through the byte pump
-    d = p.ProtocolV1Decoder()
+    d = p.SerialProtocolDecoder()
     wire = p.encode(INFO) + b"".join(p.encode(sample(s, 5000 * i)) for i, s in enumerate(seqs))
     assert [s.seq for s in d.feed(wire)] == [s.seq for s in out]
     assert d.converter.frames_lost == 6
@@ -254,7 +254,7 @@ def test_samples_before_info_are_dropped_and_info_is_requested():
     c = p.SampleConverter()
     with pytest.raises(p.NoInfoError):
         c.convert(sample(0, 0))
-    d = p.ProtocolV1Decoder()
+    d = p.SerialProtocolDecoder()
     assert d.feed(b"".join(p.encode(sample(i, 5000 * i)) for i in range(50))) == []
     assert d.data_to_send() == p.encode_get_info()  # one request per feed, however many samples
     for i in range(50, 250):
@@ -270,7 +270,7 @@ def test_samples_before_info_are_dropped_and_info_is_requested():
 
 
 def test_new_info_changes_the_scales_mid_stream():
-    d = p.ProtocolV1Decoder()
+    d = p.SerialProtocolDecoder()
     fs16 = dataclasses.replace(INFO, accel=dataclasses.replace(INFO.accel, fs_g=16, lsb_per_g=INFO_NO_MAG.accel.lsb_per_g))
     out = d.feed(p.encode(INFO) + p.encode(sample(0, 0, accel=(0, 0, 1000))) + p.encode(fs16)
                  + p.encode(sample(1, 5000, accel=(0, 0, 1000))))
@@ -402,7 +402,7 @@ def noisy_run(kind: str, rate: float, n: int = 100_000, seed: int = 7):
         fault_bytes = np.flatnonzero(drop)
         damaged = buf[~drop].tobytes()
     fault_frames = np.searchsorted(starts, fault_bytes, side="right") - 1
-    d = p.ProtocolV1Decoder()
+    d = p.SerialProtocolDecoder()
     published = d.feed(p.encode(INFO) + damaged)
     return published, frames, fault_frames, d
 

@@ -53,7 +53,7 @@ from operator import attrgetter
 from ..outputs.csv_row import CellError, parse_sensor_cells
 from ..sample import ImuSample
 from .lines import LineSplitter, complete_lines
-from .serial_protocol import FrameDecoder, FrameError, ProtocolV1Decoder, decode_block
+from .serial_protocol import FrameDecoder, FrameError, SerialProtocolDecoder, decode_block
 from .sketch_lines import DEFAULT_EULER_ORDER, SketchLineDecoder, is_sketch_line
 from .thesis_lines import ThesisLineDecoder, parse_line
 
@@ -222,7 +222,7 @@ class AutoDecoder:
         self.clock = clock
         self.euler_order = euler_order
         self.format: str | None = None
-        self.decoder: ProtocolV1Decoder | ThesisLineDecoder | CsvTextDecoder | SketchLineDecoder | None = None
+        self.decoder: SerialProtocolDecoder | ThesisLineDecoder | CsvTextDecoder | SketchLineDecoder | None = None
         self._pending = bytearray()
         self.undetected_bytes_dropped = 0
         self.format_switches = 0
@@ -244,7 +244,7 @@ class AutoDecoder:
         if fmt == SKETCH_LINES:
             self.decoder = SketchLineDecoder(self.euler_order)
         else:
-            self.decoder = {PROTOCOL_V1: ProtocolV1Decoder, THESIS_LINES: ThesisLineDecoder,
+            self.decoder = {PROTOCOL_V1: SerialProtocolDecoder, THESIS_LINES: ThesisLineDecoder,
                             CSV: CsvTextDecoder}[fmt]()
         # decoder -> the valid frames or lines it has completed
         self._units_ok = attrgetter("frames.frames_ok" if fmt == PROTOCOL_V1 else "lines_ok")
@@ -311,7 +311,7 @@ class AutoDecoder:
         return self.feed(stalled, t_s)
 
     def data_to_send(self) -> bytes:
-        if isinstance(self.decoder, ProtocolV1Decoder):
+        if isinstance(self.decoder, SerialProtocolDecoder):
             return self.decoder.data_to_send()
         return b""
 

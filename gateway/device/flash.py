@@ -40,7 +40,7 @@ from pathlib import Path
 import serial
 
 from ..decoders.detect import PROTOCOL_V1, THESIS_LINES, AutoDecoder
-from ..decoders.serial_protocol import InfoFrame, ProtocolV1Decoder
+from ..decoders.serial_protocol import InfoFrame, SerialProtocolDecoder
 from ..sources.autodetect import find_boards
 from ..sources.port_errors import BUSY, DENIED, IN_USE, MISSING, NOT_SERIAL, open_problem, permission_advice
 from ..cli.errors import EXIT_RUNTIME, Parser, number_in
@@ -304,7 +304,7 @@ def describe_info(info: InfoFrame) -> str:
 def running_firmware(decoder: AutoDecoder, legacy: bool) -> str | None:
     """What the decoded bytes show so far: a one-line description, or None while it is not clear yet."""
     inner = decoder.decoder
-    if not legacy and decoder.format == PROTOCOL_V1 and isinstance(inner, ProtocolV1Decoder) and inner.info:
+    if not legacy and decoder.format == PROTOCOL_V1 and isinstance(inner, SerialProtocolDecoder) and inner.info:
         return f"running: {describe_info(inner.info)}"
     if legacy and decoder.format == THESIS_LINES and inner.lines_ok > 0:
         notes = "".join(f"; board says: {c}" for c in inner.comments)

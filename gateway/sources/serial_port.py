@@ -35,7 +35,7 @@ from typing import BinaryIO
 import serial
 
 from ..decoders.detect import AutoDecoder
-from ..decoders.serial_protocol import InfoFrame, ProtocolV1Decoder
+from ..decoders.serial_protocol import InfoFrame, SerialProtocolDecoder
 from ..device.link import DeviceLink
 from .port_errors import BUSY, DENIED, IN_USE, open_problem, permission_advice
 from .base import Source, SourceError, SourceEvent, SourceFormat, SourceStatus, split_at
@@ -193,7 +193,7 @@ class SerialSource(Source):
 
     def _device_info(self):
         inner = self.decoder.decoder
-        return inner.info if isinstance(inner, ProtocolV1Decoder) else None
+        return inner.info if isinstance(inner, SerialProtocolDecoder) else None
 
     def device_info(self) -> InfoFrame | None:
         """The board's latest INFO (None before one, or for a board that speaks another format)."""
@@ -203,7 +203,7 @@ class SerialSource(Source):
         """One turn of the board's configuration: the next command (or a retry) and its outcome."""
         inner = self.decoder.decoder
         link = self.device_link
-        if not isinstance(inner, ProtocolV1Decoder):
+        if not isinstance(inner, SerialProtocolDecoder):
             if self.decoder.format is not None and not self._other_format_said and link.busy:
                 self._other_format_said = True
                 emit(SourceStatus(state, f"device: the board speaks {self.decoder.format}, not protocol v1: "

@@ -8,7 +8,7 @@ Layers, each usable on its own:
   next `0x00`. `feed` never raises for any input bytes.
 - `SampleConverter.process([Frame]) -> [ImuSample]`: raw counts -> SI with the scales of the
   latest INFO; `seq` (u16) and `t_us` (u32) widened so they never wrap; gaps counted.
-- `ProtocolV1Decoder.feed(bytes) -> [ImuSample]`: both together, plus `data_to_send()` for the
+- `SerialProtocolDecoder.feed(bytes) -> [ImuSample]`: both together, plus `data_to_send()` for the
   GET_INFO requests it wants the I/O layer to write (sans-I/O, like python-websockets).
 - Encoders: `encode_get_info()`, `encode_start()`, `encode_stop()`, `encode_set_odr(target, value)`,
   `encode_set_fs(target, value)` (host -> device); `encode(frame)` for any frame (the device's
@@ -31,7 +31,7 @@ Exceptions (all derive from `ProtocolError`):
      |    +-- UnknownTypeError  a type this side does not decode
      +-- NoInfoError            `SampleConverter.convert` called before any INFO
 
-`FrameDecoder.feed`, `SampleConverter.process` and `ProtocolV1Decoder.feed` catch these and
+`FrameDecoder.feed`, `SampleConverter.process` and `SerialProtocolDecoder.feed` catch these and
 count them; they never raise for any input. Bad arguments to encoders raise ValueError.
 
 One module per job, all re-exported here: `codes` (frame types, flags, targets, ACK statuses),
@@ -43,7 +43,7 @@ samples), `decoder` (both together).
 
 from .cobs_crc import cobs_decode, cobs_encode, crc16
 from .codes import AckStatus, Flags, FrameType, Target
-from .decoder import ProtocolV1Decoder
+from .decoder import SerialProtocolDecoder
 from .encode import (encode, encode_get_info, encode_raw, encode_set_fs, encode_set_odr, encode_start, encode_stop,
                      encode_wire)
 from .errors import (BadLengthError, CobsError, CrcError, FrameError, LengthError, NoInfoError, ProtocolError,
@@ -57,7 +57,7 @@ __all__ = [
     "AccelInfo", "AckFrame", "AckStatus", "BadLengthError", "CobsError", "CommandFrame", "CrcError", "DEVICE_TYPES",
     "Flags", "Frame", "FrameDecoder", "FrameError", "FrameType", "GyroInfo", "HOST_TYPES", "InfoFrame",
     "LengthError", "MAG_OVERFLOW", "MAX_BLOCK", "MAX_RAW_FRAME", "MagInfo", "NoInfoError", "PAYLOAD_LENGTHS",
-    "ProtocolError", "ProtocolV1Decoder", "SampleConverter", "SampleFrame", "Target", "UnknownTypeError",
+    "ProtocolError", "SerialProtocolDecoder", "SampleConverter", "SampleFrame", "Target", "UnknownTypeError",
     "cobs_decode", "cobs_encode", "crc16", "decode_block", "encode", "encode_get_info", "encode_raw",
     "encode_set_fs", "encode_set_odr", "encode_start", "encode_stop", "encode_wire", "frame_payload", "parse_raw",
 ]

@@ -9,7 +9,7 @@ from .frames import InfoFrame
 from .si_converter import SampleConverter
 
 
-class ProtocolV1Decoder:
+class SerialProtocolDecoder:
     """bytes -> ImuSample for protocol v1: FrameDecoder + SampleConverter. Never raises in feed.
 
     While no INFO has arrived, SAMPLEs are dropped and a GET_INFO is queued (on the first such
