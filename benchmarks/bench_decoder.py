@@ -1,4 +1,4 @@
-"""Protocol v1 decoder: throughput, frames lost per fault, link utilization per baud rate.
+"""Serial protocol decoder: throughput, frames lost per fault, link utilization per baud rate.
 
     .venv/bin/python benchmarks/bench_decoder.py [--frames 100000]
 

@@ -1,4 +1,4 @@
-"""Serial link recovery: a protocol v1 stream at 200 Hz over a pty reached through a stable
+"""Serial link recovery: a serial protocol stream at 200 Hz over a pty reached through a stable
 symlink (like /dev/serial/by-id); the pty is unplugged, replugged 0.5 s later, and the time from
 the replug to the first new sample at a WebSocket viewer is measured, several times."""
 

@@ -15,7 +15,7 @@ fsync'ed, then `os.replace`d over the target. A calibration already there is nev
 first copied to ``<name>.json.1`` (one backup; an older backup is replaced), and the target stays
 in place until the new file takes its name.
 
-Device id (`device_id_from_info`): for the firmware protocol v1 the INFO chip ids (accelerometer
+Device id (`device_id_from_info`): for the serial protocol the INFO chip ids (accelerometer
 id, gyro WHO_AM_I, magnetometer id) plus the USB serial number when the port reports one, e.g.
 ``imu-a33-gd7-m3c-sn95530343834351A0B1``. The chip ids alone are the same for every such
 board: give a name (``--device NAME``) when you have more than one.
@@ -59,7 +59,7 @@ def device_path(device_id: str, directory: str | os.PathLike | None = None) -> P
 
 
 def device_id_from_info(info, usb_serial: str | None = None) -> str:
-    """An id from a protocol-v1 InfoFrame (duck-typed: .accel.id, .gyro.whoami, .mag.id)."""
+    """An id from a serial protocol InfoFrame (duck-typed: .accel.id, .gyro.whoami, .mag.id)."""
     parts = [f"imu-a{info.accel.id:02x}-g{info.gyro.whoami:02x}-m{info.mag.id:02x}"]
     if usb_serial:
         parts.append("sn" + re.sub(r"[^A-Za-z0-9]", "", str(usb_serial)))

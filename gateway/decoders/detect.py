@@ -25,7 +25,7 @@ Every text format is split into lines by the one splitter of `lines.py` (bounded
 over-long lines counted in `lines_too_long` and in `lines_rejected`).
 
 Detection (`detect_format`): a format is chosen once it proves itself with a run of valid units of
-its own: delimited blocks that decode as protocol v1 frames (COBS, exact length and CRC-16 checked),
+its own: delimited blocks that decode as serial protocol frames (COBS, exact length and CRC-16 checked),
 `w x y z` lines with norm near 1, CSV sample lines of 7 or 10 finite numbers, or sketch lines with a
 known prefix and values in range (their banners and sensor details do not decide). Comments, blank
 lines and `t,` headers neither count nor break a run (line noise such as `t,\x93` must not decide).
@@ -206,12 +206,12 @@ class AutoDecoder:
 
     `feed(data, t_s=arrival_time)`: t_s is used for formats without device time (thesis and sketch
     lines); if omitted, `clock()` is read (time.monotonic by default). `euler_order`: the order of
-    the sketches' `Orientation:` angles (sketch_lines.EULER_ORDERS). Protocol v1 samples carry device
+    the sketches' `Orientation:` angles (sketch_lines.EULER_ORDERS). Serial protocol samples carry device
     time (widened t_us) and the widened seq; CSV samples carry the line's t.
     Switches format when another one proves itself in bytes the current decoder cannot decode
     (module docstring); a new decoder starts afresh (counters, seq and time widening).
     Never raises for any input bytes. `data_to_send()` returns bytes to write to the device
-    (protocol v1's GET_INFO when SAMPLEs arrive before any INFO).
+    (the serial protocol's GET_INFO when SAMPLEs arrive before any INFO).
     """
 
     def __init__(self, clock: Callable[[], float] = time.monotonic, force_format: str | None = None,

@@ -34,7 +34,7 @@ used. A stream of sensor lines only gives raw samples, which go through calibrat
 When ORPHANS_TO_UNFUSE readings in a row come with no orientation between them (the board was
 reflashed with a sketch that prints none; one damaged line is not enough), the stream is raw again.
 
-Values are checked like protocol v1's: finite, and within twice the largest full scale of the chips
+Values are checked like the serial protocol's: finite, and within twice the largest full scale of the chips
 (sample.py); a quaternion must be about unit length. A line that fails is counted in
 `lines_rejected` and skipped. The lines carry no time: `feed(data, t_s)` stamps what they complete
 with the arrival time t_s.

@@ -14,7 +14,7 @@
    `avrdude -p atmega328p -c arduino -P PORT -b 115200 -D -U flash:w:FILE.hex:i`; its progress
    goes to stderr as it comes. Opening the port resets the UNO (DTR) into the bootloader.
 4. The check: the port opened again at the firmware's baud (the board resets and boots the new
-   firmware); the first bytes are decoded like any serial source (decoders/detect.py). Protocol v1:
+   firmware); the first bytes are decoded like any serial source (decoders/detect.py). Serial protocol:
    the INFO frame (firmware version, sample rate, each sensor's address and chip id) is printed;
    legacy: the first valid `w x y z` line.
 

@@ -1,4 +1,4 @@
-"""The commands to a protocol v1 board, one at a time (sans-I/O, driven by the serial reader thread).
+"""The commands to a serial protocol board, one at a time (sans-I/O, driven by the serial reader thread).
 
 - `DeviceLink` (one per serial source, `source.device_link`): keeps the wanted settings
   (`gateway/device/settings.py`), sends SET_ODR / SET_FS / START / STOP one at a time, and nothing
@@ -89,7 +89,7 @@ class _Job:
 
 
 class DeviceLink:
-    """A protocol v1 board's configuration, kept by the serial reader thread (`step`); `want` may be
+    """A serial protocol board's configuration, kept by the serial reader thread (`step`); `want` may be
     called from any thread and returns a Future of the job's outcome."""
 
     def __init__(self) -> None:

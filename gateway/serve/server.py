@@ -256,7 +256,7 @@ async def serve_streams(gateways: list[Gateway], host: str, port: int, on_ready=
     def select_subprotocol(connection: ServerConnection, offered) -> str | None:
         if connection.request.path.split("?", 1)[0] == foxglove_relay.ROUTE:
             return foxglove_relay.choose_subprotocol(offered)
-        return None  # /ws speaks protocol v1 without a subprotocol
+        return None  # /ws speaks the wire protocol without a subprotocol
 
     admission = gateways[0].admission
     for g in gateways:

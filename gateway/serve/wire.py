@@ -1,7 +1,8 @@
-"""Protocol v1 on the wire: every message the gateway sends is built here, and JSON in and out is
-strict, with bounds. The contract is the JSON Schema in protocol/v1/ (messages.schema.json: what the
-gateway sends; controls.schema.json: what the operator sends); tests/test_protocol_schema.py checks
-every message of whole runs against it, and the dashboard's tests parse examples generated from it.
+"""The wire protocol, v1 (the WebSocket JSON; the board speaks the serial protocol): every message
+the gateway sends is built here, and JSON in and out is strict, with bounds. The contract is the JSON
+Schema in protocol/v1/ (messages.schema.json: what the gateway sends; controls.schema.json: what the
+operator sends); tests/test_protocol_schema.py checks every message of whole runs against it, and
+the dashboard's tests parse examples generated from it.
 
 Builders (one function a message type, keyword arguments named as on the wire): `hello`, `history`,
 `samples`, `status`, `stats`, `config`, `calibration` (the fields come from live_calibration),

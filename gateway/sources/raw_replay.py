@@ -1,6 +1,6 @@
 """`raw:FILE[@SPEED]`: plays a raw serial capture (`--record-raw`) back through the same decoder.
 
-Pacing follows the samples' device time (protocol v1, CSV text) times SPEED. Text lines without a
+Pacing follows the samples' device time (serial protocol, CSV text) times SPEED. Text lines without a
 time are re-timed from their count: the thesis's `w x y z` lines at 50 a second (that firmware's
 rate), the Adafruit/MotionCal sketches' lines at 100 a second (their examples' loop), times SPEED.
 """

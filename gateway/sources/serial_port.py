@@ -1,7 +1,7 @@
 """`serial:PATH_OR_URL[@BAUD]`: a serial port (or any pyserial URL). A reader thread owns the port;
 events reach asyncio through a queue.
 
-- The format is told apart from the first bytes (`decoders/detect.py`): protocol v1 frames, the
+- The format is told apart from the first bytes (`decoders/detect.py`): serial protocol frames, the
   thesis firmware's `w x y z` lines, or CSV text. Whatever came before the first valid unit (the
   UNO's boot after the DTR reset on open, line noise) is discarded: that is the resync.
 - A device path is opened with `exclusive=True`, so a second program cannot interleave reads.
@@ -12,7 +12,7 @@ events reach asyncio through a queue.
 - `raw_capture`: every byte read, exactly as it came, appended to a file (for bug reports;
   `raw:FILE` plays it back).
 - `device_link` (`gateway/device/link.py`): the rate and full scales asked for (command line,
-  dashboard) go to a protocol v1 board from this thread, after its INFO and again after a reset or
+  dashboard) go to a serial protocol board from this thread, after its INFO and again after a reset or
   a replug; what the board answered becomes a status. A board that speaks another format is told
   apart once, in a status.
 - Events come in the order their bytes came, also within one read: the format (`SourceFormat`,
@@ -100,7 +100,7 @@ def _is_tty(path: str) -> bool:
 
 
 def device_summary(info: InfoFrame | None) -> dict | None:
-    """What a protocol v1 board reported in its INFO frame, as plain JSON (None before any INFO)."""
+    """What a serial protocol board reported in its INFO frame, as plain JSON (None before any INFO)."""
     if info is None:
         return None
     return {
@@ -127,7 +127,7 @@ def describe_device(info: InfoFrame) -> str:
 
 
 def delimited_pieces(data: bytes) -> list[bytes]:
-    """A read split after each 0x00 (protocol v1's frame delimiter; text formats have none), so
+    """A read split after each 0x00 (the serial protocol's frame delimiter; text formats have none), so
     what one frame changes (an INFO) is seen before the frames after it are decoded."""
     if b"\x00" not in data[:-1]:
         return [data]
@@ -288,7 +288,7 @@ class SerialSource(Source):
     def _decode(self, data: bytes, t_s: float, port, state: str, emit) -> None:
         """One read's events in the order their bytes came: a format learnt from them before its first
         samples, a new INFO's statuses before the samples that followed it (the read is decoded a
-        protocol v1 frame at a time)."""
+        serial protocol frame at a time)."""
         for piece in delimited_pieces(data):
             info = self._device_info()
             samples = self.decoder.feed(piece, t_s=t_s)

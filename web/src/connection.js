@@ -1,4 +1,4 @@
-// WebSocket client for protocol v1: connects, hands each parsed message to the dispatcher (dispatch.js)
+// WebSocket client for the wire protocol (v1): connects, hands each parsed message to the dispatcher (dispatch.js)
 // that writes DashboardState, reconnects with back-off. It never renders. `onMessageTimed(ms)`, when
 // set, hears how long each message took (parse + state), for the frame budget.
 // Why a socket closed: a browser sees a refused handshake (401: a wrong or expired token) as a bare
@@ -196,7 +196,7 @@ export class Connection {
     this.onMessageTimed(performance.now() - t);
   }
 
-  /** One parsed protocol v1 message into the state (also used by MqttConnection). */
+  /** One parsed wire protocol message into the state (also used by MqttConnection). */
   handleMessage(msg) {
     dispatch(this.state, msg);
   }

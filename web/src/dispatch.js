@@ -1,4 +1,4 @@
-// The one dispatcher: every protocol v1 message from the gateway (over /ws or through a broker) goes to
+// The one dispatcher: every wire protocol message from the gateway (over /ws or through a broker) goes to
 // the reducers of the concerns it touches, in a fixed order, each writing its own part of DashboardState.
 // A `samples` batch is its samples one by one; a `history` is its samples between the counters' mark and
 // their restoring (reducers/latest.js).

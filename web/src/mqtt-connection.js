@@ -1,5 +1,5 @@
 // Read-only viewer through an MQTT broker (`/?mqtt=ws://BROKER:PORT&stream=NAME`), over MQTT-over-WebSocket
-// with the `mqtt` package. It feeds DashboardState the same protocol v1 messages the gateway's WebSocket
+// with the `mqtt` package. It feeds DashboardState the same wire protocol messages the gateway's WebSocket
 // gives (Connection.handleMessage), from the topics the gateway publishes (gateway/mqtt_publisher.py):
 //   PREFIX/STREAM/hello    retained: the viewer hello
 //   PREFIX/STREAM/status   retained: {"state":"online"|"offline",...} (offline: the gateway's last will)

@@ -10,7 +10,7 @@ from .si_converter import SampleConverter
 
 
 class SerialProtocolDecoder:
-    """bytes -> ImuSample for protocol v1: FrameDecoder + SampleConverter. Never raises in feed.
+    """bytes -> ImuSample for the serial protocol: FrameDecoder + SampleConverter. Never raises in feed.
 
     While no INFO has arrived, SAMPLEs are dropped and a GET_INFO is queued (on the first such
     sample, then every INFO_RETRY_SAMPLES more); the I/O layer writes `data_to_send()` to the port.
