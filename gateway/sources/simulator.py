@@ -30,6 +30,9 @@ Scenarios (`SCENARIOS`):
   phases): every 1-4 s a 0.1-0.5 s "push and stop" pulse, peak 2-6 m/s^2 in a random
   direction. The pulse a(tau) = A (3 sqrt 3 / 2) sin^2(pi tau) cos(pi tau) is smooth and has
   zero net velocity change (the board is shoved and stops again).
+- ``still``: ``rest``'s motion with the noise of a real sensor lying still for a noise report:
+  white noise as ``rest``, plus each gyro and accelerometer axis drifting with bias instability
+  (flicker) and a random walk of known sizes (`SensorModel.still`, unless ``sensors`` is given).
 - ``calibrate``: what a person does for a full calibration, on a loop (~90 s): still and flat
   for 8 s (the gyro step), then each other face up in turn (-z, +x, -x, +y, -y) held 3 s,
   flat again for 3 s (+z), then a magnetometer sweep: ten 360 deg spins about the board's z
@@ -54,6 +57,12 @@ Sensor model (`SensorModel`; figures from the LSM303DLHC and L3GD20H datasheets,
   its own output data rate (75 Hz by default) and holds its value in between.
   Uncalibrated (``mag_calibrated=False``): m = S m_sensor + h with a seeded hard-iron offset
   h (20-60 uT) and a mild symmetric soft-iron matrix S (I plus up to +-0.05 per element).
+- bias drift (gyro and accelerometer; zero unless set, as in `SensorModel.still`): bias
+  instability B (IEEE Std 952 flicker: one-sided PSD B^2 / (2 pi f), a flat Allan deviation of
+  0.664 B) made of Gauss-Markov processes two per decade of correlation time, 0.1 s to 2.8 h, of
+  equal variance B^2 ln(sqrt(10)) / pi each (their sum has that 1/f PSD over the band); and a
+  random walk K (per sqrt(s); Allan deviation K sqrt(tau / 3)). From a fifth noise stream, drawn
+  only when a drift is set: the other scenarios' numbers do not change.
 
 Each sensor value is a whole number of its LSB (what the device registers hold), expressed
 in SI: m/s^2, rad/s, uT. Quaternions are (w, x, y, z), rotating sensor-frame vectors into
@@ -61,9 +70,9 @@ the ENU world frame: v_world = q v_sensor q*.
 
 Determinism
 -----------
-Everything comes from `numpy.random.SeedSequence(seed)`, spawned into four independent
-PCG64 streams: device constants (offsets, iron, start orientation), rotation plan, bumps,
-sensor noise. The stream of chunks is a fixed function of (scenario, rate, seed, sensors,
+Everything comes from `numpy.random.SeedSequence(seed)`, spawned into independent PCG64
+streams: device constants (offsets, iron, start orientation), rotation plan, bumps, sensor
+noise, and bias drift (the fifth, used only when a drift is set). The stream of chunks is a fixed function of (scenario, rate, seed, sensors,
 mag_calibrated); ``duration_s`` only truncates it, and `samples()` / `simulate()` are built
 on `chunks()`, so all three agree bit for bit. Generation is lazy (one chunk per segment,
 at most 4 s), so an endless stream runs in bounded memory.
@@ -98,7 +107,7 @@ __all__ = [
 ]
 
 G_MPS2 = STANDARD_GRAVITY_M_S2  # 1 g (the name other modules import from here)
-SCENARIOS = ("rest", "motion", "bumps", "calibrate")
+SCENARIOS = ("rest", "motion", "bumps", "calibrate", "still")
 
 # The calibrate scenario: holds (s) and the sweep's field latitudes (deg, relative to the board's z
 # axis: the centres of the ten bands of gateway/calibration/mag_ellipsoid.SphereRegions(100)).
@@ -202,6 +211,12 @@ class SensorModel:
     # Output data rate (datasheet choices 0.75 ... 75, 220 Hz); between updates the last
     # reading is held. None: a new reading every sample.
     mag_rate_hz: float | None = 75.0
+    # Bias drift (0: none). Bias instability B (IEEE 952 flicker coefficient) and random walk K.
+    gyro_bias_instability_radps: float = 0.0
+    gyro_rate_random_walk_radps_rts: float = 0.0  # rad/s per sqrt(s)
+    accel_bias_instability_mps2: float = 0.0
+    accel_random_walk_mps2_rts: float = 0.0  # m/s^2 per sqrt(s)
+
     # Uncalibrated magnetometer only (Simulator(mag_calibrated=False)):
     # hard-iron offset, seeded random direction, magnitude uniform in [max/3, max].
     mag_hard_iron_max_uT: float = 60.0
@@ -239,6 +254,24 @@ class SensorModel:
             mag_range_uT=inf,
             mag_rate_hz=None,
         )
+
+    @classmethod
+    def still(cls) -> SensorModel:
+        """The ``still`` scenario's sensors: the datasheet white noise plus bias drift of known
+        sizes, with the bias instability plateau between the white noise and the random walk
+        on the Allan deviation: gyro 0.005 dps (18 deg/h) bias instability and 4e-4 dps/sqrt(s)
+        rate random walk; accelerometer 100 ug and 8 ug/sqrt(s)."""
+        return cls(
+            gyro_bias_instability_radps=math.radians(0.005),
+            gyro_rate_random_walk_radps_rts=math.radians(4e-4),
+            accel_bias_instability_mps2=100e-6 * G_MPS2,
+            accel_random_walk_mps2_rts=8e-6 * G_MPS2,
+        )
+
+    @property
+    def has_drift(self) -> bool:
+        return any((self.gyro_bias_instability_radps, self.gyro_rate_random_walk_radps_rts,
+                    self.accel_bias_instability_mps2, self.accel_random_walk_mps2_rts))
 
     def gyro_noise_rms_radps(self, rate_hz: float) -> float:
         """Per-axis gyro noise rms at an output rate (bandwidth = Nyquist)."""
@@ -339,15 +372,18 @@ class Simulator:
         self.scenario = scenario
         self.rate_hz = float(rate_hz)
         self.seed = int(seed)
-        self.sensors = sensors if sensors is not None else SensorModel()
+        if sensors is None:
+            sensors = SensorModel.still() if scenario == "still" else SensorModel()
+        self.sensors = sensors
         self.mag_calibrated = bool(mag_calibrated)
         self._draw_device_constants()
 
     # ---- seeded constants
 
     def _streams(self) -> list[np.random.Generator]:
-        """Fresh generators: [device constants, plan, bumps, noise]."""
-        return [np.random.Generator(np.random.PCG64(s)) for s in np.random.SeedSequence(self.seed).spawn(4)]
+        """Fresh generators: [device constants, plan, bumps, noise, bias drift]. (SeedSequence's
+        children are fixed by their index: the first four are those of the four-stream model.)"""
+        return [np.random.Generator(np.random.PCG64(s)) for s in np.random.SeedSequence(self.seed).spawn(5)]
 
     def _draw_device_constants(self) -> None:
         rng = self._streams()[0]
@@ -424,7 +460,7 @@ class Simulator:
 
     def _plan(self, rng: np.random.Generator) -> Iterator[_Segment]:
         q_start = self._start_quat
-        if self.scenario == "rest":
+        if self.scenario in ("rest", "still"):
             while True:
                 yield _Segment(max(1, int(round(self.rate_hz))), q_start, np.zeros(3), 0.0)
         if self.scenario == "calibrate":
@@ -498,14 +534,19 @@ class Simulator:
         lin: np.ndarray,
         noise: np.ndarray,
         mag_hold: list[np.ndarray],
+        drift: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         s = self.sensors
         n = quat.shape[0]
         f_world = lin + np.array([0.0, 0.0, G_MPS2])
         accel = quat_rotate_inverse(quat, f_world) + self._accel_offset + noise[:, 0:3] * s.accel_noise_mps2
+        if drift is not None:
+            accel = accel + drift[:, 3:6]
         accel = _quantize(accel, s.accel_lsb_mps2, s.accel_range_mps2)
 
         gyro = omega + self._gyro_offset + noise[:, 3:6] * s.gyro_noise_rms_radps(self.rate_hz)
+        if drift is not None:
+            gyro = gyro + drift[:, 0:3]
         gyro = _quantize(gyro, s.gyro_lsb_radps, s.gyro_range_radps)
 
         mag = quat_rotate_inverse(quat, self._mag_world)
@@ -543,8 +584,9 @@ class Simulator:
         Every call starts again at t = 0 with the same numbers.
         """
         total = None if duration_s is None else _sample_count(duration_s, self.rate_hz)
-        _, plan_rng, bump_rng, noise_rng = self._streams()
+        _, plan_rng, bump_rng, noise_rng, drift_rng = self._streams()
         bumps = _BumpTrain(bump_rng, self.rate_hz) if self.scenario == "bumps" else None
+        drift = _BiasDrift(drift_rng, self.rate_hz, self.sensors) if self.sensors.has_drift else None
         mag_hold: list[np.ndarray] = []
         seq0 = 0
         for seg in self._plan(plan_rng):
@@ -554,7 +596,8 @@ class Simulator:
             n = seg.n
             lin = bumps.accel(seq0, seq0 + n) if bumps is not None else np.zeros((n, 3))
             noise = noise_rng.standard_normal((n, 9))
-            accel, gyro, mag, new = self._measure(seq0, quat, omega, lin, noise, mag_hold)
+            accel, gyro, mag, new = self._measure(seq0, quat, omega, lin, noise, mag_hold,
+                                                  drift.next(seq0, n) if drift is not None else None)
             at_rest = np.full(n, not seg.moving) & ~np.any(lin != 0.0, axis=1)
             chunk = SimChunk(
                 t_s=np.arange(seq0, seq0 + n) / self.rate_hz,
@@ -586,6 +629,63 @@ class Simulator:
         if duration_s is None:
             raise ValueError("simulate() needs a finite duration_s")
         return SimChunk.concatenate(list(self.chunks(duration_s)))
+
+
+DRIFT_TAUS_S = tuple(10.0 ** (k / 2.0) for k in range(-2, 9))  # 0.1 s ... 2.8 h, two per decade
+DRIFT_SPACING = math.sqrt(10.0)  # the ratio of neighbouring correlation times
+DRIFT_GRID_HZ = 20.0  # the drift's own step rate (at most the sample rate)
+
+
+class _BiasDrift:
+    """Gyro (columns 0-2) and accelerometer (3-5) bias drift, chunk after chunk: bias instability
+    as a sum of Gauss-Markov processes (AR(1) steps, started in their stationary state) and a
+    random walk, both stepped on a grid of at most DRIFT_GRID_HZ and interpolated linearly to the
+    sample times (the drift lives below a few Hz, where the white noise hides the grid anyway;
+    at 400 Hz it draws 20 times fewer random numbers)."""
+
+    def __init__(self, rng: np.random.Generator, rate_hz: float, s: SensorModel) -> None:
+        self._rng = rng
+        self._rate = rate_hz
+        self._dt = 1.0 / min(rate_hz, DRIFT_GRID_HZ)
+        b = np.array([s.gyro_bias_instability_radps] * 3 + [s.accel_bias_instability_mps2] * 3)
+        self._rw_step = np.array([s.gyro_rate_random_walk_radps_rts] * 3 + [s.accel_random_walk_mps2_rts] * 3) \
+            * math.sqrt(self._dt)
+        sigma = b * math.sqrt(math.log(DRIFT_SPACING) / math.pi)  # each process's standard deviation
+        a = np.array([math.exp(-self._dt / tau) for tau in DRIFT_TAUS_S])
+        self._a = a[:, None]  # (processes, 1)
+        self._gain = np.sqrt(1.0 - a * a)[:, None] * sigma[None, :]  # (processes, 6)
+        self._state = rng.standard_normal((len(DRIFT_TAUS_S), 6)) * sigma
+        self._walk = np.zeros(6)
+        self._grid_t = np.zeros(1)  # grid points not yet passed by the samples
+        self._grid_v = self._state.sum(axis=0)[None, :].copy()
+
+    def _steps(self, m: int) -> np.ndarray:
+        """The next m grid values (m, 6)."""
+        w = self._rng.standard_normal((m, len(DRIFT_TAUS_S) + 1, 6))
+        out = np.empty((m, 6))
+        state, a, gain = self._state, self._a, self._gain
+        for i in range(m):  # a few steps a chunk, every process and axis at once
+            state = a * state + gain * w[i, :-1]
+            out[i] = state.sum(axis=0)
+        self._state = state
+        walk = self._walk + np.cumsum(w[:, -1] * self._rw_step, axis=0)
+        self._walk = walk[-1].copy()
+        return out + walk
+
+    def next(self, seq0: int, n: int) -> np.ndarray:
+        """The drift at samples seq0 .. seq0 + n - 1 (n, 6)."""
+        if n == 0:
+            return np.zeros((0, 6))
+        t = np.arange(seq0, seq0 + n) / self._rate
+        m = int(math.ceil((t[-1] - self._grid_t[-1]) / self._dt - 1e-9))
+        if m > 0:
+            k0 = int(round(self._grid_t[-1] / self._dt))
+            self._grid_t = np.concatenate([self._grid_t, (k0 + np.arange(1, m + 1)) * self._dt])
+            self._grid_v = np.vstack([self._grid_v, self._steps(m)])
+        out = np.column_stack([np.interp(t, self._grid_t, self._grid_v[:, j]) for j in range(6)])
+        keep = max(0, int(np.searchsorted(self._grid_t, t[-1], side="right")) - 1)
+        self._grid_t, self._grid_v = self._grid_t[keep:], self._grid_v[keep:]
+        return out
 
 
 class _BumpTrain:
