@@ -1,6 +1,6 @@
 """`make bench` / `python -m benchmarks`: prints every benchmark's figures.
 
-    python -m benchmarks [gateway|decoder|serial|simulator|offline|export|seek|replay-switch|fanout|mqtt|dashboard|firmware|gain|accuracy] ...
+    python -m benchmarks [gateway|decoder|serial|simulator|offline|export|seek|replay-switch|fanout|mqtt|dashboard|firmware|noise|gain|accuracy] ...
                                                     (default: all but gain and accuracy)
 The gain sweep (`gain`) runs the complementary filter over BROAD and the simulator for several
 gains; it takes several minutes.
@@ -68,6 +68,10 @@ def main(names: list[str]) -> None:
         elif name == "export":
             from benchmarks import bench_export
             _print_table("gateway export CSV <-> MCAP on 1 h at 400 Hz (a child process per direction)", bench_export.run())
+        elif name == "noise":
+            from benchmarks import bench_noise
+            _print_table("noise report on the still scenario (1 h at 400 Hz): recovered vs injected, speed",
+                         bench_noise.run())
         elif name == "accuracy":
             from benchmarks import accuracy
             accuracy.main([])

@@ -46,7 +46,9 @@ def gateway_parser() -> Parser:
                "                                builds the firmware, uploads it with avrdude, reads its INFO\n"
                "                                (see `flash --help`)\n"
                "  python -m gateway export IN -o OUT [--force]\n"
-               "                                CSV v1 <-> MCAP (see `export --help`)\n",
+               "                                CSV v1 <-> MCAP (see `export --help`)\n"
+               "  python -m gateway noise RECORDING [--format md|json] [--plot FILE.png]\n"
+               "                                noise report of a still recording (see `noise --help`)\n",
     )
     p.add_argument("--version", action="version", version=f"imuscope {__version__}")
     p.add_argument("--source", action="append", metavar="[NAME=]SPEC",
@@ -116,6 +118,9 @@ def main(argv: list[str] | None = None) -> int:
     if argv and argv[0] == "calibrate":
         from .calibrate import run_calibrate
         return run_calibrate(argv[1:])
+    if argv and argv[0] == "noise":
+        from .noise import run_noise
+        return run_noise(argv[1:])
     if argv and argv[0] == "flash":
         from ..device.flash import run_flash
         return run_flash(argv[1:])

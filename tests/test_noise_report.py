@@ -1,0 +1,139 @@
+"""The noise report (gateway/analysis/, `imuscope noise`): the simulator's still scenario with known
+white noise, bias instability and random walk is recovered; the command reads CSV and MCAP, writes
+Markdown, JSON and plots, warns when the board moved or the recording is short, and fails in one line."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from conftest import ROOT, timeout_s
+
+from benchmarks.bench_noise import errors, injected
+from gateway.analysis.allan import BIAS_FACTOR, overlapping_adev
+from gateway.analysis.noise_report import noise_report
+from gateway.cli.noise import run_noise
+from gateway.sources.simulator import SensorModel, simulate
+
+
+def _arrays(c):
+    return {"gyro": c.gyro_radps, "accel": c.accel_mps2, "mag": c.mag_uT}
+
+
+def write_csv(path, c) -> None:
+    with open(path, "w") as f:
+        f.write("t,ax,ay,az,gx,gy,gz,mx,my,mz\n")
+        np.savetxt(f, np.column_stack([c.t_s, c.accel_mps2, c.gyro_radps, c.mag_uT]),
+                   fmt=["%.6f"] + ["%.9g"] * 9, delimiter=",")
+
+
+def noise(*args, timeout=60):
+    return subprocess.run([sys.executable, "-m", "gateway", "noise", *map(str, args)], cwd=ROOT,
+                          capture_output=True, text=True, timeout=timeout_s(timeout))
+
+
+@pytest.mark.slow
+def test_the_still_scenario_s_injected_noise_is_recovered():
+    rate = 100.0
+    report = noise_report(*(lambda c: (c.t_s, _arrays(c)))(simulate("still", 3600, rate_hz=rate, seed=1)))
+    for sensor, figures in errors(report, injected(rate)).items():
+        white_board, white_worst = figures["white"]
+        bias_board, bias_worst = figures["bias_instability"]
+        assert abs(white_board) < 0.10 and abs(white_worst) < 0.10, (sensor, figures)  # ARW, VRW
+        assert abs(bias_board) < 0.25 and abs(bias_worst) < 0.25, (sensor, figures)
+    gyro = report["sensors"]["gyro"]["summary"]
+    # the customary units: ARW = 60 N deg/sqrt(h); the one-sided density is the simulator's 0.011
+    assert gyro["arw_deg_rth"] == pytest.approx(math.degrees(injected(rate)["gyro"]["white"]) * 60, rel=0.1)
+    assert gyro["density_dps_rthz"] == pytest.approx(0.011, rel=0.1)
+    assert gyro["bias_instability_deg_h"] == pytest.approx(18.0, rel=0.25)
+    assert gyro["datasheet"]["board_over_datasheet"] == pytest.approx(1.0, abs=0.1)
+    assert report["still"]["moving_windows"] == 0
+    assert gyro["enough"]["bias_instability"]
+
+
+def test_allan_deviation_of_white_noise_and_of_a_random_walk_follow_their_slopes():
+    rng = np.random.default_rng(3)
+    rate, sigma, k = 100.0, 0.5, 0.02
+    white = rng.standard_normal(200_000) * sigma
+    curve = overlapping_adev(white, rate)
+    expected = sigma / np.sqrt(rate * curve.tau_s)  # N / sqrt(tau), N = sigma / sqrt(rate)
+    assert np.all(np.abs(curve.adev[:, 0] / expected - 1) < 4 * curve.rel_error)
+    walk = np.cumsum(rng.standard_normal(200_000)) * k / np.sqrt(rate)
+    curve = overlapping_adev(walk, rate)
+    long = curve.tau_s > 1.0
+    expected = k * np.sqrt(curve.tau_s[long] / 3.0)
+    assert np.all(np.abs(curve.adev[long, 0] / expected - 1) < 4 * curve.rel_error[long] + 0.05)
+    assert BIAS_FACTOR == pytest.approx(0.664, abs=5e-4)
+
+
+@pytest.mark.slow
+def test_the_command_reads_csv_and_mcap_alike_and_writes_md_json_and_plots(tmp_path):
+    c = simulate("still", 300, rate_hz=50, seed=2)
+    csv, mcap = tmp_path / "still.csv", tmp_path / "still.mcap"
+    write_csv(csv, c)
+    assert subprocess.run([sys.executable, "-m", "gateway", "export", str(csv), "-o", str(mcap)], cwd=ROOT,
+                          capture_output=True, timeout=timeout_s(60)).returncode == 0
+    md = noise(csv)
+    assert md.returncode == 0, md.stderr
+    assert "# Noise report: still.csv" in md.stdout and "angle random walk" in md.stdout
+    assert "L3GD20H" in md.stdout and "Filter parameters the noise implies" in md.stdout
+    out_csv, out_mcap = tmp_path / "a.json", tmp_path / "b.json"
+    png, svg = tmp_path / "r.png", tmp_path / "r.svg"
+    assert noise(csv, "--format", "json", "-o", out_csv, "--plot", png, "--plot", svg).returncode == 0
+    assert noise(mcap, "--format", "json", "-o", out_mcap).returncode == 0
+    a, b = json.loads(out_csv.read_text()), json.loads(out_mcap.read_text())
+    assert a["samples"] == b["samples"] == 15000
+    for sensor in ("gyro", "accel", "mag"):
+        assert b["sensors"][sensor]["summary"]["white"] == pytest.approx(a["sensors"][sensor]["summary"]["white"],
+                                                                          rel=1e-3)
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and b"<svg" in svg.read_bytes()[:400]
+    # five minutes: the bias instability and the random walk are flagged as not reached
+    assert any("random walk needs" in w for w in a["warnings"])
+    assert noise(csv, "-o", out_csv).returncode == 2  # no overwriting without --force
+
+
+def test_a_board_that_moved_or_a_short_recording_is_warned_about(tmp_path):
+    moved = tmp_path / "moved.csv"
+    write_csv(moved, simulate("motion", 90, rate_hz=50, seed=1))
+    result = noise(moved)
+    assert result.returncode == 0
+    assert "warning: the board moved" in result.stderr and "too short" in result.stderr
+    assert "## Warnings" in result.stdout
+
+
+@pytest.mark.parametrize("content, status, words", [
+    ("t,ax,ay,az,gx,gy,gz,mx,my,mz\n0,0,0,9.8,0,0,0,1,1,1\n", 2, "a noise report needs a still recording"),
+    ("not a recording\n", 1, "not.csv"),
+])
+def test_unusable_input_is_one_line(tmp_path, content, status, words):
+    path = tmp_path / "not.csv"
+    path.write_text(content)
+    result = noise(path)
+    assert result.returncode == status and words in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1 and "Traceback" not in result.stderr
+    missing = noise(tmp_path / "missing.csv")
+    assert missing.returncode == 2 and "no such file" in missing.stderr
+
+
+def test_without_matplotlib_a_plot_is_one_line(tmp_path, monkeypatch, capsys):
+    path = tmp_path / "s.csv"
+    write_csv(path, simulate("still", 60, rate_hz=50, seed=1))
+    monkeypatch.setitem(sys.modules, "matplotlib", None)
+    with pytest.raises(SystemExit) as exit_info:
+        run_noise([str(path), "--plot", str(tmp_path / "p.png")])
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--plot needs matplotlib" in err[0]
+
+
+def test_the_still_scenario_without_drift_is_the_rest_scenario_s_white_noise():
+    plain = dict(sensors=SensorModel())
+    a, b = simulate("still", 20, seed=4, **plain), simulate("rest", 20, seed=4, **plain)
+    assert np.array_equal(a.gyro_radps, b.gyro_radps) and np.array_equal(a.accel_mps2, b.accel_mps2)
+    drifting = simulate("still", 20, seed=4)
+    assert not np.array_equal(drifting.gyro_radps, a.gyro_radps)
