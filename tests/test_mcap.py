@@ -565,3 +565,34 @@ async def test_without_foxglove_the_route_answers_404():
             async with connect(gateway.url.removesuffix("/ws") + "/foxglove", subprotocols=FOXGLOVE_SUBPROTOCOLS):
                 pass
         assert refused.value.response.status_code == 404
+
+
+def test_export_writes_the_messages_the_per_message_recorder_writes_byte_for_byte(tmp_path):
+    """The block encoders (mcap_encode) against McapRecorder's one-at-a-time mcap-ros2-support and
+    foxglove-sdk encoders: fused-only rows, rows without mag, a quaternion with zero components."""
+    src = tmp_path / "in.csv"
+    src.write_text("t,ax,ay,az,gx,gy,gz,mx,my,mz,qw,qx,qy,qz\n"
+                   "0.0,0.1,0.2,9.8,0.01,0.02,0.03,23.45,-4.1,-41.125,1.0,0.0,0.0,0.0\n"
+                   "0.0025,0.1,0.2,9.8,0.01,0.02,0.03,,,,0.5,0.5,-0.5,0.5\n"
+                   "1.5,,,,,,,12.0,1.0,2.0,0.9,0.1,0.0,0.4\n"
+                   "3601.0000001,0.3,-0.2,9.7,0.0,0.0,0.0,,,,,,,\n")
+    write_sim_csv(tmp_path / "sim.csv", 2)
+    for name in ("in.csv", "sim.csv"):
+        out = tmp_path / (name + ".mcap")
+        assert run_export([str(tmp_path / name), "-o", str(out)]) == 0
+        ref = tmp_path / (name + ".ref.mcap")
+        with McapRecorder(ref, live=False, flush_interval_s=None,
+                          source={"kind": "recording", "spec": name, "description": "recording CSV v1"}) as rec:
+            for sample, q in read_recording(tmp_path / name):
+                rec.write(sample, q)
+
+        def by_topic(path):
+            out = {}
+            with open(path, "rb") as f:
+                for _, channel, message in make_reader(f).iter_messages(log_time_order=False):
+                    out.setdefault(channel.topic, []).append((message.log_time, message.data))
+            return out
+        got, expected = by_topic(out), by_topic(ref)
+        assert sorted(got) == sorted(expected) == ["/imu", "/imuscope", "/mag", "/tf"]
+        for topic in expected:
+            assert got[topic] == expected[topic], topic

@@ -17,8 +17,8 @@ from pathlib import Path
 from typing import Callable, TextIO
 
 from ..outputs.mcap_reader import read_imu, split_topic
-from ..outputs.mcap_recording import McapRecorder, is_mcap_path
-from ..outputs.csv_recording import HEADER, RecordingError, read_recording
+from ..outputs.mcap_recording import McapBlockWriter, is_mcap_path
+from ..outputs.csv_recording import HEADER, RecordingError, read_blocks
 from .errors import EXIT_RUNTIME, Parser as _Parser
 
 PROG = "python -m gateway export"
@@ -68,18 +68,18 @@ class Progress:
 
 
 def csv_to_mcap(src: Path, dst: Path, progress: Progress) -> str:
-    """Writes every row of a CSV v1 recording as MCAP messages; returns the summary line."""
+    """Writes every row of a CSV v1 recording as MCAP messages, a block at a time; returns the
+    summary line."""
     estimated_rows = _estimate_rows(src)
-    rows = read_recording(src)  # checks the header before anything is written
-    first = next(rows, None)
-    with McapRecorder(dst, overwrite=True, live=False, flush_interval_s=None,
-                      source={"kind": "recording", "spec": src.name, "description": "recording CSV v1"}) as rec:
+    blocks = read_blocks(src)  # checks the header before anything is written
+    first = next(blocks, None)
+    with McapBlockWriter(dst, source={"kind": "recording", "spec": src.name,
+                                      "description": "recording CSV v1"}) as rec:
         if first is not None:
-            rec.write(*first)
-        for n, (sample, q) in enumerate(rows, start=2):
-            rec.write(sample, q)
-            if n % 4096 == 0:
-                progress.update(n / estimated_rows, n)
+            rec.write_block(first)
+            for block in blocks:
+                rec.write_block(block)
+                progress.update(rec.rows / estimated_rows, rec.rows)
         count = rec.rows
     return f"{count:,} rows -> {dst.name.removesuffix('.partial')}"
 

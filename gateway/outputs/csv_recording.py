@@ -223,3 +223,102 @@ def _parse_row(raw: bytes, width: int, where: str, last_t: float) -> tuple[ImuSa
     if t < last_t:
         raise RecordingError(f"{where}: time goes backwards ({t} s after {last_t} s)")
     return ImuSample(t_s=t, accel_mps2=accel, gyro_radps=gyro, mag_uT=mag, quat=q if accel is None else None), q
+
+
+NEWLINE = b"\n"
+BLOCK_BYTES = 4 << 20  # read_blocks: bytes of lines parsed at a time
+
+
+def read_blocks(path: str | os.PathLike, block_bytes: int = BLOCK_BYTES) -> Iterator["np.ndarray"]:
+    """The recording as blocks of rows (k x 14 float64: t, a, g, m, q; NaN for an empty cell), in
+    bounded memory: numpy's parser on BLOCK_BYTES of whole lines at a time. Same rules as
+    `read_recording` (a last line cut short is skipped; anything malformed raises RecordingError
+    naming its line, found with the checking reader), so the rows are the ones it yields."""
+    import numpy as np
+
+    path = Path(path)
+    try:
+        f = open(path, "rb")
+    except OSError as exc:
+        raise RecordingError(f"{path}: cannot open: {exc.strerror}") from None
+    with f:
+        header = _short_line(f, path, 1).removeprefix(BOM).decode("ascii", "replace").strip().split(",")
+        width = len(header)
+        if tuple(header[:10]) != SENSOR_COLUMNS or width not in (10, 14) or (
+                width == 14 and tuple(header[10:]) != QUAT_COLUMNS):
+            next(read_recording(path), None)  # raises with the checking reader's message
+        line, last_t, carry = 2, -math.inf, b""
+        while True:
+            chunk = f.read(block_bytes)
+            data = carry + chunk
+            cut = data.rfind(b"\n") + 1
+            if not chunk:
+                cut = len(data) if data.endswith(b"\n") else cut  # a last line cut short: dropped
+            body, carry = data[:cut], data[cut:]
+            if len(carry) > MAX_LINE_BYTES:
+                raise RecordingError(f"{path}:{line + body.count(NEWLINE)}: line longer than {MAX_LINE_BYTES} "
+                                     "bytes: not an imuscope recording")
+            if body:
+                table = _fast_block(body, width, last_t)
+                if table is None:
+                    table = _checked_block(body, width, path, line, last_t)
+                if len(table):
+                    last_t = float(table[-1, 0])
+                    yield table if width == 14 else np.column_stack([table, np.full((len(table), 4), np.nan)])
+                line += body.count(b"\n")
+            if not chunk:
+                return
+
+
+def _fast_block(body: bytes, width: int, last_t: float):
+    """numpy's parse of whole lines, or None when the checking reader must look (anything odd)."""
+    import io
+
+    import numpy as np
+
+    # numpy reads "nan", "inf" and "infinity" as numbers; the checking reader refuses them
+    if b"n" in body or b"N" in body or b"i" in body or b"I" in body or b"\n\n" in body or body.startswith(b"\n"):
+        return None
+    if b"\r" in body:
+        body = body.replace(b"\r", b"")
+    filled = body.replace(b",,", b",nan,").replace(b",,", b",nan,").replace(b",\n", b",nan\n")
+    try:
+        table = np.loadtxt(io.BytesIO(filled), delimiter=",", ndmin=2)
+    except ValueError:
+        return None
+    if table.shape[1] != width or not np.isfinite(table[:, 0]).all():
+        return None
+    t = table[:, 0]
+    if t[0] < last_t or (np.diff(t) < 0).any():
+        return None
+    a_nan, g_nan = np.isnan(table[:, 1:4]), np.isnan(table[:, 4:7])
+    if (a_nan.any(axis=1) != a_nan.all(axis=1)).any() or (g_nan.any(axis=1) != g_nan.all(axis=1)).any():
+        return None
+    if (a_nan[:, 0] != g_nan[:, 0]).any():
+        return None
+    m_nan = np.isnan(table[:, 7:10])
+    if (m_nan.any(axis=1) != m_nan.all(axis=1)).any():
+        return None
+    if width == 14:
+        q_nan = np.isnan(table[:, 10:14])
+        if (q_nan.any(axis=1) != q_nan.all(axis=1)).any() or (a_nan[:, 0] & q_nan[:, 0]).any():
+            return None
+    elif a_nan[:, 0].any():
+        return None
+    return table
+
+
+def _checked_block(body: bytes, width: int, path: Path, first_line: int, last_t: float):
+    """The block through the checking reader's row parser: raises naming the first bad line."""
+    import numpy as np
+
+    rows = []
+    nan3 = (math.nan,) * 3
+    for number, raw in enumerate(body.splitlines(keepends=True), start=first_line):
+        sample, q = _parse_row(raw, width, f"{path}:{number}", last_t)
+        if sample is None:
+            continue
+        last_t = sample.t_s
+        rows.append((sample.t_s, *(sample.accel_mps2 or nan3), *(sample.gyro_radps or nan3),
+                     *(sample.mag_uT or nan3), *((q or (math.nan,) * 4) if width == 14 else ())))
+    return np.array(rows, dtype=float).reshape(-1, width)

@@ -348,3 +348,79 @@ def open_recorder(path: str | os.PathLike, overwrite: bool = False, pipeline=Non
 
 
 from .mcap_reader import McapRows  # noqa: E402,F401 - the reading side, where it was
+
+
+class McapBlockWriter:
+    """Writes whole blocks of recorded rows (k x 14: t, a, g, m, q as `csv_recording.read_blocks`
+    gives them) as the same four channels McapRecorder writes, through foxglove-sdk's MCAP writer
+    (Rust) with every message encoded a block at a time (`mcap_encode`): `gateway export`."""
+
+    def __init__(self, path: str | os.PathLike, source: dict | None = None) -> None:
+        import foxglove
+        from foxglove.mcap import MCAPCompression, MCAPWriteOptions
+
+        self.path = Path(path)
+        self.rows = 0
+        self._context = foxglove.Context()
+        try:
+            self._writer = foxglove.open_mcap(
+                str(self.path), allow_overwrite=True, context=self._context,
+                writer_options=MCAPWriteOptions(compression=MCAPCompression.Zstd, profile="ros2",
+                                                chunk_size=CHUNK_BYTES))
+        except Exception as exc:  # noqa: BLE001 - the sdk's I/O errors: one line
+            raise RecordingError(f"{self.path}: cannot create: {exc}") from None
+        tf = frame_transform_schema()
+
+        def channel(topic: str, name: str, encoding: str, data: bytes, message_encoding: str):
+            return foxglove.Channel(topic, schema=foxglove.Schema(name=name, encoding=encoding, data=data),
+                                    message_encoding=message_encoding, context=self._context).base.log
+        self._imu = channel(TOPIC_IMU, IMU_TYPE, SchemaEncoding.ROS2, IMU_MSGDEF.encode(), MessageEncoding.CDR)
+        self._mag = channel(TOPIC_MAG, MAG_TYPE, SchemaEncoding.ROS2, MAG_MSGDEF.encode(), MessageEncoding.CDR)
+        self._tf = channel(TOPIC_TF, tf.name, tf.encoding, tf.data, tf.encoding)
+        self._info = channel(TOPIC_INFO, INFO_SCHEMA_NAME, SchemaEncoding.JSONSchema, _json(INFO_SCHEMA),
+                             MessageEncoding.JSON)
+        self._source = source
+        self._config_written = False
+
+    def write_block(self, table) -> None:
+        import numpy as np
+
+        from .mcap_encode import frame_transforms, imu_cdr, info_samples, mag_cdr, stamps_ns
+
+        k = len(table)
+        if not k:
+            return
+        t = table[:, 0]
+        ns = stamps_ns(t)
+        log = ns.tolist()
+        if not self._config_written:
+            self._info(_json(info_config(None, None, self._source)), log[0], None)
+            self._config_written = True
+        quat = table[:, 10:14]
+        has_mag = (~np.isnan(table[:, 7])).tolist()
+        has_q = ~np.isnan(quat[:, 0])
+        imu = imu_cdr(ns, table[:, 1:4], table[:, 4:7], quat)
+        mag = mag_cdr(ns, table[:, 7:10] / UT_PER_T)
+        tfs = iter(frame_transforms(ns[has_q], quat[has_q]))
+        infos = info_samples(np.arange(self.rows, self.rows + k), t)
+        log_imu, log_mag, log_tf, log_info = self._imu, self._mag, self._tf, self._info
+        for i, (lt, m, q) in enumerate(zip(log, has_mag, has_q.tolist())):
+            log_imu(imu[i * 324:i * 324 + 324], lt, None)
+            if m:
+                log_mag(mag[i * 124:i * 124 + 124], lt, None)
+            if q:
+                log_tf(next(tfs), lt, None)
+            log_info(infos[i], lt, None)
+        self.rows += k
+
+    def close(self) -> None:
+        try:
+            self._writer.close()
+        except Exception as exc:  # noqa: BLE001 - a write error at the end (disk full): one line
+            raise RecordingError(f"{self.path}: cannot write: {exc}") from None
+
+    def __enter__(self) -> "McapBlockWriter":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
