@@ -67,7 +67,8 @@ def main(names: list[str]) -> None:
             bench_replay_switch.main([])
         elif name == "export":
             from benchmarks import bench_export
-            _print_table("gateway export CSV <-> MCAP on 1 h at 400 Hz (a child process per direction)", bench_export.run())
+            _print_table("gateway export CSV <-> MCAP on 1 h at 400 Hz (a child process per direction; anchor: "
+                         "foxglove-sdk writing the same messages pre-encoded, in this process)", bench_export.run())
         elif name == "noise":
             from benchmarks import bench_noise
             _print_table("noise report on the still scenario (1 h at 400 Hz): recovered vs injected, speed",

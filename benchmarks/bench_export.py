@@ -1,24 +1,32 @@
-"""`python -m gateway export` on a 1-hour 400 Hz recording (1.44 M rows): CSV -> MCAP and back.
-Each direction runs in its own child process, so its time and peak memory (ru_maxrss) are its own."""
+"""`python -m gateway export` on a 1-hour 400 Hz recording (1.44 M rows, 5.76 M messages): CSV -> MCAP
+and back, each in its own child process (its time and peak RSS are its own), and the anchor in this
+process in the same minute: foxglove-sdk's MCAP writer writing the very messages our export wrote,
+pre-encoded (read back from our file chunk by chunk; only the writer's calls are timed). Prints our
+time, the anchor's, the ratio and the machine's load. Targets (issue 21): CSV -> MCAP within 1.5x of
+the anchor and < 30 s, MCAP -> CSV < 15 s, peak RSS <= 100 MiB."""
 
 from __future__ import annotations
 
 import os
+import struct
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
+
 from benchmarks.bench_offline import make_recording
 
 ROOT = Path(__file__).resolve().parents[1]
+MAGIC = b"\x89MCAP0\r\n"
 
 
 def _export(src: Path, dst: Path) -> dict:
     """Runs one export in a child; its wall time, peak RSS and the output size."""
     started = time.perf_counter()
-    proc = subprocess.Popen([sys.executable, "-m", "gateway.cli.export", str(src), "-o", str(dst)], cwd=ROOT,
+    proc = subprocess.Popen([sys.executable, "-m", "gateway", "export", str(src), "-o", str(dst)], cwd=ROOT,
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     _, status, usage = os.wait4(proc.pid, 0)
     elapsed = time.perf_counter() - started
@@ -27,29 +35,142 @@ def _export(src: Path, dst: Path) -> dict:
     proc.stderr.close()
     if proc.returncode != 0:
         raise RuntimeError(f"export {src.name} -> {dst.name} failed: {err}")
-    return {"seconds": round(elapsed, 1), "peak_rss_MiB": round(usage.ru_maxrss / 1024, 1),
-            "output_MiB": round(dst.stat().st_size / 2**20, 1), "log": err.splitlines()[-1]}
+    return {"seconds": elapsed, "peak_rss_MiB": usage.ru_maxrss / 1024,
+            "output_MiB": dst.stat().st_size / 2**20, "log": err.splitlines()[-1]}
 
 
-def run(seconds: float = 3600.0) -> dict:
+def _chunks(path: Path):
+    """Per chunk of an MCAP: [(topic, data, log time)] of its messages, and the channels' schemas."""
+    import zstandard
+
+    schemas, channels = {}, {}
+    with open(path, "rb") as f:
+        assert f.read(8) == MAGIC
+        while head := f.read(9):
+            op, length = struct.unpack("<BQ", head)
+            body = f.read(length)
+            if op == 6:
+                (size,) = struct.unpack_from("<Q", body, 16)
+                (clen,) = struct.unpack_from("<I", body, 28)
+                compression = body[32:32 + clen].decode()
+                data = body[40 + clen:]
+                raw = zstandard.ZstdDecompressor().decompress(data, max_output_size=size) if compression else data
+                yield list(_messages(raw, schemas, channels)), channels
+            elif op in (3, 4):
+                list(_messages(head + body, schemas, channels))
+            elif op == 2:
+                return
+
+
+def _messages(buf: bytes, schemas: dict, channels: dict):
+    pos = 0
+    while pos < len(buf):
+        op, length = struct.unpack_from("<BQ", buf, pos)
+        body = pos + 9
+        if op == 5:
+            cid, _seq, log_time = struct.unpack_from("<HIQ", buf, body)
+            yield cid, buf[body + 22:body + length], log_time
+        elif op == 3:
+            sid, n = struct.unpack_from("<HI", buf, body)
+            name = buf[body + 6:body + 6 + n].decode()
+            (m,) = struct.unpack_from("<I", buf, body + 6 + n)
+            enc = buf[body + 10 + n:body + 10 + n + m].decode()
+            (d,) = struct.unpack_from("<I", buf, body + 10 + n + m)
+            schemas[sid] = (name, enc, buf[body + 14 + n + m:body + 14 + n + m + d])
+        elif op == 4:
+            cid, sid, n = struct.unpack_from("<HHI", buf, body)
+            topic = buf[body + 8:body + 8 + n].decode()
+            (m,) = struct.unpack_from("<I", buf, body + 8 + n)
+            channels[cid] = (topic, buf[body + 12 + n:body + 12 + n + m].decode(), schemas[sid])
+        pos = body + length
+
+
+def anchor(ours: Path, out: Path) -> dict:
+    """foxglove-sdk's writer writing our file's messages, pre-encoded: seconds in its calls."""
+    import foxglove
+    from foxglove.mcap import MCAPCompression, MCAPWriteOptions
+
+    context = foxglove.Context()
+    writer = foxglove.open_mcap(str(out), allow_overwrite=True, context=context,
+                                writer_options=MCAPWriteOptions(compression=MCAPCompression.Zstd, profile="ros2",
+                                                                chunk_size=1 << 20))
+    logs: dict[int, object] = {}
+    timed = 0.0
+    count = 0
+    for messages, channels in _chunks(ours):
+        for cid, (topic, encoding, (name, schema_encoding, data)) in channels.items():
+            if cid not in logs:
+                logs[cid] = foxglove.Channel(topic, schema=foxglove.Schema(name=name, encoding=schema_encoding,
+                                                                          data=data),
+                                             message_encoding=encoding, context=context).base.log
+        batch = [(logs[cid], data, log_time) for cid, data, log_time in messages]
+        started = time.perf_counter()
+        for log, data, log_time in batch:
+            log(data, log_time, None)
+        timed += time.perf_counter() - started
+        count += len(batch)
+    started = time.perf_counter()
+    writer.close()
+    timed += time.perf_counter() - started
+    return {"seconds": timed, "messages": count}
+
+
+def _same_values(csv_in: Path, csv_back: Path) -> bool:
+    from gateway.outputs.csv_recording import read_blocks
+    a = np.concatenate(list(read_blocks(csv_in)))
+    b = np.concatenate(list(read_blocks(csv_back)))
+    return a.shape == b.shape and bool(np.array_equal(a[:, :7], b[:, :7]) and np.array_equal(
+        a[:, 10:], b[:, 10:], equal_nan=True) and np.allclose(a[:, 7:10], b[:, 7:10], rtol=1e-15, atol=0,
+                                                                equal_nan=True))
+
+
+def make_fused_recording(path: Path, seconds: float) -> int:
+    """The simulator's recording with the default filter's orientation in its q columns (a
+    dashboard recording: all four channels in the MCAP)."""
+    from gateway.cli.export import write_csv_arrays
+    from gateway.filters import DEFAULT_FILTER, make_filter
+    from gateway.outputs.csv_recording import read_blocks
+
+    raw = path.with_name("raw.csv")
+    make_recording(raw, seconds)
+    table = np.concatenate(list(read_blocks(raw)))
+    raw.unlink()
+    q = np.asarray(make_filter(DEFAULT_FILTER).run_batch(table[:, 0], table[:, 4:7], table[:, 1:4], table[:, 7:10]))
+    return write_csv_arrays(path, table[:, 0], table[:, 1:4], table[:, 4:7], table[:, 7:10], q)
+
+
+def run(seconds: float = 3600.0, repeats: int = 1) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         csv_in, mcap, csv_back = Path(tmp) / "in.csv", Path(tmp) / "out.mcap", Path(tmp) / "back.csv"
-        rows = make_recording(csv_in, seconds)
-        to_mcap = _export(csv_in, mcap)
-        to_csv = _export(mcap, csv_back)
+        rows = make_fused_recording(csv_in, seconds)
+        load_before = os.getloadavg()[0]
+        ours, anchors, backs = [], [], []
+        for _ in range(repeats):
+            mcap.unlink(missing_ok=True)
+            csv_back.unlink(missing_ok=True)
+            to_mcap = _export(csv_in, mcap)
+            ours.append(to_mcap)
+            anchors.append(anchor(mcap, Path(tmp) / "anchor.mcap"))
+            backs.append(_export(mcap, csv_back))
+        best = min(r["seconds"] for r in ours)
+        best_anchor = min(a["seconds"] for a in anchors)
         return {
-            "rows": rows,
+            "rows": rows, "messages": anchors[0]["messages"],
             "CSV size (MiB)": round(csv_in.stat().st_size / 2**20, 1),
-            "CSV -> MCAP (s)": to_mcap["seconds"],
-            "CSV -> MCAP rows/s": round(rows / to_mcap["seconds"]),
-            "CSV -> MCAP peak RSS (MiB)": to_mcap["peak_rss_MiB"],
-            "MCAP size (MiB, zstd)": to_mcap["output_MiB"],
-            "MCAP -> CSV (s)": to_csv["seconds"],
-            "MCAP -> CSV rows/s": round(rows / to_csv["seconds"]),
-            "MCAP -> CSV peak RSS (MiB)": to_csv["peak_rss_MiB"],
+            "CSV -> MCAP (s, runs)": " ".join(f"{r['seconds']:.1f}" for r in ours),
+            "anchor: foxglove-sdk writer, pre-encoded (s, runs)": " ".join(f"{a['seconds']:.1f}" for a in anchors),
+            "ratio ours / anchor (best of each)": round(best / best_anchor, 2),
+            "CSV -> MCAP peak RSS (MiB)": round(max(r["peak_rss_MiB"] for r in ours), 1),
+            "MCAP size (MiB, zstd)": round(ours[0]["output_MiB"], 1),
+            "MCAP -> CSV (s, runs)": " ".join(f"{r['seconds']:.1f}" for r in backs),
+            "MCAP -> CSV peak RSS (MiB)": round(max(r["peak_rss_MiB"] for r in backs), 1),
+            "same values back": _same_values(csv_in, csv_back),
+            "load average (1 min) before / after": f"{load_before:.2f} / {os.getloadavg()[0]:.2f}",
+            "CPUs": os.cpu_count(),
         }
 
 
 if __name__ == "__main__":
-    for key, value in run(float(sys.argv[1]) if len(sys.argv) > 1 else 3600.0).items():
-        print(f"{key:32s} {value}")
+    for key, value in run(float(sys.argv[1]) if len(sys.argv) > 1 else 3600.0,
+                          int(sys.argv[2]) if len(sys.argv) > 2 else 1).items():
+        print(f"{key:52s} {value}")
