@@ -1,6 +1,6 @@
 """Copies what the wheel carries besides the gateway's code into gateway/package_data/ (`make dist` runs it).
 
-    python scripts/bundle_package_data.py [--check]
+    python scripts/bundle_package_data.py [--check] [--out DIR]
 
 - dashboard/: the pages (web/index.html, web/side-by-side.html) and exactly the files they load,
   found by following their references: the stylesheets and module scripts in the HTML, the import
@@ -15,7 +15,8 @@
   imuscope-115200.hex, imuscope-1000000.hex and the legacy builds imuscope_legacy-BAUD.hex.
 
 A reference that leads nowhere (a file missing, or one the allowlist does not admit) stops it with
-one line and status 1: the wheel would show a broken page. `--check` only lists what would be copied.
+one line and status 1: the wheel would show a broken page. `--check` only lists what would be copied;
+`--out DIR` writes there instead of gateway/package_data/ (the tests build a wheel from a copy).
 """
 
 from __future__ import annotations
@@ -142,17 +143,18 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description="Copies the dashboard's files and the firmware images into "
                                             "gateway/package_data/ for the wheel.")
     p.add_argument("--check", action="store_true", help="only list what would be copied")
+    p.add_argument("--out", type=Path, default=OUT, help=f"where to write (default: {OUT.relative_to(ROOT)})")
     args = p.parse_args(argv)
     try:
-        written = bundle(check=args.check)
+        written = bundle(args.out.resolve(), check=args.check)
     except (BundleError, OSError) as exc:
         print(f"bundle_package_data: {exc}", file=sys.stderr)
         return 1
     size = sum(f.stat().st_size for f in written) if not args.check else 0
     for f in written:
-        print(f.relative_to(ROOT))
+        print(f)
     if not args.check:
-        print(f"{len(written)} files, {size / 1024:.0f} KiB in {OUT.relative_to(ROOT)}")
+        print(f"{len(written)} files, {size / 1024:.0f} KiB in {args.out}")
     return 0
 
 
