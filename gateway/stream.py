@@ -114,6 +114,7 @@ class Stream:
         self.rate = RateMeter()
         self.mqtt = None  # the stream's MQTT publisher, if any (it sets itself here)
         self.outputs: dict[str, Any] = {}  # other outputs by name (lsl, osc): each sets itself, has snapshot()
+        self.noise_settings: dict | None = None  # the device's `noise --apply` file (calibration/noise_settings.py)
         self.recorder = recorder  # CsvRecorder (or another with write(raw, q), close(), path); set once bound
         self.recording_error: str | None = None
         self.recordings = None  # RecordingsControl: dashboard recordings (gateway/outputs/recordings_control.py attach)
@@ -283,6 +284,7 @@ class Stream:
             "hub": vars(self.hub.stats),
             "mqtt": None if self.mqtt is None else self.mqtt.snapshot(),
             **{name: output.snapshot() for name, output in self.outputs.items()},
+            "noise_settings": self.noise_settings,
             "recording": None if self.recorder is None else str(self.recorder.path),
             "recording_error": self.recording_error,
             "uptime_s": round(now - self.started, 3),

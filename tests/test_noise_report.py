@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import math
 import subprocess
+import urllib.request
 import sys
 
 import numpy as np
@@ -137,3 +138,31 @@ def test_the_still_scenario_without_drift_is_the_rest_scenario_s_white_noise():
     assert np.array_equal(a.gyro_radps, b.gyro_radps) and np.array_equal(a.accel_mps2, b.accel_mps2)
     drifting = simulate("still", 20, seed=4)
     assert not np.array_equal(drifting.gyro_radps, a.gyro_radps)
+
+
+def test_apply_saves_beside_the_calibration_the_gateway_shows_it_and_undo_takes_it_back(
+        tmp_path, monkeypatch, gateway_process):
+    monkeypatch.setenv("IMUSCOPE_CONFIG_DIR", str(tmp_path / "config"))
+    first, second = tmp_path / "a.csv", tmp_path / "b.csv"
+    write_csv(first, simulate("still", 120, rate_hz=50, seed=1))
+    write_csv(second, simulate("still", 120, rate_hz=50, seed=2))
+    settings = tmp_path / "config" / "calibration" / "sim.noise.json"
+    assert noise(first, "--apply").returncode == 2  # which device?
+    for path in (first, second):
+        result = noise(path, "--apply", "--device", "sim")
+        assert result.returncode == 0 and "saved the noise settings of device 'sim'" in result.stderr
+    saved = json.loads(settings.read_text())
+    assert saved["recording"] == "b.csv" and saved["device"] == "sim"
+    assert saved["parameters"]["rest.gyro_std_radps"] > 0 and "arw_deg_rth" in saved["figures"]["gyro"]
+    g = gateway_process("--source", "sim")
+    assert any("noise settings of device 'sim'" in line and "b.csv" in line for line in g.lines)
+    with urllib.request.urlopen(g.http_url + "/healthz", timeout=timeout_s(5)) as r:
+        assert json.loads(r.read())["noise_settings"]["recording"] == "b.csv"
+    g.stop()
+    undo = noise("--undo", "--device", "sim")
+    assert undo.returncode == 0 and "restored" in undo.stderr
+    assert json.loads(settings.read_text())["recording"] == "a.csv"
+    assert "removed" in noise("--undo", "--device", "sim").stderr and not settings.exists()
+    nothing = noise("--undo", "--device", "sim")
+    assert nothing.returncode == 1 and "no noise settings to undo" in nothing.stderr
+    assert len(nothing.stderr.strip().splitlines()) == 1

@@ -247,6 +247,7 @@ def run_gateway(argv: list[str]) -> int:
               f"{', '.join(cal.parts) if cal is not None and cal.parts else 'none (uncalibrated)'}", flush=True)
         gateways.append(Gateway(source, Pipeline(make_filter(args.filter)), hub=hub, calibration=calibration,
                                 access=access, name=name, admission=admission))
+        gateways[-1].noise_settings = _noise_settings(calibration.device)
     for gateway in gateways:
         attach_recordings(gateway, recordings_dir)
     if not args.share and not is_loopback(args.host) and args.host != "localhost":
@@ -358,6 +359,22 @@ def run_gateway(argv: list[str]) -> int:
             raw_capture.close()
     print(f"imuscope: stopped after {sum(g.pipeline.samples for g in gateways)} samples", flush=True)
     return 0
+
+
+def _noise_settings(device: str) -> dict | None:
+    """The device's `noise --apply` settings, said in one line (a broken file: a warning, none)."""
+    from ..calibration import noise_settings
+    from ..calibration.errors import CalibrationError
+    try:
+        settings = noise_settings.load(device)
+    except CalibrationError as exc:
+        print(f"imuscope: warning: noise settings: {exc}", flush=True)
+        return None
+    if settings is not None:
+        values = ", ".join(f"{k} {v:g}" for k, v in settings["parameters"].items() if isinstance(v, (int, float)))
+        print(f"imuscope: noise settings of device {device!r} (noise --apply, from {settings['recording']!r}): "
+              f"{values}; the filters keep their own parameters", flush=True)
+    return settings
 
 
 def _stream_names(specs: list[str], parser) -> list[tuple[str, str]]:

@@ -25,13 +25,19 @@ def noise_parser() -> Parser:
                                       "least, an hour for the bias instability): overlapping Allan deviation per "
                                       "axis with the IEEE 952 read-offs, Welch PSD, datasheet comparison, and "
                                       "the filter parameters the noise implies.")
-    p.add_argument("recording", type=Path, metavar="RECORDING", help="FILE.csv (recording CSV v1) or FILE.mcap")
+    p.add_argument("recording", type=Path, metavar="RECORDING", nargs="?",
+                   help="FILE.csv (recording CSV v1) or FILE.mcap")
     p.add_argument("--format", choices=("md", "json"), default="md", help="report format (default: md)")
     p.add_argument("-o", "--output", type=Path, metavar="FILE", help="write the report here (default: stdout)")
     p.add_argument("--plot", type=Path, metavar="FILE", action="append", default=[],
                    help="also draw the Allan deviations and PSDs: FILE.png or FILE.svg (needs matplotlib: "
                         "pip install 'imuscope[plots]'); repeatable")
     p.add_argument("--force", action="store_true", help="overwrite -o / --plot files that exist")
+    p.add_argument("--apply", action="store_true",
+                   help="save the figures and the implied filter parameters beside the device's calibration "
+                        "(DEVICE.noise.json; needs --device)")
+    p.add_argument("--undo", action="store_true", help="take the last --apply of --device back (no RECORDING)")
+    p.add_argument("--device", metavar="NAME", help="the device (calibration name) for --apply / --undo")
     return p
 
 
@@ -57,8 +63,22 @@ def read_sensors(path: Path):
 def run_noise(argv: list[str]) -> int:
     from ..analysis.noise_report import NoiseReportError, noise_report
     from ..analysis.noise_markdown import markdown
+    from ..calibration import noise_settings
+    from ..calibration.errors import CalibrationError
     parser = noise_parser()
     args = parser.parse_args(argv)
+    if (args.apply or args.undo) and not args.device:
+        parser.error("--apply / --undo need --device NAME (the device's calibration name, e.g. sim, ttyACM0)")
+    if args.undo:
+        if args.recording is not None or args.apply:
+            parser.error("--undo takes no RECORDING and no --apply")
+        try:
+            print(f"{PROG}: {noise_settings.undo(args.device)}", file=sys.stderr)
+        except CalibrationError as exc:
+            return fail(PROG, RuntimeFailure(str(exc)))
+        return 0
+    if args.recording is None:
+        parser.error("give a RECORDING (a still recording, CSV or MCAP)")
     if not args.recording.is_file():
         parser.error(f"{args.recording}: no such file")
     for out in ([args.output] if args.output else []) + args.plot:
@@ -96,4 +116,11 @@ def run_noise(argv: list[str]) -> int:
         return fail(PROG, exc)
     for warning in report["warnings"]:
         print(f"{PROG}: warning: {warning}", file=sys.stderr)
+    if args.apply:
+        try:
+            saved = noise_settings.save(noise_settings.from_report(args.device, report))
+        except CalibrationError as exc:
+            return fail(PROG, RuntimeFailure(str(exc)))
+        print(f"{PROG}: saved the noise settings of device {args.device!r} to {saved} "
+              f"(undo: {PROG} --undo --device {args.device})", file=sys.stderr)
     return 0
