@@ -1,8 +1,10 @@
 """What a viewer may read of what the operator sees: names instead of paths, bounded details.
 
 A shared (read-only) view learns which stream it watches, not where the gateway's files are:
-`replay:/home/ada/rec/run.csv@2` becomes `replay:run.csv@2`, and every detail passed on from a
-source or an upstream is cut to a bounded length.
+`replay:/home/ada/rec/run.csv@2` becomes `replay:run.csv@2`, `replay:My Documents/client-acme/run.csv`
+and `C:\\Users\\Smith, John\\imu data\\run.csv` become `run.csv` (paths of every OS, with the folder
+names people have: see `_PATH`), and every detail passed on from a source or an upstream is cut to a
+bounded length.
 """
 
 from __future__ import annotations
@@ -11,8 +13,27 @@ import re
 from typing import Any
 
 DETAIL_MAX_CHARS = 200
-# a path: an optional drive, then at least one separator-led segment (`/dev/ttyACM0`, `C:\\x\\y`, `./a/b`)
-_PATH = re.compile(r"(?<![\w/\\.~])(?:[A-Za-z]:|\.{1,2}|~)?(?:[\\/][^\s\\/@,;:()'\"]+)+[\\/]?")
+
+# Folder names have spaces, commas, dashes, tildes and any letters ("My Documents", "Smith, John",
+# "OneDrive - Contoso Ltd", "com~apple~CloudDocs", "Проект"): inside a path (a name followed by a
+# separator) those are part of it; a folder name does not begin or end with a space or hold ": " (the
+# separator of a message's parts). The last part (what a viewer is shown) ends at a space, a comma,
+# a colon, `@` (a spec's speed) or a bracket.
+_SEP = r"[\\/]"
+_NAME_CH = r"[^\\/\n\r\t\"'<>|;()*?]"
+_NAME_END = r"[^\s\\/\"'<>|;()*?:]"
+_DIR = rf"{_NAME_END}(?:(?:(?!: ){_NAME_CH})*{_NAME_END})?{_SEP}"
+_LAST = r"[^\s\\/@,;:()'\"<>|]*"
+_PATH = re.compile("|".join((
+    # absolute: a drive, a share (\\server), home (~), . or .., or a separator first
+    rf"(?<![\w/\\.~-])(?:[A-Za-z]:|~|\.{{1,2}})?(?:\\\\|{_SEP})(?:{_DIR})*{_LAST}",
+    # relative, right after a source kind (`replay:My Documents/run.csv`): its first folder may have spaces
+    rf"(?<=[A-Za-z]:)(?!{_SEP})(?:{_DIR})+{_LAST}",
+    # relative inside a sentence: a first folder without spaces, then two parts or more ...
+    rf"(?<![\w.~\\/:-])[\w.~-]+{_SEP}(?:{_DIR})+{_LAST}",
+    # ... or one file name with an extension (`rec/run.csv`; not `deg/s`, `m/s^2`, `1/2`)
+    rf"(?<![\w.~\\/:-])[\w.~-]+{_SEP}[\w~-]*\.\w{{1,8}}\b",
+)))
 
 
 def _basename(match: re.Match) -> str:
