@@ -407,3 +407,42 @@ def test_a_recordings_dir_that_is_a_file_is_a_one_line_usage_error(tmp_path):
                             timeout=timeout_s(30))
     assert result.returncode == 2 and "not a directory" in result.stderr
     assert len(result.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.external  # unshare and mount: a small tmpfs of its own in a mount namespace
+@pytest.mark.slow
+def test_starting_on_a_full_disk_says_disk_full_once_and_leaves_no_file(tmp_path):
+    """A real full filesystem (a 64 KiB tmpfs, filled): the recorder that fails its first write
+    removes its file, the next names are not tried (a full disk is no race for a name), the
+    operator reads "disk full" once, and /recordings lists nothing (it listed 999 empty files)."""
+    full = tmp_path / "full"
+    full.mkdir()
+    script = (f"mount -t tmpfs -o size=64k tmpfs {full} && "
+              f"(dd if=/dev/zero of={full}/filler bs=4k 2>/dev/null; true) && "
+              f"exec {sys.executable} -m gateway --source sim:rest@50 --port 0 --recordings-dir {full}")
+    proc = subprocess.Popen(["unshare", "-rm", "sh", "-c", script], cwd=ROOT, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+    try:
+        for line in proc.stdout:
+            if "dashboard at " in line:
+                url = line.split("dashboard at ", 1)[1].split()[0].rstrip("/")
+                break
+        else:
+            pytest.fail("the gateway did not start")
+        port = int(url.rsplit(":", 1)[1])
+
+        async def start_twice():
+            async with connect(url.replace("http://", "ws://") + "/ws") as ws:
+                await ws.recv()
+                replies = [(await ask(ws, {"type": "record", "action": "start"}))[0] for _ in range(2)]
+                return replies
+
+        replies = asyncio.run(start_twice())
+        for reply in replies:
+            assert reply["type"] == "error" and reply["error"] == "recording", reply
+            assert reply["detail"].count("disk full") == 1 and "no free name" not in reply["detail"], reply
+        status, _, body = http_call(port, "GET", "/recordings")
+        assert status == 200 and json.loads(body)["recordings"] == []
+    finally:
+        proc.terminate()
+        proc.wait(timeout_s(10))

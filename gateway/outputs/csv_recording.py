@@ -9,6 +9,7 @@ Values are written with Python's shortest round-trip repr, so a replay gets the 
 from __future__ import annotations
 
 import contextlib
+import errno
 import math
 import os
 from collections.abc import Callable, Iterator
@@ -33,6 +34,17 @@ class RecordingError(ValueError):
     """A recording file that cannot be read or written; the message names the file and line."""
 
 
+class RecordingExists(RecordingError):
+    """The file to record to exists already (a name taken meanwhile: the caller may pick another)."""
+
+
+def write_error_words(exc: OSError) -> str:
+    """What a failed write says: "disk full" in plain words for a full disk or quota."""
+    if exc.errno in (errno.ENOSPC, getattr(errno, "EDQUOT", errno.ENOSPC)):
+        return f"disk full ({exc.strerror or 'no space left'})"
+    return exc.strerror or str(exc)
+
+
 def format_row(sample: ImuSample, q: Quaternion | None) -> str:
     cells = [repr(float(sample.t_s))]
     for vec in (sample.accel_mps2, sample.gyro_radps, sample.mag_uT):
@@ -52,16 +64,19 @@ class CsvRecorder:
         try:
             self._file = open(self.path, mode, buffering=1, encoding="ascii", newline="")
         except FileExistsError:
-            raise RecordingError(f"{self.path}: already exists; not overwriting a recording "
-                                 "(choose another name, or pass --force)") from None
+            raise RecordingExists(f"{self.path}: already exists; not overwriting a recording "
+                                  "(choose another name, or pass --force)") from None
         except OSError as exc:
             raise RecordingError(f"{self.path}: cannot create: {exc.strerror}") from None
         try:
             self._file.write(HEADER + "\n")
-        except OSError as exc:  # a full disk (/dev/full)
+        except OSError as exc:  # a full disk: the file it made (empty, or a cut header) goes again
             with contextlib.suppress(OSError):
                 self._file.close()  # (its flush fails the same way; the file is closed all the same)
-            raise RecordingError(f"{self.path}: cannot write: {exc.strerror or exc}") from None
+            if self.path.is_file():  # (not /dev/full)
+                with contextlib.suppress(OSError):
+                    self.path.unlink()
+            raise RecordingError(f"{self.path}: cannot write: {write_error_words(exc)}") from None
         self.rows = 0
 
     def write(self, sample: ImuSample, q: Quaternion | None, message: dict | None = None) -> None:

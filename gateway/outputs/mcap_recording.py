@@ -37,7 +37,7 @@ from mcap.writer import CompressionType, Writer
 from foxglove.messages import FrameTransform, Quaternion as FgQuaternion, Timestamp, Vector3 as FgVector3
 
 from .. import __version__
-from .csv_recording import CsvRecorder, RecordingError
+from .csv_recording import CsvRecorder, RecordingError, RecordingExists
 from ..sample import ImuSample, Quaternion, Vector3
 
 TOPIC_IMU, TOPIC_MAG, TOPIC_TF, TOPIC_INFO = "/imu", "/mag", "/tf", "/imuscope"
@@ -225,8 +225,8 @@ class McapRecorder:
         try:
             self._file = open(self.path, "wb" if overwrite else "xb")
         except FileExistsError:
-            raise RecordingError(f"{self.path}: already exists; not overwriting a recording "
-                                 "(choose another name, or pass --force)") from None
+            raise RecordingExists(f"{self.path}: already exists; not overwriting a recording "
+                                  "(choose another name, or pass --force)") from None
         except OSError as exc:
             raise RecordingError(f"{self.path}: cannot create: {exc.strerror}") from None
         self.rows = 0

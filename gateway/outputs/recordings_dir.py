@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from .csv_row import SENSOR_COLUMNS, CellError, parse_number
-from .csv_recording import RecordingError
+from .csv_recording import RecordingError, RecordingExists
 from ..portable_names import WINDOWS_DEVICE
 from ..user_dirs import found_dir
 
@@ -74,9 +74,8 @@ class RecordingsDir:
                 continue
             try:
                 return opener(path)
-            except RecordingError:
-                if not (path.exists() or path.is_symlink()):  # not a race with another writer
-                    raise
+            except RecordingExists:  # a race with another writer: the next name (any other failure
+                continue             # is the same for every name: a full disk, no permission)
         raise RecordingError(f"{self.root}: no free name for a recording of {stream!r}")
 
     def find(self, name: str) -> Path | None:
