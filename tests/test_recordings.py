@@ -446,3 +446,24 @@ def test_starting_on_a_full_disk_says_disk_full_once_and_leaves_no_file(tmp_path
     finally:
         proc.terminate()
         proc.wait(timeout_s(10))
+
+
+@pytest.mark.parametrize("suffix", [".csv", ".mcap"])
+async def test_a_record_file_in_the_recordings_dir_is_listed_running_and_cannot_be_deleted(recordings, suffix):
+    """`--record FILE` inside the recordings directory: listed as running while written, DELETE is
+    409 as for the dashboard's own (it answered 200 and everything written after was lost)."""
+    from gateway.outputs.mcap_recording import open_recorder
+    recordings.mkdir(exist_ok=True)
+    path = recordings / f"by-hand{suffix}"
+    recorder = open_recorder(path)
+    async with running_gateway(SimulatorSource("rest", 100.0), recorder=recorder) as gw:
+        attach(gw, recordings)
+        await wait_until(lambda: recorder.rows > 5, what="rows recorded")
+        status, _, body = await http_request(gw.port, "GET", "/recordings")
+        listed = {e["name"]: e for e in json.loads(body)["recordings"]}
+        assert listed[path.name]["running"] is True and listed[path.name]["rows"] > 5
+        assert listed[path.name]["format"] == suffix[1:]
+        status, _, body = await http_request(gw.port, "DELETE", f"/recordings/{path.name}")
+        assert status == 409 and b"being recorded" in body and path.exists()
+    recorder.close()
+    assert path.exists()

@@ -129,7 +129,7 @@ class RecordingsControl:
         path = self.directory.find(name) if isinstance(name, str) else None
         if path is None:
             return _error("bad-value", f"no recording named {public_text(str(name), 60)!r}")
-        if self.session is not None and self.session.name == name:
+        if name in self.running_entries():
             return _error("recording", "that recording is still being written; stop it first")
         reply = self._switch_source(f"replay:{path}@1")
         if reply is None:
@@ -193,12 +193,24 @@ class RecordingsControl:
         send_by_role(self.gateway, wire.recording(**details), wire.recording(details["state"]))
 
     def running_entries(self) -> dict[str, dict[str, Any]]:
+        """The recordings this stream writes in the directory: the dashboard's session, or a
+        `--record FILE` that is inside it (listed running, never deleted while written)."""
         session = self.session
-        if session is None:
+        if session is not None:
+            return {session.name: {"name": session.name, "start": round(session.start_unix_s, 3),
+                                   "duration_s": round(time.monotonic() - session.started, 3), "rows": session.rows,
+                                   "bytes": session.figures()["bytes"], "format": session.format, "running": True}}
+        recorder = self.gateway.recorder
+        path = getattr(recorder, "path", None)
+        if recorder is None or path is None or not self.directory.holds(Path(path)):
             return {}
-        return {session.name: {"name": session.name, "start": round(session.start_unix_s, 3),
-                               "duration_s": round(time.monotonic() - session.started, 3), "rows": session.rows,
-                               "bytes": session.figures()["bytes"], "format": session.format, "running": True}}
+        try:
+            size = Path(path).stat().st_size
+        except OSError:
+            size = None
+        name = Path(path).name
+        return {name: {"name": name, "start": None, "duration_s": None, "rows": getattr(recorder, "rows", None),
+                       "bytes": size, "format": Path(path).suffix[1:], "running": True}}
 
 
 def send_by_role(gateway, operator_message: dict[str, Any], viewer_message: dict[str, Any]) -> None:

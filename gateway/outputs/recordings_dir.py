@@ -93,6 +93,13 @@ class RecordingsDir:
             return None
         return path
 
+    def holds(self, path: Path) -> bool:
+        """`path` is a recording's place directly inside the directory (whatever name it has)."""
+        try:
+            return path.resolve().parent == self.root.resolve() and RECORDING_NAME.fullmatch(path.name) is not None
+        except OSError:
+            return False
+
     def listing(self, running: dict[str, dict[str, Any]]) -> list[dict[str, Any]]:
         """Every recording, newest first: name, start (unix s), duration_s, rows, bytes, format,
         running. `running` maps the names being written to their live figures."""
