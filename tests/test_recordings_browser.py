@@ -78,3 +78,44 @@ def test_a_viewer_sees_the_recording_run_but_has_no_record_button(page: Page, ga
         operator.send(json.dumps({"type": "record", "action": "stop"}))
         expect(page.get_by_test_id("recording-status")).to_be_hidden(timeout=timeout_s(10) * MS)
     assert len(list((tmp_path / "recordings").iterdir())) == 1
+
+
+def test_an_mcap_recording_replays_from_its_row_and_a_foreign_one_offers_its_imu_topics(page: Page, gateway_process,
+                                                                                         tmp_path):
+    from test_mcap_foreign import write_foreign
+
+    recordings = tmp_path / "recordings"
+    recordings.mkdir()
+    write_foreign(recordings / "robot.mcap", 400, topics=("/left/imu", "/right/imu"))
+    g = gateway_process("--source", "sim:motion@100", "--recordings-dir", str(recordings))
+    errors = []
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    page.goto(g.http_url + "/")
+    expect(page.get_by_test_id("connection")).to_have_text("connected", timeout=timeout_s(15) * MS)
+
+    page.get_by_test_id("record-format").select_option("mcap")
+    page.get_by_role("button", name="record", exact=True).click()
+    page.wait_for_function("window.imuscope.recording().rows > 100", timeout=timeout_s(15) * MS)
+    name = page.evaluate("window.imuscope.recording().name")
+    assert name.endswith(".mcap")
+    page.get_by_role("button", name="stop recording").click()
+    page.wait_for_function("window.imuscope.recording().state === 'stopped'", timeout=timeout_s(10) * MS)
+
+    page.get_by_role("button", name="recordings", exact=True).click()
+    row = page.locator(f'[data-testid="recordings-list"] tr[data-name="{name}"]')
+    expect(row).to_be_visible(timeout=timeout_s(10) * MS)
+    expect(row.get_by_test_id("recording-topic")).to_have_count(0)  # ours: one IMU topic, nothing to pick
+    row.get_by_role("button", name=f"replay {name}").click()
+    expect(page.get_by_test_id("source")).to_contain_text(f"replay of {name}", timeout=timeout_s(10) * MS)
+    page.wait_for_function("window.imuscope.timeline && window.imuscope.timeline().end_s > 0",
+                           timeout=timeout_s(10) * MS)
+
+    foreign = page.locator('[data-testid="recordings-list"] tr[data-name="robot.mcap"]')
+    expect(foreign).to_be_visible(timeout=timeout_s(10) * MS)
+    pick = foreign.get_by_test_id("recording-topic")
+    assert pick.locator("option").all_inner_texts() == ["/left/imu", "/right/imu"]
+    pick.select_option("/right/imu")
+    foreign.get_by_role("button", name="replay robot.mcap").click()
+    expect(page.get_by_test_id("source")).to_contain_text("replay of robot.mcap (right/imu) at 1x", timeout=timeout_s(10) * MS)
+    assert listed(g.http_url + "/recordings")["robot.mcap"]["topics"] == ["/left/imu", "/right/imu"]
+    assert not errors

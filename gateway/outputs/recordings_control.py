@@ -10,6 +10,7 @@ The directory is `recordings_dir.py`, the HTTP routes `recordings_http.py`.
 from __future__ import annotations
 
 import asyncio
+import re
 import time
 from pathlib import Path
 from typing import Any
@@ -131,7 +132,10 @@ class RecordingsControl:
             return _error("bad-value", f"no recording named {public_text(str(name), 60)!r}")
         if name in self.running_entries():
             return _error("recording", "that recording is still being written; stop it first")
-        reply = self._switch_source(f"replay:{path}@1")
+        topic = request.get("topic")
+        if topic is not None and not (isinstance(topic, str) and TOPIC.fullmatch(topic) and path.suffix == ".mcap"):
+            return _error("bad-value", '"topic" must be one of the MCAP\'s IMU topics, like "/imu"')
+        reply = self._switch_source(f"replay:{path}{'#' + topic if topic else ''}@1")
         if reply is None:
             self.replaying = name
             return wire.ack("replay", name=name)
@@ -226,6 +230,9 @@ def attach(gateway, root: Path) -> RecordingsControl:
     gateway.controls.update({"record": control.handle_record, "replay": control.handle_replay,
                              "live": control.handle_live})
     return control
+
+
+TOPIC = re.compile(r"/[A-Za-z0-9_/]{1,200}")  # a ROS 2 topic name (no "@", "#" or spaces)
 
 
 def _error(code: str, detail: str) -> dict[str, Any]:

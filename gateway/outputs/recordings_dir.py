@@ -124,10 +124,14 @@ class RecordingsDir:
             rows = summary.rows
             if summary.first_t is not None and summary.last_t is not None:
                 duration = round(max(0.0, summary.last_t - summary.first_t), 3)
+            topics = None
         else:
-            rows, duration = _mcap_summary(path)
-        return {"name": name, "start": _start_of(name), "duration_s": duration, "rows": rows,
-                "bytes": stat.st_size, "format": fmt, "running": False}
+            rows, duration, topics = _mcap_summary(path)
+        entry = {"name": name, "start": _start_of(name), "duration_s": duration, "rows": rows,
+                 "bytes": stat.st_size, "format": fmt, "running": False}
+        if fmt == "mcap":
+            entry["topics"] = topics  # its sensor_msgs/msg/Imu topics (None: no summary to tell)
+        return entry
 
     def _csv_summary(self, name: str, path: Path, stat: os.stat_result) -> _Summary:
         key = (stat.st_size, stat.st_mtime_ns)
@@ -185,19 +189,25 @@ def _read_csv_summary(path: Path, key: tuple[int, int]) -> _Summary:
     return _Summary(key, max(0, lines - 1), first_t, last_t)
 
 
-def _mcap_summary(path: Path) -> tuple[int | None, float | None]:
-    """(rows, duration_s) from an MCAP's summary section (None, None for a cut-off file)."""
+def _mcap_summary(path: Path) -> tuple[int | None, float | None, list[str] | None]:
+    """(rows, duration_s, IMU topics) from an MCAP's summary section (None each for a cut-off file).
+    Rows are the messages of the topic a replay plays first (`/imu`, else the first IMU topic)."""
+    from .mcap_reader import IMU_TYPES
     try:
         from mcap.reader import make_reader
         with open(path, "rb") as f:
             summary = make_reader(f).get_summary()
     except Exception:  # noqa: BLE001 - a cut-off or foreign file: the listing says "unknown"
-        return None, None
-    if summary is None or summary.statistics is None:
-        return None, None
+        return None, None, None
+    if summary is None:
+        return None, None, None
+    topics = [c.topic for _, c in sorted(summary.channels.items())
+              if getattr(summary.schemas.get(c.schema_id), "name", None) in IMU_TYPES]
+    if summary.statistics is None:
+        return None, None, topics
     stats = summary.statistics
-    imu = [cid for cid, channel in summary.channels.items() if channel.topic == "/imu"]
+    played = "/imu" if "/imu" in topics else (topics[0] if topics else None)
+    imu = [cid for cid, channel in summary.channels.items() if channel.topic == played]
     rows = sum(stats.channel_message_counts.get(cid, 0) for cid in imu)
     duration = (stats.message_end_time - stats.message_start_time) / 1e9 if rows else 0.0
-    return rows, round(duration, 3)
-
+    return rows, round(duration, 3), topics

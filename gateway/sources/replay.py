@@ -184,7 +184,8 @@ class ReplaySource(Source):
         self._ended_told = False  # "ended" went out: the next sample comes with "connected" again
 
     def _describe(self) -> str:
-        topic = f" {self.topic}" if self.topic and len(self.imu_topics) > 1 else ""
+        # the topic without its leading "/" (a viewer's redaction would take "/a/imu" for a path)
+        topic = f" ({self.topic.lstrip('/')})" if self.topic and len(self.imu_topics) > 1 else ""
         return f"replay of {self.path.name}{topic} at {self.speed:g}x"
 
     def stats(self) -> dict:

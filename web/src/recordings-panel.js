@@ -108,8 +108,9 @@ export class RecordingsPanel {
     return response.ok;
   }
 
-  replay(name) {
-    return this.send({ type: 'replay', name });
+  /** Plays a recording; `topic`: which IMU topic of an MCAP (none: the gateway's pick). */
+  replay(name, topic) {
+    return this.send(topic ? { type: 'replay', name, topic } : { type: 'replay', name });
   }
 
   update() {
@@ -176,7 +177,22 @@ export class RecordingsPanel {
       b.addEventListener('click', onClick);
       actions.append(' ', b);
     };
-    if (e.format === 'csv') button('replay', 'recording-replay', () => this.replay(e.name));
+    const topics = Array.isArray(e.topics) ? e.topics.filter((t) => typeof t === 'string').slice(0, 50) : [];
+    let pick = null;
+    if (e.format === 'mcap' && topics.length > 1) {  // several IMU topics: the operator picks one
+      pick = document.createElement('select');
+      pick.dataset.testid = 'recording-topic';
+      pick.setAttribute('aria-label', `IMU topic of ${e.name}`);
+      for (const t of topics) {
+        const option = document.createElement('option');
+        option.value = t;
+        option.textContent = t;
+        pick.append(option);
+      }
+      actions.append(' ', pick);
+    }
+    const playable = e.format === 'csv' || (e.format === 'mcap' && (e.topics == null || topics.length > 0));
+    if (playable) button('replay', 'recording-replay', () => this.replay(e.name, pick ? pick.value : undefined));
     button('delete', 'recording-delete', () => this.remove(e.name));
     return tr;
   }
