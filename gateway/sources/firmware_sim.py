@@ -14,6 +14,7 @@ from __future__ import annotations
 import ctypes
 import signal
 import subprocess
+import sys
 import tempfile
 import threading
 import time
@@ -110,7 +111,8 @@ class FirmwareSimSource(SerialSource):
         for name, seconds in late.items():
             args += [f"--{name}", f"{seconds:g}"]
         self.harness = subprocess.Popen(args + ["-"], stdin=subprocess.PIPE, stderr=subprocess.PIPE,
-                                        text=True, preexec_fn=_die_with_parent)
+                                        text=True,  # (preexec_fn: POSIX only; simavr runs on Linux)
+                                        preexec_fn=_die_with_parent if sys.platform.startswith("linux") else None)
         threading.Thread(target=motion_rows, args=(scenario, seed, self.harness.stdin), daemon=True,
                          name="firmware-sim-motion").start()
         self._wait_for_pty(link)
