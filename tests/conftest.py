@@ -214,7 +214,18 @@ def _scaled_browser_waits(request):
     yield
 
 
+# Markers (pyproject.toml; `make test-fast` leaves out browser, external and slow): a test or module
+# says so itself (`@pytest.mark.slow`, `pytestmark`), and a test taking one of these fixtures, which
+# start an outside program, is `external` by that alone.
+EXTERNAL_FIXTURES = frozenset({"mosquitto", "nats", "broker"})  # tests/test_mqtt.py: Debian's brokers
+
+
+@pytest.hookimpl(tryfirst=True)  # before `-m` selects by the markers
 def pytest_collection_modifyitems(config, items):
-    """Browser tests run last: Playwright's sync API keeps an event loop running in the main thread
-    for the rest of the session, and pytest-asyncio cannot start its own loop after that."""
+    """Marks the tests using EXTERNAL_FIXTURES `external`. Browser tests run last: Playwright's sync
+    API keeps an event loop running in the main thread for the rest of the session, and
+    pytest-asyncio cannot start its own loop after that."""
+    for item in items:
+        if EXTERNAL_FIXTURES.intersection(getattr(item, "fixturenames", ())):
+            item.add_marker(pytest.mark.external)
     items.sort(key=lambda item: item.get_closest_marker("browser") is not None)

@@ -73,6 +73,7 @@ async def test_the_connection_cap_answers_503():
         assert (await status_of(gw.url))["type"] == "hello"  # room again once they left
 
 
+@pytest.mark.slow
 async def test_control_messages_are_rate_limited_and_abuse_is_cut():
     async with running_gateway(SimulatorSource("rest", 100.0)) as gw:
         async with connect(gw.url) as ws:
@@ -110,6 +111,7 @@ async def test_rotating_the_viewer_token_cuts_the_old_viewers():
         assert (await status_of(gw.url + "?token=" + new))["role"] == "viewer"
 
 
+@pytest.mark.slow
 async def test_a_late_joiner_gets_the_recent_history_at_once():
     async with running_gateway(SimulatorSource("motion", 200.0)) as gw:
         await wait_until(lambda: gw.pipeline.samples >= 600, what="3 s of samples at 200 Hz")
@@ -165,6 +167,7 @@ def test_share_prints_links_and_never_logs_tokens(gateway_process):
     assert "wrong-token-xyz" not in output
 
 
+@pytest.mark.slow
 def test_bad_share_options_are_one_line_errors():
     for args in (["--tls-cert", "x.pem"], ["--tls-cert", "x.pem", "--tls-key", "y.pem"], ["--max-viewers", "0"],
                  ["--allow-origin", "evil.example"]):

@@ -124,6 +124,7 @@ def reset(sock: socket.socket) -> None:
     sock.close()
 
 
+@pytest.mark.slow
 async def test_connections_reset_right_after_the_handshake_give_their_slots_back():
     """Before the fix, 186 of 400 such resets stayed in the hub for good (a cap of 200 then
     refused everyone)."""
@@ -256,6 +257,7 @@ async def test_json_nested_thousands_deep_is_answered_bad_json_and_the_connectio
             assert reply["type"] == "ack"
 
 
+@pytest.mark.slow
 def test_half_open_connections_cannot_starve_the_port_under_a_small_descriptor_limit(tmp_path):
     """256 descriptors; 400 connections that never send a request, from 40 loopback addresses:
     /healthz answers throughout, and the log holds no traceback."""

@@ -14,6 +14,8 @@ from benchmarks import broad_chain
 from conftest import timeout_s
 from gateway.filters import DEFAULT_FILTER
 
+pytestmark = pytest.mark.external  # simavr and the AVR toolchain
+
 # 06: fast rotation (peaks ~440 dps in this window: the gyro goes to +-500 dps by SET_FS), 30 s from 10 s
 # before its first movement: 10 s at rest, then 20 s of motion.
 TRIAL, SECONDS = "06", 30.0

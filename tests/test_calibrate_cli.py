@@ -34,6 +34,7 @@ def config_dir(tmp_path, monkeypatch):
     return tmp_path / "config" / "calibration"
 
 
+@pytest.mark.slow
 def test_full_calibration_from_a_recording(full_recording, config_dir, capsys):
     sim, rec = full_recording
     rc = run_calibrate(["--from-recording", str(rec), "--device", "board-1", "--mounting", "+y-x+z",
@@ -53,6 +54,7 @@ def test_full_calibration_from_a_recording(full_recording, config_dir, capsys):
     assert np.abs(np.array(data["gyro_offset_radps"]) - sim.gyro_offset_radps).max() < 1e-3
 
 
+@pytest.mark.slow
 def test_one_step_keeps_the_other_parts_and_a_backup(full_recording, config_dir, capsys):
     _, rec = full_recording
     assert run_calibrate(["--from-recording", str(rec), "--device", "b", "--steps", "gyro,accel,mag"]) == 0
@@ -152,6 +154,7 @@ def test_missing_recording_is_one_line(tmp_path, capsys):
     assert err.count("\n") == 1 and "nope.csv" in err
 
 
+@pytest.mark.slow
 def test_live_gyro_step_from_the_simulator(config_dir, capsys):
     rc = run_calibrate(["--source", "sim:rest@200", "--steps", "gyro", "--device", "live",
                         "--timeout", f"{timeout_s(20):g}"])

@@ -15,6 +15,7 @@ import pytest
 from conftest import ROOT, timeout_s
 
 
+@pytest.mark.slow
 def test_a_silent_port_times_out_with_one_line_and_saves_nothing(pty_port, tmp_path):
     start = time.monotonic()
     proc = subprocess.run(
@@ -31,6 +32,7 @@ def test_a_silent_port_times_out_with_one_line_and_saves_nothing(pty_port, tmp_p
     assert not (tmp_path / "config").exists() or not any((tmp_path / "config").rglob("*.json"))
 
 
+@pytest.mark.slow
 def test_a_board_on_a_serial_port_is_calibrated_through_its_format_announcement(pty_port, tmp_path):
     # The serial source announces the format it found (a SourceFormat event) before the samples:
     # calibrate takes samples only (before: it read `has_raw` of the announcement and crashed).

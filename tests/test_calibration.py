@@ -99,6 +99,7 @@ def test_sphere_regions_are_equal_area_and_consistent():
     assert np.abs(share - 0.01).max() < 0.0007
 
 
+@pytest.mark.slow
 def test_mag_sweep_is_bounded_and_reports_missing_regions():
     sim, m = sweep_readings(5, targets=80)
     sweep = MagSweep()

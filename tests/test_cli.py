@@ -15,6 +15,7 @@ def gateway(*args, timeout=30):
                           timeout=timeout_s(timeout))
 
 
+@pytest.mark.slow
 def test_help_documents_every_option_and_source():
     out = gateway("--help").stdout
     for word in ("--source", "--host", "--port", "--filter", "--record", "sim[:SCENARIO][@RATE_HZ]",
@@ -23,6 +24,7 @@ def test_help_documents_every_option_and_source():
     assert "--filter" in gateway("filter", "--help").stdout
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("args", [
     ["--port", "99999"], ["--port", "http"], ["--filter", "kalman"], ["--source", "sim:spin"],
     ["--source", "sim@0"], ["--source", "serial:/dev/does-not-exist"], ["--source", "replay:missing.csv"],
@@ -36,6 +38,7 @@ def test_bad_arguments_give_one_line_and_status_2(args):
     assert "Traceback" not in result.stderr
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("baud", ["99999999999999", "2147483648", "0", "-1", "1.5", "fast", "", "9_600", "9" * 5000])
 def test_a_baud_out_of_range_or_not_a_whole_number_gives_one_line_naming_the_range(baud):
     result = gateway("--source", f"serial:/dev/ttyS0@{baud}", "--port", "0")

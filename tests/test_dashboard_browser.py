@@ -149,6 +149,7 @@ def test_link_counters_show_on_the_dashboard(page: Page, gateway_process, pty_li
     expect(page.get_by_test_id("dropped")).to_have_text("1")
 
 
+@pytest.mark.external
 def test_the_real_firmware_in_the_simulator_reaches_the_dashboard(page: Page, gateway_process):
     g = gateway_process("--source", "firmware-sim:motion")
     page.goto(g.http_url + "/")

@@ -28,6 +28,7 @@ from gateway.units import RAD_PER_DEG, STANDARD_GRAVITY_M_S2
 
 # ---------------------------------------------------------------- the command line
 
+@pytest.mark.slow
 @pytest.mark.parametrize("args, words", [
     (["--rate", "0"], "from 1 to 1000"),
     (["--rate", "12.5"], "from 1 to 1000"),
@@ -373,6 +374,7 @@ async def _samples(ws, n: int, timeout: float = 20.0) -> list[dict]:
     return got
 
 
+@pytest.mark.external
 def test_firmware_sim_takes_the_command_line_settings_and_the_dashboard_control(gateway_process):
     g = gateway_process("--source", "firmware-sim:rest", "--rate", "100", "--accel-fs", "8", "--filter", "complementary")
 
@@ -409,6 +411,7 @@ def test_firmware_sim_takes_the_command_line_settings_and_the_dashboard_control(
     asyncio.run(run())
 
 
+@pytest.mark.external
 def test_firmware_sim_a_gyro_that_appears_after_boot_is_reported(gateway_process):
     g = gateway_process("--source", "firmware-sim:rest,gyro-late=2", "--filter", "complementary")
 

@@ -10,7 +10,7 @@ from playwright.sync_api import Page, expect
 
 from conftest import timeout_s
 
-pytestmark = pytest.mark.browser
+pytestmark = [pytest.mark.browser, pytest.mark.external]  # simavr
 
 MS = 1000
 

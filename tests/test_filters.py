@@ -66,6 +66,7 @@ def test_moved_and_put_back_it_returns_while_gyro_only_does_not(motion_120s):
     assert np.median(gyro_only) > 5.0
 
 
+@pytest.mark.slow
 def test_uncalibrated_gyro_offset_still_converges(motion_120s):
     """Nobody calibrates the gyro: the rest-time bias estimate takes the offset out."""
     c = motion_120s

@@ -191,6 +191,7 @@ def broad_trial(name: str) -> dict:
     pytest.fail(missing, pytrace=False)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", FUSING)
 @pytest.mark.parametrize("trial", TRIALS)
 def test_broad_accuracy_regression(name, trial):

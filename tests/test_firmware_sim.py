@@ -17,6 +17,8 @@ from gateway.sources.firmware_sim import HARNESS, MOTION_RATE_HZ, FirmwareSimSou
 from conftest import timeout_s
 from gateway_harness import running_gateway, samples_of
 
+pytestmark = pytest.mark.external  # simavr and the AVR toolchain
+
 PTY_BUFFER_FULL_BYTES = 4000  # Linux's pty line discipline holds 4096 bytes in raw mode
 
 

@@ -63,7 +63,8 @@ def last_line(text: str) -> str:
 
 @pytest.fixture(scope="module")
 def built():
-    """The harness, Optiboot and the firmware images; a missing tool fails with one line, never skips."""
+    """The harness, Optiboot and the firmware images; a missing tool fails with one line, never skips.
+    Every test taking it (or `uno`) is marked `external`: it needs the AVR toolchain and avrdude."""
     if shutil.which("avrdude") is None:
         pytest.fail("avrdude is not installed (apt-get install avrdude; scripts/install-system-deps.sh does it)",
                     pytrace=False)
@@ -126,6 +127,7 @@ async def first_samples(port: str, count: int) -> tuple[list, list[str], dict]:
         source.close()
 
 
+@pytest.mark.external
 async def test_avrdude_flashes_the_firmware_through_optiboot_and_the_gateway_streams_it(uno, tmp_path):
     # before: avrdude reads the board back through the bootloader: only Optiboot, the application flash erased
     before = tmp_path / "before.hex"
@@ -164,6 +166,7 @@ async def test_avrdude_flashes_the_firmware_through_optiboot_and_the_gateway_str
     assert log.count("reset into the bootloader") == 5, log
 
 
+@pytest.mark.external
 def test_the_legacy_build_flashes_and_its_lines_are_recognized(uno):
     flashed = run_flash("--port", uno.port, "--legacy")
     assert flashed.returncode == 0, last_line(flashed.stderr)
@@ -171,6 +174,7 @@ def test_the_legacy_build_flashes_and_its_lines_are_recognized(uno):
     assert last_line(flashed.stdout).startswith("running: legacy firmware, `w x y z` lines")
 
 
+@pytest.mark.external
 def test_a_board_that_does_not_answer_its_bootloader_is_one_line_and_status_1(built, pty_port):
     result = run_flash("--port", pty_port.path, timeout=120)  # a serial line with nothing behind it
     assert result.returncode == 1
@@ -179,6 +183,7 @@ def test_a_board_that_does_not_answer_its_bootloader_is_one_line_and_status_1(bu
                         last_line(result.stderr)), result.stderr
 
 
+@pytest.mark.external
 def test_a_port_in_use_is_one_line_and_status_1(built, pty_port):
     name = pty_port.path
     holder = serial.Serial(name, 115200, exclusive=True)  # as a running gateway holds it
@@ -191,6 +196,7 @@ def test_a_port_in_use_is_one_line_and_status_1(built, pty_port):
                              "another imuscope?): close it first\n")
 
 
+@pytest.mark.external
 @pytest.mark.parametrize("port, reason", [("/dev/imuscope-no-such-port", "no such port: /dev/imuscope-no-such-port"),
                                           ("/dev/null", "/dev/null is not a serial port")])
 def test_a_wrong_port_is_one_line_and_status_1(built, port, reason):
@@ -233,6 +239,7 @@ def test_bad_arguments_are_one_line_and_status_2(args):
     assert len(result.stderr.splitlines()) == 1 and result.stderr.startswith(f"{PROG}: error: ")
 
 
+@pytest.mark.external
 @pytest.mark.parametrize("records, reason", [
     ([(0x7FFE, b"\xff\xcf\x00\x00")], "outside the boot section 0x7E00-0x7FFF"),  # code past the 32 KiB flash
     ([(0x7FFC, b"\xff\xcf"), (0x7FFC, b"\x04\x04")], "overwrites bytes already loaded"),  # one address twice

@@ -6,6 +6,7 @@ import json
 import os
 import socket
 
+import pytest
 from websockets.asyncio.client import connect
 
 from gateway.serve.hub import Hub
@@ -31,6 +32,7 @@ def stalled_viewer(port: int) -> socket.socket:
     return s
 
 
+@pytest.mark.slow
 async def test_a_stalled_viewer_is_capped_then_cut_while_another_sees_every_sample():
     hub = Hub(buffer_cap_bytes=32 * 1024, stall_timeout_s=1.0)
     async with running_gateway(SimulatorSource("motion", 2000.0), hub=hub) as gw:
@@ -87,6 +89,7 @@ async def test_viewers_choose_fields_and_rate_and_the_full_stream_stays_whole():
     assert 0.045 <= sum(gaps) / len(gaps) <= 0.055  # 20 Hz of a 200 Hz stream, by sensor time
 
 
+@pytest.mark.slow
 async def test_a_fields_q_viewer_gets_both_filters_health_in_stats_while_comparing():
     """Compact samples carry no health: the once-a-second stats carries the main filter's and the
     comparison's, so the chips of a viewer with its charts hidden stay live."""

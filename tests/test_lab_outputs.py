@@ -60,6 +60,7 @@ def _pull(name: str, count: int) -> tuple[pylsl.StreamInfo, list, list, float]:
     return info, samples, stamps, correction
 
 
+@pytest.mark.slow
 async def test_an_lsl_inlet_gets_the_samples_ws_viewers_get_on_the_mapped_clock():
     source = open_source("sim@200")[0]
     async with running_gateway(source, filter_name="vqf") as gateway:
@@ -136,6 +137,7 @@ class _OscRecorder:
             return sum(1 for a, _ in self.got if a == address)
 
 
+@pytest.mark.slow
 async def test_an_osc_tcp_server_gets_bundles_at_the_asked_rate_with_floats():
     recorder = _OscRecorder()
     server = ThreadingOSCTCPServer(("127.0.0.1", 0), recorder.dispatcher, mode="1.1")

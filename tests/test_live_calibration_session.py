@@ -132,6 +132,7 @@ def test_a_sweep_that_sees_only_a_still_board_covers_nothing(tmp_path):
     assert sweep.count <= 10 and sweep.gaps_pct() == 100.0 and sweep.progress() < 0.2
 
 
+@pytest.mark.slow
 def test_finish_refuses_a_partial_sweep_with_what_to_do_and_the_sweep_goes_on(tmp_path):
     run = Run(tmp_path)
     run.ask("start", "mag")

@@ -240,6 +240,7 @@ def test_covariances_say_what_the_source_does_not_provide(tmp_path):
     assert rows[1][1] is None and rows[1][0].gyro_radps == (0.0, 0.0, 0.1)
 
 
+@pytest.mark.slow
 async def test_mcap_written_live_equals_the_csv_of_the_same_samples(tmp_path):
     csv_path, mcap_path = tmp_path / "live.csv", tmp_path / "live.mcap"
     recorder = Tee(CsvRecorder(csv_path), McapRecorder(mcap_path))
@@ -289,6 +290,7 @@ async def test_a_live_mcap_of_a_fused_serial_stream_says_no_filter_ran(tmp_path,
 
 # -- export -------------------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_export_csv_to_mcap_and_back_keeps_every_value(tmp_path, capsys):
     src = tmp_path / "in.csv"
     rows = write_sim_csv(src, 20)

@@ -508,6 +508,8 @@ async def test_the_acl_lets_viewers_read_and_refuses_their_publish(mosquitto):
             assert b"forged" not in hello[0].payload
 
 
+@pytest.mark.external
+@pytest.mark.slow
 async def test_nats_cluster_delivers_every_sample_on_the_other_nodes(tmp_path):
     """Three nats-server nodes in one cluster (JetStream clustered, which MQTT needs there), the gateway
     publishing to node 1, subscribers on nodes 2 and 3."""

@@ -224,6 +224,7 @@ def _bad_sample(i: int, field: str, value: float) -> ImuSample:
     return _poisoned(i, field, value)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(FILTERS))
 @FAST
 @given(bad=BAD_RUN)
@@ -428,6 +429,7 @@ MESSAGES = (SAMPLE_DICT | st.fixed_dictionaries({"type": st.just("samples"), "sa
                                      "detail": JSONISH}) | JSONISH)
 
 
+@pytest.mark.slow
 @FAST
 @given(message=MESSAGES, as_bytes=st.booleans())
 def test_property_the_relay_parses_any_message_without_raising(message, as_bytes):
@@ -561,6 +563,7 @@ def _gateway(*args):
                           timeout=timeout_s(60))
 
 
+@pytest.mark.slow
 def test_gateway_filter_refuses_an_absurd_row_naming_the_line(tmp_path):
     src = tmp_path / "in.csv"
     src.write_text(HEADER + "\n" + "".join(ROW.format(t=i / 100) for i in range(5))
@@ -585,6 +588,7 @@ def test_gateway_filter_on_binary_bytes_is_one_line(tmp_path, content, message):
     assert len(result.stderr.strip().splitlines()) == 1
 
 
+@pytest.mark.slow
 def test_gateway_filter_reads_a_bom_and_refuses_a_huge_line(tmp_path):
     src = tmp_path / "bom.csv"
     src.write_bytes(b"\xef\xbb\xbf" + (HEADER + "\n" + ROW.format(t=0) + ROW.format(t=0.01)).encode())

@@ -283,12 +283,22 @@ RUNS = {"controls": run_controls, "sharing": run_sharing, "relay": run_relay, "f
         "fused-firmware": run_fused_firmware}
 
 
-@pytest.mark.parametrize("run", list(RUNS))
+FIRMWARE_RUNS = {"firmware", "fused-firmware"}  # the real firmware in simavr: `external`
+
+
+def _marked(run: str):
+    marks = [pytest.mark.external] if run in FIRMWARE_RUNS else []
+    return pytest.param(run, marks=marks + [pytest.mark.slow] if run == "controls" else marks)
+
+
+@pytest.mark.parametrize("run", [_marked(run) for run in RUNS])
 async def test_every_message_of_a_run_matches_the_schema(run, tmp_path):
     contract = await RUNS[run](tmp_path)
     finish(contract, run)
 
 
+@pytest.mark.external  # it does the runs not done yet, the firmware's among them
+@pytest.mark.slow
 async def test_every_schema_entry_is_seen_in_the_runs(tmp_path):
     for run, scenario in RUNS.items():  # the runs this session did not do yet (a -k selection)
         if run not in RUNS_DONE:

@@ -108,6 +108,7 @@ def _gateway(*args, cwd=ROOT):
     return subprocess.run([sys.executable, "-m", "gateway", *args], cwd=cwd, capture_output=True, text=True, timeout=timeout_s(60))
 
 
+@pytest.mark.slow
 def test_gateway_filter_writes_one_row_per_input_row(tmp_path):
     src = tmp_path / "in.csv"
     with CsvRecorder(src) as rec:

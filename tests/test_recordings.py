@@ -231,6 +231,7 @@ async def test_a_viewer_sees_that_a_recording_runs_and_nothing_more(recordings):
     assert {"name", "rows", "bytes", "duration_s"} <= set(operator_sees)
 
 
+@pytest.mark.slow
 async def test_a_write_error_stops_the_recording_keeps_the_rows_and_each_sample_is_filtered_once(recordings):
     async with running_gateway(SimulatorSource("motion", 200.0)) as gw:
         attach(gw, recordings)
@@ -399,6 +400,7 @@ async def test_a_gateway_without_recordings_answers_404(recordings):
     assert status == 404 and b"no recordings" in body
 
 
+@pytest.mark.slow
 def test_a_recordings_dir_that_is_a_file_is_a_one_line_usage_error(tmp_path):
     not_a_dir = tmp_path / "file"
     not_a_dir.write_text("")

@@ -28,6 +28,7 @@ async def _samples(url, count, timeout=15):
     return hello, got, statuses
 
 
+@pytest.mark.slow
 async def test_a_relay_of_a_relay_passes_the_orientation_on_unchanged():
     access = AccessPolicy(share=True)
     async with running_gateway(SimulatorSource("motion", 100.0), access=access) as a:

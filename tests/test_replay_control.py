@@ -104,6 +104,7 @@ def timeline(state: str):
     return lambda m: m["type"] == "timeline" and m["state"] == state
 
 
+@pytest.mark.slow
 async def test_pause_stops_the_samples_and_the_timeline_stays(recording):
     async with running_gateway(ReplaySource(str(recording))) as gw:
         client, ws = await open_client(gw.url)
@@ -139,6 +140,7 @@ async def test_seek_gives_the_orientation_of_a_straight_run_at_that_time(recordi
             assert len(gw.replay_control.checkpoints.kept) == 2000 // CHECKPOINT_EVERY_ROWS  # of 2000 rows
 
 
+@pytest.mark.slow
 async def test_the_speed_changes_the_pace(recording):
     async with running_gateway(ReplaySource(str(recording))) as gw:
         client, ws = await open_client(gw.url)
@@ -155,6 +157,7 @@ async def test_the_speed_changes_the_pace(recording):
             assert paces[4.0] == pytest.approx(4.0, rel=0.25)
 
 
+@pytest.mark.slow
 async def test_step_emits_exactly_one_sample(recording):
     times, _ = straight_run(recording, "complementary")
     async with running_gateway(ReplaySource(str(recording))) as gw:
@@ -334,6 +337,7 @@ def test_checkpoint_marks_count_rows_not_recorded_seconds(tmp_path):
     assert peak < 2_000_000, f"{peak / 1e6:.1f} MB for 3 rows"
 
 
+@pytest.mark.slow
 async def test_a_long_seek_does_not_stop_the_stream_for_other_viewers(tmp_path):
     """Before the background pass is done a seek runs the filter over the file from the start;
     it runs off the event loop, so samples keep flowing to every viewer meanwhile."""

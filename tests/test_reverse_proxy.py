@@ -16,6 +16,8 @@ from websockets.exceptions import InvalidStatus
 
 from conftest import ROOT, free_port, stop_process, timeout_s
 
+pytestmark = pytest.mark.external  # nginx
+
 TEMPLATE = ROOT / "deploy" / "nginx" / "imuscope.conf.template"
 
 

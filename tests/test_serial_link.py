@@ -107,6 +107,7 @@ def flip_bits(data: bytes, ber: float, rng: random.Random) -> bytes:
     return bytes(out)
 
 
+@pytest.mark.slow
 async def test_bit_flips_on_the_link_never_reach_viewers(pty):
     rng = random.Random(1)
     frames = {i: sample_frame(i, 2500 * i) for i in range(4000)}

@@ -342,6 +342,7 @@ def damaged_streams(draw):
     return frames, b"".join(pieces), draw(st.lists(st.integers(0, 3000), max_size=10))
 
 
+@pytest.mark.slow
 @PROPERTY
 @given(damaged_streams())
 def test_damaged_streams_yield_only_frames_that_were_sent(args):
@@ -355,6 +356,7 @@ def test_damaged_streams_yield_only_frames_that_were_sent(args):
     assert len(out) <= len(frames)
 
 
+@pytest.mark.slow
 @PROPERTY
 @given(damaged_streams())
 def test_auto_decoder_and_sample_pump_never_raise(args):
@@ -414,6 +416,7 @@ def expected_sample(f, seq):
     return dataclasses.replace(s, seq=seq, t_s=f.t_us / 1e6)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["flip", "drop"])
 def test_noise_zero_corrupt_samples_and_at_most_two_frames_per_fault(kind):
     n = 100_000

@@ -25,6 +25,7 @@ async def http_get(url: str) -> tuple[int, dict, bytes]:
     return await asyncio.to_thread(get)
 
 
+@pytest.mark.slow
 async def test_hello_first_then_samples_with_seq_rising_by_one_at_the_source_rate():
     async with running_gateway(SimulatorSource("motion", 100.0)) as gw:
         started = time.monotonic()
@@ -48,6 +49,7 @@ async def test_hello_first_then_samples_with_seq_rising_by_one_at_the_source_rat
     assert 300 / elapsed == pytest.approx(100, rel=0.25)
 
 
+@pytest.mark.slow
 async def test_high_rates_come_batched_and_complete():
     async with running_gateway(SimulatorSource("motion", 1000.0)) as gw:
         samples, batches = [], 0
@@ -101,6 +103,7 @@ async def test_healthz_and_dashboard_files():
             assert status == 404, bad
 
 
+@pytest.mark.slow
 async def test_control_messages_are_validated_and_answered():
     async with running_gateway(SimulatorSource("rest", 100.0)) as gw:
         async with connect(gw.url) as ws:

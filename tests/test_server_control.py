@@ -45,6 +45,7 @@ async def test_switching_the_filter_live_is_announced_to_every_viewer():
     assert gw.pipeline.filter.name == "vqf"
 
 
+@pytest.mark.slow
 async def test_compare_runs_a_second_filter_on_the_same_samples():
     async with running_gateway(SimulatorSource("motion", 100.0)) as gw:
         async with connect(gw.url) as ws:
@@ -63,6 +64,7 @@ async def test_compare_runs_a_second_filter_on_the_same_samples():
             assert "q2" not in s
 
 
+@pytest.mark.slow
 async def test_a_gyro_calibration_from_the_dashboard_is_saved_and_applied(tmp_path):
     async with running_gateway(SimulatorSource("rest", 200.0), calibration_dir=tmp_path) as gw:
         async with connect(gw.url) as ws:

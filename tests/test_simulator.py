@@ -174,6 +174,7 @@ def test_bumps_share_rotation_and_noise_with_motion():
 # ---------------------------------------------------------------- physics consistency
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("scenario", ["motion", "bumps"])
 def test_integrated_gyro_reproduces_truth(scenario):
     """Noiseless gyro minus its known offset, integrated (q_dot = 0.5 q (x) w_body), follows quat_true."""

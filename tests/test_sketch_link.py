@@ -43,6 +43,7 @@ async def samples_until(ws, count: int) -> tuple[list[dict], list[dict]]:
     return await samples_from(ws, count, timeout=20)
 
 
+@pytest.mark.slow
 async def test_motioncal_raw_lines_at_100_hz_are_calibrated_and_fused_by_the_filter(pty_port):
     master, path = pty_port
     junk = [b"Adafruit AHRS - IMU Calibration!\r\n", b"Calibration filesys test\r\n", b"Raw:1,2,3\r\n"]
@@ -97,6 +98,7 @@ async def test_orientation_lines_are_shown_as_they_come(pty_port):
     assert link["lines_unknown"] == 2 and link["lines_rejected"] == 0
 
 
+@pytest.mark.slow
 def test_the_euler_order_option_reaches_a_serial_source_of_the_gateway_process(pty_port, gateway_process):
     master, path = pty_port
     gw = gateway_process("--source", f"serial:{path}", "--euler-order", "rph")

@@ -9,6 +9,8 @@ import subprocess
 import sys
 import time
 
+import pytest
+
 from conftest import ROOT, timeout_s
 
 
@@ -17,6 +19,7 @@ def run_gateway(*args: str, timeout: float = 30) -> subprocess.CompletedProcess:
                           timeout=timeout_s(timeout))
 
 
+@pytest.mark.slow
 def test_a_busy_port_leaves_no_recording_behind_and_the_retry_records(tmp_path, gateway_process):
     with socket.socket() as busy:
         busy.bind(("127.0.0.1", 0))
@@ -39,6 +42,7 @@ def test_a_recording_that_cannot_be_written_is_one_line(tmp_path):
     assert len(r.stderr.strip().splitlines()) == 1, r.stderr
 
 
+@pytest.mark.external
 def test_the_firmware_in_the_simulator_can_keep_a_raw_capture(tmp_path, gateway_process):
     capture = tmp_path / "raw.bin"
     g = gateway_process("--source", "firmware-sim:rest", "--record-raw", str(capture))

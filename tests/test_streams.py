@@ -5,6 +5,7 @@ import json
 import subprocess
 import sys
 
+import pytest
 from websockets.asyncio.client import connect
 from websockets.exceptions import InvalidStatus
 
@@ -35,6 +36,7 @@ def test_two_sources_are_two_named_streams(gateway_process):
     assert refused == 404
 
 
+@pytest.mark.slow
 def test_options_for_one_source_refuse_several():
     for args in (["--record", "x.csv"], ["--device", "a"]):
         r = subprocess.run([sys.executable, "-m", "gateway", "--source", "sim", "--source", "sim", *args],

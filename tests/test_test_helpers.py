@@ -61,6 +61,7 @@ def test_the_pty_port_fixture(pty_port):
     assert os.isatty(master) and path.startswith("/dev/pts/")
 
 
+@pytest.mark.slow
 def test_waiting_for_a_line_of_a_silent_gateway_ends_at_the_deadline(gateway_process):
     g = gateway_process("--source", "sim:rest")
     start = time.monotonic()
