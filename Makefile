@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 ARGS   ?=
 
-.PHONY: run test bench dist system-deps firmware clean
+.PHONY: run test test-fast bench dist system-deps firmware clean
 
 # --- Python environment (a venv in .venv, exact versions from the lock files) --------------
 $(VENV)/.stamp-run: requirements.lock pyproject.toml
@@ -36,6 +36,12 @@ test: system-deps $(VENV)/.stamp-test web/node_modules/.package-lock.json
 	$(MAKE) -C firmware sim
 	npm test --prefix web
 	$(PY) -m pytest $(ARGS)
+
+# The loop while developing (README "Tests"): the page's unit tests and every pytest test that is not
+# `browser`, `external` (brokers, nginx, simavr, avrdude, the AVR toolchain) or `slow`. CI runs `make test`.
+test-fast: $(VENV)/.stamp-test web/node_modules/.package-lock.json
+	npm test --prefix web
+	$(PY) -m pytest -m "not browser and not external and not slow" $(ARGS)
 
 bench: $(VENV)/.stamp-test web/node_modules/.package-lock.json
 	$(PY) -m benchmarks
