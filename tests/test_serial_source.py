@@ -8,7 +8,7 @@ import os
 import pytest
 from websockets.asyncio.client import connect
 
-from gateway.decoders.thesis_lines import parse_line
+from gateway.decoders.quaternion_lines import parse_line
 from gateway.sources import SourceError, open_source
 from gateway.sources.serial_port import SerialSource
 
@@ -20,7 +20,7 @@ LINES = [f"{w:.2f} {x:.2f} {y:.2f} {z:.2f}\r\n".encode() for w, x, y, z in [
     (0.0, 0.0, 0.0, 1.0), (0.71, 0.0, 0.0, -0.71)]]
 
 
-async def test_thesis_lines_reach_a_websocket_client_unchanged(pty_port):
+async def test_quaternion_lines_reach_a_websocket_client_unchanged(pty_port):
     master, path = pty_port
     source = SerialSource(path, 115200)
     async with running_gateway(source) as gw:

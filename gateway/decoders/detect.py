@@ -4,7 +4,7 @@ Formats:
 
 - `protocol_v1`: binary COBS frames (firmware/PROTOCOL.md), see `serial_protocol/`.
 - `thesis_lines`: the thesis firmware's (and the legacy build's) `w x y z` lines, see
-  `thesis_lines.py`. They carry no time: `t_s` is the arrival time the caller passes to `feed`.
+  `quaternion_lines.py`. They carry no time: `t_s` is the arrival time the caller passes to `feed`.
 - `sketch_lines`: the Adafruit_AHRS example sketches' and MotionCal calibration sketch's `Raw:`,
   `Uni:`, `Orientation:` and `Quaternion:` lines, see `sketch_lines.py` (no time either).
 - `csv`: plain CSV text, defined here:
@@ -55,7 +55,7 @@ from ..sample import ImuSample
 from .lines import LineSplitter, complete_lines
 from .serial_protocol import FrameDecoder, FrameError, SerialProtocolDecoder, decode_block
 from .sketch_lines import DEFAULT_EULER_ORDER, SketchLineDecoder, is_sketch_line
-from .thesis_lines import ThesisLineDecoder, parse_line
+from .quaternion_lines import ThesisLineDecoder, parse_line
 
 PROTOCOL_V1 = "protocol_v1"
 THESIS_LINES = "thesis_lines"

@@ -2,7 +2,7 @@
 
 import math
 
-from gateway.decoders.thesis_lines import ThesisLineDecoder, parse_line
+from gateway.decoders.quaternion_lines import ThesisLineDecoder, parse_line
 
 
 def test_lines_decode_normalized_in_any_chunking():
