@@ -2,13 +2,13 @@
 
 import math
 
-from gateway.decoders.quaternion_lines import ThesisLineDecoder, parse_line
+from gateway.decoders.quaternion_lines import QuaternionLineDecoder, parse_line
 
 
 def test_lines_decode_normalized_in_any_chunking():
     stream = b"0.94 0.17 -0.26 -0.15\r\n1.00 0.00 0.00 0.00\r\n0.71 0.71 0.00 0.00\r\n"
-    whole = ThesisLineDecoder().feed(stream)
-    d = ThesisLineDecoder()
+    whole = QuaternionLineDecoder().feed(stream)
+    d = QuaternionLineDecoder()
     bytewise = [q for i in range(len(stream)) for q in d.feed(stream[i:i + 1])]
     assert whole == bytewise and len(whole) == 3
     for q in whole:
@@ -19,7 +19,7 @@ def test_lines_decode_normalized_in_any_chunking():
 
 
 def test_damaged_lines_are_rejected_and_counted():
-    d = ThesisLineDecoder()
+    d = QuaternionLineDecoder()
     # a dropped line end merges two lines; a lost digit breaks the norm; garbage; a boot banner
     out = d.feed(b"0.94 0.17 -0.26 -0.150.94 0.17 -0.26 -0.15\r\n"
                  b"0.4 0.17 -0.26 -0.15\r\n\xff\xfe\x00garbage\r\nIMU ready\r\n1.00 0.00 0.00 0.00\r\n")
@@ -28,7 +28,7 @@ def test_damaged_lines_are_rejected_and_counted():
 
 
 def test_endless_garbage_without_newline_does_not_grow_the_buffer():
-    d = ThesisLineDecoder()
+    d = QuaternionLineDecoder()
     for _ in range(1000):
         d.feed(b"x" * 100)
     assert d.splitter.buffered <= 129  # the line limit (+ its CR)
@@ -44,6 +44,6 @@ def test_non_finite_and_wrong_counts():
 
 
 def test_comment_lines_are_kept_not_counted_as_errors():
-    d = ThesisLineDecoder()
+    d = QuaternionLineDecoder()
     assert d.feed(b"# gyro not found\r\n1.00 0.00 0.00 0.00\r\n") == [(1.0, 0.0, 0.0, 0.0)]
     assert d.lines_rejected == 0 and d.comments == ["gyro not found"]

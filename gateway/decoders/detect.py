@@ -55,7 +55,7 @@ from ..sample import ImuSample
 from .lines import LineSplitter, complete_lines
 from .serial_protocol import FrameDecoder, FrameError, SerialProtocolDecoder, decode_block
 from .sketch_lines import DEFAULT_EULER_ORDER, SketchLineDecoder, is_sketch_line
-from .quaternion_lines import ThesisLineDecoder, parse_line
+from .quaternion_lines import QuaternionLineDecoder, parse_line
 
 PROTOCOL_V1 = "protocol_v1"
 THESIS_LINES = "thesis_lines"
@@ -222,7 +222,7 @@ class AutoDecoder:
         self.clock = clock
         self.euler_order = euler_order
         self.format: str | None = None
-        self.decoder: SerialProtocolDecoder | ThesisLineDecoder | CsvTextDecoder | SketchLineDecoder | None = None
+        self.decoder: SerialProtocolDecoder | QuaternionLineDecoder | CsvTextDecoder | SketchLineDecoder | None = None
         self._pending = bytearray()
         self.undetected_bytes_dropped = 0
         self.format_switches = 0
@@ -244,7 +244,7 @@ class AutoDecoder:
         if fmt == SKETCH_LINES:
             self.decoder = SketchLineDecoder(self.euler_order)
         else:
-            self.decoder = {PROTOCOL_V1: SerialProtocolDecoder, THESIS_LINES: ThesisLineDecoder,
+            self.decoder = {PROTOCOL_V1: SerialProtocolDecoder, THESIS_LINES: QuaternionLineDecoder,
                             CSV: CsvTextDecoder}[fmt]()
         # decoder -> the valid frames or lines it has completed
         self._units_ok = attrgetter("frames.frames_ok" if fmt == PROTOCOL_V1 else "lines_ok")

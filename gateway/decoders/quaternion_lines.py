@@ -17,7 +17,7 @@ MAX_LINE_BYTES = 128
 NORM_TOLERANCE = 0.1
 
 
-class ThesisLineDecoder:
+class QuaternionLineDecoder:
     def __init__(self) -> None:
         self.splitter = LineSplitter(MAX_LINE_BYTES)
         self.lines_ok = 0
