@@ -1,4 +1,4 @@
-"""Each filter's status (gateway/filters/base.py FilterStatus) says what is true on the simulator:
+"""Each filter's health (gateway/filters/base.py FilterHealth) says what is true on the simulator:
 the heading settling is not a disturbance, a disturbance is one, accelerometer spikes are rejected by
 the filters that gate, rest is rest; and the magnetometer hold rule (MagHold) is one rule for all."""
 
@@ -17,7 +17,7 @@ FUSING = ("vqf", "complementary", "fusion")  # the filters that use a magnetomet
 
 
 def run(name, chunk, mag_uT=None, every=1, **params):
-    """The filter's status after each sample (every `every`-th), as a list of wire dicts."""
+    """The filter's health flags after each sample (every `every`-th), as a list of wire dicts."""
     f = make_filter(name)
     if params:
         f = type(f)(f.Params(**params))

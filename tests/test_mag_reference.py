@@ -17,7 +17,7 @@ def headings(f, scenario="rest", seconds=6.0):
     out = []
     for i, s in enumerate(simulator_for(scenario, RATE_HZ).samples(seconds)):
         f.update(s.t_s, s.gyro_radps, s.accel_mps2, s.mag_uT)
-        out.append(f.status().heading)
+        out.append(f.health_state().heading)
     return out
 
 

@@ -29,9 +29,9 @@ HEADING_STATES: tuple[Heading, ...] = ("settling", "ok", "disturbed", "none")
 
 
 @dataclasses.dataclass(frozen=True, slots=True)
-class FilterStatus:
+class FilterHealth:
     """What a filter says about itself, in the same few words for every filter (each maps its library's
-    own flags onto these; see each filter's `status`). On the wire as `health` (`wire()`).
+    own flags onto these; see each filter's `health_state`). On the wire as `health` (`wire()`).
 
     heading: "ok" (the magnetometer corrects the heading), "settling" (it will, once the filter has
       learned the field it expects: VQF learns it only while the board turns), "disturbed" (the field
@@ -159,19 +159,19 @@ class OrientationFilter(abc.ABC):
         return {"resets": self.resets, "last_reset": self.last_reset}
 
     @abc.abstractmethod
-    def status(self) -> FilterStatus:
-        """The filter's state in the shared words (`FilterStatus`), from its own flags. Cheap: it goes
+    def health_state(self) -> FilterHealth:
+        """The filter's state in the shared words (`FilterHealth`), from its own flags. Cheap: it goes
         out with every sample."""
 
     def health(self) -> dict[str, Any]:
-        """Internal state a dashboard can show (the status flags, estimates, `resets`). Plain JSON
+        """Internal state a dashboard can show (the health flags, estimates, `resets`). Plain JSON
         types only. Filters add their estimates (gyro bias...)."""
         return {**self.health_flags(), **self._reset_health()}
 
     def health_flags(self) -> dict[str, Any]:
         """The sample message's `health`: mode, heading, accel_rejected, mag_disturbed, at_rest,
-        warming_up (see `FilterStatus`)."""
-        return self.status().wire()
+        warming_up (see `FilterHealth`)."""
+        return self.health_state().wire()
 
     def describe(self) -> dict[str, Any]:
         return {"name": self.name, "params": dataclasses.asdict(self.params)}

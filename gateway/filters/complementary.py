@@ -25,7 +25,7 @@ Each update, in named steps:
    (`mag_disturbed`) and is not used. A disturbance lasting `mag_new_field_s` is taken as the new
    normal (the board was carried elsewhere).
 
-Status (`status`): heading "ok" while an accepted magnetometer reading is at most `mag_hold_s` old
+Health (`health_state`): heading "ok" while an accepted magnetometer reading is at most `mag_hold_s` old
 (`MagHold`: `mag_uT=None` means "no new reading", so the sample-and-hold magnetometer of the board and
 of the simulator does not switch the filter to 6D between its readings), "disturbed" while recent
 readings are gated as a disturbance, else "none" (6D: heading held by the gyro). The first reading is
@@ -43,7 +43,7 @@ from ..quaternion import integrate_body_rate, multiply, normalize, rotate, rotat
 from .rest_detector import RestDetector, RestParams
 from ..sample import Quaternion, Vector3
 from ..units import STANDARD_GRAVITY_M_S2
-from .base import NUMERIC_ERRORS, FilterStatus, MagHold, OrientationFilter, error_reason
+from .base import NUMERIC_ERRORS, FilterHealth, MagHold, OrientationFilter, error_reason
 
 
 @dataclass(frozen=True)
@@ -160,7 +160,7 @@ class ComplementaryFilter(OrientationFilter):
         self._mag_ref = (norm_uT, math.radians(dip_deg))
         return True
 
-    def status(self) -> FilterStatus:
+    def health_state(self) -> FilterHealth:
         p = self.params
         if self._accepted.recent(self._last_t_s):
             heading = "ok"
@@ -170,7 +170,7 @@ class ComplementaryFilter(OrientationFilter):
         else:
             heading = "none"
         gating = p.accel_norm_tolerance_mps2 < 1e9 or p.accel_reject_deg < 180.0
-        return FilterStatus(heading, self.accel_rejected if gating else None,
+        return FilterHealth(heading, self.accel_rejected if gating else None,
                             self.rest.at_rest if p.estimate_bias else None, self._in_startup())
 
     def _in_startup(self) -> bool:

@@ -11,7 +11,7 @@ Gyro bias: Fusion's `Bias` module (it learns the offset while the gyro is still)
 intends. `mag_uT=None` means "no new reading": the last reading is used again for up to `mag_hold_s`
 (`MagHold`).
 
-Status (`status`), from Fusion's flags and internal states as its README documents them
+Health (`health_state`), from Fusion's flags and internal states as its README documents them
 (imufusion 1.3.3 names: `startup` is the README's `initialising`, `overrange_recovery` its
 `angularRateRecovery`, `rejection_timeout` its `recoveryTriggerPeriod`):
 - warming_up: `flags.startup`: the 3 s initialisation (gain ramped down from 10, rejection off),
@@ -36,7 +36,7 @@ import numpy as np
 from ..quaternion import normalize
 from ..sample import Quaternion, Vector3
 from ..units import DEG_PER_RAD, STANDARD_GRAVITY_M_S2
-from .base import MAG_HOLD_S, NUMERIC_ERRORS, FilterStatus, MagHold, OrientationFilter, error_reason, is_unit
+from .base import MAG_HOLD_S, NUMERIC_ERRORS, FilterHealth, MagHold, OrientationFilter, error_reason, is_unit
 
 _FLOAT32_SAFE = 1e30  # Fusion computes in float32 (max ~3.4e38): larger inputs cannot even be cast
 
@@ -212,12 +212,12 @@ class FusionFilter(OrientationFilter):
                 twin._bias.set_offset(self._bias.get_offset())
         return twin
 
-    def status(self) -> FilterStatus:
+    def health_state(self) -> FilterHealth:
         p = self.params
         rejects_accel = p.accel_rejection_deg > 0.0 and p.gain > 0.0
         recent = self._mag.recent(self._last_t_s)
         if self._ahrs is None:
-            return FilterStatus("settling" if recent else "none", False if rejects_accel else None, None, True)
+            return FilterHealth("settling" if recent else "none", False if rejects_accel else None, None, True)
         states = self._ahrs.get_internal_states()
         initialising = bool(self._ahrs.get_flags().startup)
         if not recent:
@@ -227,7 +227,7 @@ class FusionFilter(OrientationFilter):
         else:
             heading = "disturbed" if states.magnetometer_ignored else "ok"
         accel = bool(states.accelerometer_ignored) if rejects_accel else None
-        return FilterStatus(heading, accel, None, initialising)
+        return FilterHealth(heading, accel, None, initialising)
 
     def health(self) -> dict:
         bias = self._bias.get_offset() / DEG_PER_RAD if self._bias is not None else np.zeros(3)

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 from ..quaternion import integrate_body_rate
 from ..sample import Quaternion, Vector3
-from .base import NUMERIC_ERRORS, FilterStatus, OrientationFilter, error_reason
+from .base import NUMERIC_ERRORS, FilterHealth, OrientationFilter, error_reason
 
 
 @dataclass(frozen=True)
@@ -28,6 +28,6 @@ class GyroIntegrationFilter(OrientationFilter):
             return self._recover(error_reason(exc))
         return self.q
 
-    def status(self) -> FilterStatus:
+    def health_state(self) -> FilterHealth:
         """Nothing to report: no magnetometer, no accelerometer, no rest detector; it never converges."""
-        return FilterStatus("none", None, None, False, gyro_only=True)
+        return FilterHealth("none", None, None, False, gyro_only=True)

@@ -19,7 +19,7 @@ Two settings differ from the package defaults:
 `mag_uT=None` means "no new reading": the last reading is fed again for up to `mag_hold_s` (sample
 and hold, `MagHold`), so a magnetometer slower than the gyro keeps its full weight.
 
-Status (`status`), from VQF's own state as its documentation describes it:
+Health (`health_state`), from VQF's own state as its documentation describes it:
 - heading "settling" while VQF has no magnetic field reference yet (`getMagRefNorm()` is 0; the C++
   header documents -1 for it, the code sets 0: both count). VQF accepts its first reference only
   after `magNewFirstTime` (5 s) of a steady field counted while the gyro turns faster than
@@ -45,7 +45,7 @@ import numpy as np
 from .. import quaternion_np as qnp
 from ..quaternion import IDENTITY, from_accel
 from ..sample import Quaternion, Vector3
-from .base import MAG_HOLD_S, NUMERIC_ERRORS, FilterStatus, MagHold, OrientationFilter, error_reason, is_unit
+from .base import MAG_HOLD_S, NUMERIC_ERRORS, FilterHealth, MagHold, OrientationFilter, error_reason, is_unit
 
 
 @dataclass(frozen=True)
@@ -279,14 +279,14 @@ class VQFFilter(OrientationFilter):
             self._mag_np = np.array(hold.value)
         return held, has
 
-    def status(self) -> FilterStatus:
+    def health_state(self) -> FilterHealth:
         p = self.params
         detects_rest = p.rest_bias_estimation or p.mag_disturbance_rejection
         warming = (self._start_t_s is None or self._last_t_s is None
                    or self._last_t_s - self._start_t_s < p.tau_acc_s)
         v = self._vqf
         if v is None:
-            return FilterStatus("none", None, False if detects_rest else None, True)
+            return FilterHealth("none", None, False if detects_rest else None, True)
         if not self._mag.recent(self._last_t_s):
             heading = "none"
         elif not p.mag_disturbance_rejection:
@@ -295,7 +295,7 @@ class VQFFilter(OrientationFilter):
             heading = "settling"
         else:
             heading = "disturbed" if v.getMagDistDetected() else "ok"
-        return FilterStatus(heading, None, bool(v.getRestDetected()) if detects_rest else None, warming)
+        return FilterHealth(heading, None, bool(v.getRestDetected()) if detects_rest else None, warming)
 
     def health(self) -> dict:
         bias = [0.0, 0.0, 0.0] if self._vqf is None else [float(b) for b in self._vqf.getBiasEstimate()[0]]
