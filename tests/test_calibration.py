@@ -119,7 +119,7 @@ def test_mag_sweep_is_bounded_and_reports_missing_regions():
     assert len(sweep.missing_regions()) <= 10
     fit = sweep.solve()
     assert np.abs(np.array(fit.hard_iron_uT) - sim.mag_hard_iron_uT).max() < 1.0
-    status = sweep.status(include_points=True)
+    status = sweep.report(include_points=True)
     json.dumps(status)
     assert len(status["points_uT"]) == sweep.count
 
@@ -208,7 +208,7 @@ def test_gyro_offset_at_start_and_at_each_rest():
     assert est.rest_periods >= 3
     err = np.degrees(np.abs(np.array(est.offset_radps) - sim.gyro_offset_radps)).max()
     assert err < 0.05
-    json.dumps(est.status())
+    json.dumps(est.report())
 
 
 # ------------------------------------------------------------------ mounting

@@ -224,7 +224,7 @@ class SixPositionCollector:
     def solve(self, full: bool = False) -> AccelFit:
         return solve_six_position(self.faces, self.extra, full=full)
 
-    def status(self) -> dict:
+    def report(self) -> dict:
         nxt = self.next_face()
         return {"faces_done": [f for f in FACES if f in self.faces], "missing": self.missing(),
                 "current_face": self.current_face, "at_rest": self.detector.at_rest,

@@ -60,7 +60,7 @@ class GyroOffsetEstimator:
             self.offset_radps = self._window_mean
         return True
 
-    def status(self) -> dict:
+    def report(self) -> dict:
         return {
             "at_rest": self.at_rest,
             "offset_radps": None if self.offset_radps is None else list(self.offset_radps),

@@ -130,7 +130,7 @@ class LiveCalibration:
         now = self.clock()
         if self._harvest():
             self._after_step()
-            self.publish(self.message(self.session.status() if self.session else None, cloud=False))
+            self.publish(self.message(self.session.report() if self.session else None, cloud=False))
         elif now - self._last_status >= STATUS_INTERVAL_S:
             self._last_status = now
             cloud = status.get("phase") == "mag" and now - self._last_cloud >= CLOUD_INTERVAL_S
@@ -181,13 +181,13 @@ class LiveCalibration:
             if self.session is None:
                 self.state = "idle"
             self.note = f"discarded: {dropped} (nothing saved)" if dropped else "nothing to discard"
-            self.publish(self.message(self.session.status() if self.session else None))
+            self.publish(self.message(self.session.report() if self.session else None))
             return wire.ack("calibrate", action="discard")
         if action == "save":
             return self._save()
         if action == "status":  # a page that just opened its panel: the state now, to every viewer
             running = self.session is not None and self.state == "running"
-            self.publish(self.message(self.session.status() if running else None))
+            self.publish(self.message(self.session.report() if running else None))
             return wire.ack("calibrate", action="status")
         return _error('calibrate needs "action": start, finish, cancel, save, discard or status')
 
@@ -208,7 +208,7 @@ class LiveCalibration:
         self.state, self.saved_path = "running", None
         # a step this source cannot do still starts (nothing is lost by trying), but says so plainly
         self.note = "; ".join(f"{STEP_WORDS[s]} {self.unavailable[s]}" for s in steps if s in self.unavailable)
-        self.publish(self.message(self.session.status()))
+        self.publish(self.message(self.session.report()))
         return wire.ack("calibrate", action="start", steps=list(steps))
 
     def _finish(self) -> dict[str, Any]:
@@ -218,7 +218,7 @@ class LiveCalibration:
             self.session.finish_mag(require_good=True)
         except CalibrationError as exc:
             self.note = f"cannot finish yet: {exc}"
-            self.publish(self.message(self.session.status(), cloud=True))
+            self.publish(self.message(self.session.report(), cloud=True))
             return _error(str(exc))
         self._harvest()
         self._after_step()
@@ -238,7 +238,7 @@ class LiveCalibration:
         if self.session is None:
             self.state = "idle"
         self.note = f"saved {words} to {saved_to}"
-        self.publish(self.message(self.session.status() if self.session else None))
+        self.publish(self.message(self.session.report() if self.session else None))
         return wire.ack("calibrate", action="save", path=str(saved_to))
 
     def message(self, status: dict | None, cloud: bool = False) -> dict[str, Any]:

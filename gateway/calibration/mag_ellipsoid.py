@@ -483,7 +483,7 @@ class MagSweep:
     def solve(self) -> MagFit:
         return fit_ellipsoid(self._pts, min_points=self.min_points)
 
-    def status(self, include_points: bool = False) -> dict:
+    def report(self, include_points: bool = False) -> dict:
         out = {"points_count": self.count, "gaps_pct": self.gaps_pct(), "figures": self.figures(),
                "quality": None if self.fit is None else self.fit.quality,
                "hard_iron_uT": None if self.fit is None else list(self.fit.hard_iron_uT)}

@@ -1,6 +1,6 @@
 """A live calibration session fed ImuSamples: gyro -> accel six positions -> mag sweep.
 
-`CalibrationSession(steps).feed(sample)` returns a JSON-friendly status dict after every sample
+`CalibrationSession(steps).feed(sample)` returns a JSON-friendly progress report after every sample
 (the gateway forwards it to the dashboard, throttled; the CLI draws its progress bar from it):
 
     {"type": "calibration", "phase": "gyro" | "accel" | "mag" | "done",
@@ -80,7 +80,7 @@ class CalibrationSession:
                 self.mag_fit = self.mag.solve()
                 self.mag_dip_deg = self.dip.dip_deg(self.mag_fit)
                 self._i += 1
-        return self.status()
+        return self.report()
 
     def finish_mag(self, require_good: bool = False):
         """Ends the sweep now with what it has (CalibrationError if the fit is impossible, or with
@@ -121,16 +121,16 @@ class CalibrationSession:
             return self.mag.message()
         return "calibration complete"
 
-    def status(self) -> dict:
+    def report(self) -> dict:
         p = self.phase_progress()
         out = {"type": "calibration", "phase": self.phase, "step": min(self._i + 1, len(self.steps)),
                "steps": len(self.steps), "progress": round(p, 4),
                "overall": round((self._i + (p if not self.done else 0.0)) / max(1, len(self.steps)), 4),
                "message": self.message(), "done": self.done}
         if self.phase == "accel":
-            out["accel"] = self.accel.status()
+            out["accel"] = self.accel.report()
         if self.phase == "mag" or (self.done and "mag" in self.steps):
-            out["mag"] = self.mag.status()
+            out["mag"] = self.mag.report()
         return out
 
     def mag_cloud(self) -> dict:

@@ -197,7 +197,7 @@ def run_calibrate(argv: list[str]) -> int:
             bar.close()
             print(f"{PROG}: interrupted; nothing saved", file=sys.stderr)
             return EXIT_RUNTIME
-        bar.update(session.status(), force=True)
+        bar.update(session.report(), force=True)
         bar.close()
         if not session.done:
             print(f"{PROG}: error: the input ended during the {session.phase} step ({session.message()}); "
