@@ -22,14 +22,15 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from gateway.decoders import serial_protocol as p  # noqa: E402
 from gateway.sources.serial_port import SerialSource  # noqa: E402
 from gateway_harness import running_gateway, samples_of  # noqa: E402
-from test_serial_link import BOOT, INFO_WIRE, Pty, sample_frame  # noqa: E402
+from conftest import PtyPort  # noqa: E402
+from test_serial_link import BOOT, INFO_WIRE, sample_frame  # noqa: E402
 
 
 class Board(threading.Thread):
     """Writes INFO then SAMPLE frames at 200 Hz into whatever pty is plugged in, reboots on replug,
     and answers GET_INFO like the firmware (the gateway asks when its port opened after the boot INFO)."""
 
-    def __init__(self, pty: Pty) -> None:
+    def __init__(self, pty: PtyPort) -> None:
         super().__init__(daemon=True)
         self.pty, self.plugged, self.stop = pty, threading.Event(), threading.Event()
         self.plugged.set()
@@ -57,7 +58,7 @@ class Board(threading.Thread):
 async def measure(replugs: int = 5) -> dict[str, float]:
     recoveries = []
     with tempfile.TemporaryDirectory() as tmp:
-        pty = Pty(Path(tmp) / "ttyIMU")
+        pty = PtyPort(Path(tmp) / "ttyIMU")
         board = Board(pty)
         board.start()
         async with running_gateway(SerialSource(str(pty.link), 115200)) as gw:
