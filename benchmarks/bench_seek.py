@@ -1,5 +1,7 @@
 """Seek latency of a replay on a 1-hour 400 Hz recording (1.44 M rows): the `replay_control` seek
 handler's whole work (filter state at the cursor from the nearest kept state, the position moved),
+and the load of the recording for replay (CSV and the same as MCAP: time to the first sample, peak RSS
+of a child doing only that; targets <= 2 s and <= 300 MiB),
 for the default filter and the complementary one; with the load, the background pass, and a seek
 before any state is kept (from the start). Prints the machine's load average with the figures."""
 
@@ -9,6 +11,7 @@ import os
 import random
 import resource
 import statistics
+import subprocess
 import sys
 import tempfile
 import time
@@ -55,12 +58,46 @@ def _one_filter(path: Path, name: str, end_s: float, seed: int = 7) -> dict:
     }
 
 
+LOAD_CHILD = """
+import resource, sys, time
+from gateway.sources.replay import ReplaySource
+started = time.perf_counter()
+source = ReplaySource(sys.argv[1])
+arrays = source.load()
+sample = arrays.sample(0)
+print(time.perf_counter() - started, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, len(arrays))
+"""
+
+
+def load_figures(path: Path, runs: int = 3) -> dict:
+    """Opening and loading a recording for replay in a fresh child (its own peak RSS): seconds until
+    its first sample can play, and the child's peak RSS (baseline: the same child loading nothing)."""
+    times, peaks = [], []
+    for _ in range(runs):
+        out = subprocess.run([sys.executable, "-c", LOAD_CHILD, str(path)], capture_output=True, text=True,
+                             check=True).stdout.split()
+        times.append(float(out[0]))
+        peaks.append(float(out[1]))
+    base = subprocess.run([sys.executable, "-c", "import resource, gateway.sources.replay; print(resource."
+                           "getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)"], capture_output=True, text=True,
+                          check=True).stdout
+    kind = path.suffix[1:].upper()
+    return {f"{kind}: load to first sample (s, {runs} runs)": " ".join(f"{t:.2f}" for t in times),
+            f"{kind}: peak RSS (MiB; the interpreter and imports alone: {float(base):.0f})": round(max(peaks), 1)}
+
+
 def run(seconds: float = 3600.0, filters=(DEFAULT_FILTER, "complementary")) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "hour.csv"
         rows = make_recording(path, seconds)
+        mcap = Path(tmp) / "hour.mcap"
+        subprocess.run([sys.executable, "-m", "gateway", "export", str(path), "-o", str(mcap)], check=True,
+                       capture_output=True)
         out = {"rows": rows, "CSV size (MiB)": round(path.stat().st_size / 2**20, 1),
+               "MCAP size (MiB)": round(mcap.stat().st_size / 2**20, 1),
                "load average (1 min) before": round(os.getloadavg()[0], 2), "CPUs": os.cpu_count()}
+        out.update(load_figures(path))
+        out.update(load_figures(mcap))
         for name in filters:
             out.update(_one_filter(path, name, seconds))
         out["peak RSS (MiB)"] = round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1)

@@ -167,3 +167,34 @@ def test_a_truncated_header_or_a_record_past_the_end_is_one_line(tmp_path, capsy
     with pytest.raises(McapReadError, match="not an MCAP file"):
         (tmp_path / "x.mcap").write_bytes(b"PK\x03\x04 a zip")
         read_imu(tmp_path / "x.mcap")
+
+
+def top_level(data: bytes):
+    """(opcode, whole record bytes) of an MCAP's top-level records (magic and footer left out)."""
+    pos = 8
+    while pos < len(data) - 8:
+        op, length = struct.unpack_from("<BQ", data, pos)
+        yield op, data[pos:pos + 9 + length]
+        pos += 9 + length
+
+
+@pytest.mark.parametrize("damage", ["dropped", "pointing elsewhere"])
+def test_message_indexes_missing_or_lying_read_the_same_rows_by_walking_the_chunk(tmp_path, damage):
+    src = tmp_path / "indexed.mcap"
+    write_foreign(src, 600, chunk_size=8192)
+    expected = read_imu(src)
+    records = []
+    for op, rec in top_level(src.read_bytes()):
+        if op == 7:  # a message index: (channel u16, byte length u32, (log time u64, offset u64)*)
+            if damage == "dropped":
+                continue
+            body = bytearray(rec[9:])
+            struct.pack_into("<Q", body, 6 + 8, 3)  # its first message said to be at offset 3
+            rec = rec[:9] + bytes(body)
+        records.append(rec)
+    damaged = tmp_path / "damaged.mcap"
+    damaged.write_bytes(MAGIC + b"".join(records) + record(2, struct.pack("<QQI", 0, 0, 0)) + MAGIC)
+    got = read_imu(damaged)
+    assert len(got) == len(expected) == 600
+    for a, b in ((got.t_s, expected.t_s), (got.accel_mps2, expected.accel_mps2), (got.gyro_radps, expected.gyro_radps)):
+        assert (a == b).all()

@@ -38,11 +38,11 @@ MAX_RECORD_BYTES = MAX_CHUNK_MIB << 20  # any other record read into memory (att
 IMU_TYPES = ("sensor_msgs/msg/Imu", "sensor_msgs/Imu")
 MAG_TYPES = ("sensor_msgs/msg/MagneticField", "sensor_msgs/MagneticField")
 OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK = 1, 2, 3, 4, 5, 6
-OP_ATTACHMENT, OP_DATA_END = 9, 15
+OP_MESSAGE_INDEX, OP_ATTACHMENT, OP_DATA_END = 7, 9, 15
 UT_PER_T = 1e6
 _MSG_HEAD = struct.Struct("<BQHIQQ")  # opcode, record length, channel, sequence, log time, publish time
 _REC_HEAD = struct.Struct("<BQ")
-_INFO_T = re.compile(rb'\{"type":"sample","seq":(-?\d+),"t":([-+0-9.eEinfatyNI]+)')
+_INFO_T = re.compile(rb'\{"type":"sample","seq":-?\d+,"t":([-+0-9.eE]{1,32})[,}]')
 
 
 class McapReadError(RecordingError):
@@ -162,15 +162,35 @@ class _Walker:
 
     def _walk(self, f, stop_when: Callable[[], bool], collect: bool = True) -> None:
         offset = 8
-        while not stop_when():
+        pending: list = []  # a chunk (body, offset) and the message index records after it
+
+        def flush() -> None:
+            if pending:
+                (body, at), indexes = pending[0], pending[1:]
+                pending.clear()
+                self._chunk(body, at, collect, indexes)
+
+        while True:
+            flush() if not pending else None
+            if not pending and stop_when():
+                return
             head = f.read(9)
             if not head:
+                flush()
                 self.stopped = "the file is cut off: it ends without a footer (read up to its last complete chunk)"
                 return
             if len(head) < 9:
+                flush()
                 self.stopped = f"the file is cut off mid-record at byte {offset} (read up to there)"
                 return
             op, length = _REC_HEAD.unpack(head)
+            if op == OP_MESSAGE_INDEX and pending and length <= MAX_RECORD_BYTES:
+                body = f.read(length)
+                if len(body) == length:
+                    pending.append(body)
+                    offset += 9 + length
+                    continue
+            flush()
             if op == OP_FOOTER:
                 return
             if op == OP_ATTACHMENT or (op not in (OP_HEADER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK)):
@@ -198,7 +218,7 @@ class _Walker:
                                 f"{offset} (read up to the last complete chunk)")
                 return
             if op == OP_CHUNK:
-                self._chunk(body, offset, collect)
+                pending.append((body, offset))
             elif op == OP_HEADER:
                 self._header(body, offset)
             else:
@@ -214,7 +234,7 @@ class _Walker:
         except struct.error:
             raise self._fail(f"malformed header record at byte {offset}") from None
 
-    def _chunk(self, body: bytes, offset: int, collect: bool) -> None:
+    def _chunk(self, body: bytes, offset: int, collect: bool, indexes: list[bytes] = ()) -> None:
         try:
             start, end, size, crc, clen = struct.unpack_from("<QQQII", body, 0)
             compression = body[32:32 + clen].decode("ascii")
@@ -230,7 +250,47 @@ class _Walker:
         raw = self._decompress(compression, data, size, offset)
         if crc and zlib.crc32(raw) != crc:
             raise self._fail(f"chunk at byte {offset}: CRC mismatch (the file is damaged)")
+        if collect and indexes and self._indexed(raw, indexes):
+            return
         self._records(raw, 0, len(raw), None, offset, collect, single=False)
+
+    def _indexed(self, raw: bytes, indexes: list[bytes]) -> bool:
+        """The chunk's messages found through the message index records after it (no walk through
+        its records), when every channel is known and every offset points at its message; False
+        (nothing taken) otherwise, and the chunk is walked."""
+        b = np.frombuffer(raw, dtype=np.uint8)
+        found = []
+        total = 0
+        for body in indexes:
+            if len(body) < 6:
+                return False
+            cid, nbytes = struct.unpack_from("<HI", body, 0)
+            if nbytes % 16 or 6 + nbytes > len(body):
+                return False
+            ch = self.channels.get(cid)
+            if ch is None:
+                return False
+            total += nbytes // 16
+            if not (ch.kind is not None and self._keep(ch)) or not nbytes:
+                continue
+            entries = np.frombuffer(body, dtype="<u8", count=nbytes // 8, offset=6).reshape(-1, 2)
+            if (entries[:, 1] > len(b) - 31).any():
+                return False
+            off = np.sort(entries[:, 1].astype(np.int64))  # file order
+            head = b[off[:, None] + np.arange(31)]
+            if (head[:, 0] != OP_MESSAGE).any() or (head[:, 9:11].copy().view("<u2")[:, 0] != cid).any():
+                return False
+            length = head[:, 1:9].copy().view("<u8")[:, 0]
+            if (length < 22).any() or (length > len(b)).any():
+                return False
+            ends = off + 9 + length.astype(np.int64)
+            if (ends > len(b)).any():
+                return False
+            found.append((ch, off + 31, ends, head[:, 15:23].copy().view("<u8")[:, 0]))
+        self.messages += total
+        for ch, starts, ends, log in found:
+            self._take(ch, raw, starts, ends, log)
+        return True
 
     def _decompress(self, compression: str, data: bytes, size: int, offset: int) -> bytes:
         try:
@@ -297,15 +357,16 @@ class _Walker:
         for ch in touched.values():
             self._take(ch, buf)
 
-    def _take(self, ch: _Channel, buf: bytes) -> None:
-        """Decodes the messages of `ch` collected from `buf` into its table."""
-        if not ch.starts:
-            return
-        starts, ends = np.array(ch.starts, dtype=np.int64), np.array(ch.ends, dtype=np.int64)
-        log = np.array(ch.log, dtype=np.uint64)
-        ch.starts, ch.ends, ch.log = [], [], []
+    def _take(self, ch: _Channel, buf: bytes, starts=None, ends=None, log=None) -> None:
+        """Decodes the messages of `ch` collected from `buf` (or at these offsets) into its table."""
+        if starts is None:
+            if not ch.starts:
+                return
+            starts, ends = np.array(ch.starts, dtype=np.int64), np.array(ch.ends, dtype=np.int64)
+            log = np.array(ch.log, dtype=np.uint64)
+            ch.starts, ch.ends, ch.log = [], [], []
         if ch.kind == "info":
-            ch.times.append(_info_times(buf, int(starts[0]), int(ends[-1])))
+            ch.times.append(_info_times(buf, starts))
             return
         width = 37 if ch.kind == "imu" else 12
         if ch.standard is None:
@@ -545,6 +606,10 @@ def _standard_shape(ch: _Channel, shape: list[tuple[str, str]]) -> bool:
     return all(sections.get(dep) in (None, fields) for dep, fields in DEPENDENCY_SHAPES.items())
 
 
+_USED_IMU = np.array([0, 1, 2, 3, 4, 13, 14, 15, 16, 25, 26, 27, 28])  # orientation, cov[0]; gyro, cov[0]; accel
+_USED_MAG = np.array([0, 1, 2])
+
+
 def _fixed_layout(buf: bytes, s: np.ndarray, e: np.ndarray, width: int, out: np.ndarray, stamp: np.ndarray
                   ) -> np.ndarray:
     """Decodes little-endian CDR of the standard layout in place; False where a message is not."""
@@ -561,10 +626,12 @@ def _fixed_layout(buf: bytes, s: np.ndarray, e: np.ndarray, width: int, out: np.
     base = s_ok + 4 + ((12 + name_len + 7) & ~7)
     ok &= (name_len <= 4096) & (base + width * 8 <= e)
     base = np.where(ok, base, 0)
-    if ok.any():
-        values = le(base[ok], width * 8).view("<f8")
-        out[ok] = values
-        stamp[ok] = (sec[ok] * 1_000_000_000 + nsec[ok]) / 1e9
+    used = _USED_IMU if width == 37 else _USED_MAG  # the doubles the rows are made of (the others unread)
+    for r in np.unique(base[ok] % 8).tolist():  # doubles read through a float64 view of the buffer
+        rows = ok & (base % 8 == r)
+        words = np.frombuffer(buf, dtype="<f8", count=(size - r) // 8, offset=r)
+        out[np.ix_(rows, used)] = words[((base[rows] - r) // 8)[:, None] + used]
+        stamp[rows] = (sec[rows] * 1_000_000_000 + nsec[rows]) / 1e9
     return ok
 
 
@@ -602,15 +669,17 @@ def _generic_decoder(ch: _Channel, width: int, fail):
     return decode
 
 
-def _info_times(buf: bytes, start: int, end: int) -> np.ndarray:
-    """The exact sensor times of our `/imuscope` sample messages in buf[start:end], in file order."""
-    times = []
-    for m in _INFO_T.finditer(buf, start, end):
-        try:
-            times.append(float(m.group(2)))
-        except ValueError:
-            times.append(np.nan)
-    return np.array(times, dtype=float)
+def _info_times(buf: bytes, starts: np.ndarray) -> np.ndarray:
+    """The exact sensor times of our `/imuscope` sample messages starting at `starts`, in file order
+    (numpy's correctly rounded parse of the decimal text); config messages have none."""
+    match = _INFO_T.match
+    found = [m.group(1) for m in map(match, [buf] * len(starts), starts.tolist()) if m is not None]
+    if not found:
+        return np.empty(0)
+    try:
+        return np.array(found, dtype="S32").astype(np.float64)
+    except ValueError:
+        return np.full(len(found), np.nan)
 
 
 def _microtesla(field_T: np.ndarray) -> np.ndarray:
@@ -618,14 +687,15 @@ def _microtesla(field_T: np.ndarray) -> np.ndarray:
     the product (within one unit in the last place)."""
     value = field_T * UT_PER_T
     out = value.copy()
-    todo = np.ones(value.shape, bool)
+    todo = np.flatnonzero(np.isfinite(value))
+    flat_v, flat_t, flat_o = value.reshape(-1), field_T.reshape(-1), out.reshape(-1)
     for decimals in range(16):
-        if not todo.any():
+        if not len(todo):
             break
-        short = np.round(value, decimals)
-        hit = todo & (short / UT_PER_T == field_T)
-        out[hit] = short[hit]
-        todo &= ~hit
+        short = np.round(flat_v[todo], decimals)
+        hit = short / UT_PER_T == flat_t[todo]
+        flat_o[todo[hit]] = short[hit]
+        todo = todo[~hit]
     return out
 
 
