@@ -2,7 +2,8 @@
 
 - `/recordings` (operator only: 401 without a valid token, 403 for a viewer token when shared):
   GET the list, GET / HEAD `/recordings/NAME` a download (one byte range allowed), DELETE
-  `/recordings/NAME`. The file work runs in a thread: the stream goes on meanwhile.
+  `/recordings/NAME`; GET `/recordings/NAME/noise` its noise report (recordings_noise.py). The file
+  work runs in a thread: the stream goes on meanwhile.
 """
 
 from __future__ import annotations
@@ -45,6 +46,9 @@ async def recordings_response(gateway, request: Request) -> Response:
     path = request.path.split("?", 1)[0]
     if path in (ROUTE, ROUTE + "/"):
         return await _list_response(control, request.method)
+    from .recordings_noise import is_noise_path, noise_response
+    if is_noise_path(path) and request.method == "GET":  # GET /recordings/NAME/noise: the noise report
+        return await noise_response(control, _name_in(path.removesuffix("/noise")), _response)
     name = _name_in(path)
     if name is None:
         return _text(http.HTTPStatus.BAD_REQUEST, f"not a recording name: {shown(path[len(ROUTE) + 1:])}\n")

@@ -193,6 +193,10 @@ export class RecordingsPanel {
     }
     const playable = e.format === 'csv' || (e.format === 'mcap' && (e.topics == null || topics.length > 0));
     if (playable) button('replay', 'recording-replay', () => this.replay(e.name, pick ? pick.value : undefined));
+    const noise = Object.assign(document.createElement('a'), { textContent: 'noise', target: '_blank' });
+    noise.href = withToken(`/noise.html?recording=${encodeURIComponent(e.name)}`); // the noise report page
+    noise.setAttribute('aria-label', `noise report of ${e.name}`);
+    actions.append(' ', noise);
     button('delete', 'recording-delete', () => this.remove(e.name));
     return tr;
   }
