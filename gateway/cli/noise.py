@@ -9,7 +9,6 @@ recording that cannot give a report (too short, no sensor columns).
 from __future__ import annotations
 
 import json
-import math
 import sys
 from pathlib import Path
 
@@ -43,18 +42,11 @@ def noise_parser() -> Parser:
 
 def read_sensors(path: Path):
     """(t_s, {"gyro", "accel", "mag": (N, 3)}) from a CSV v1 or MCAP recording (RecordingError)."""
-    import numpy as np
-
-    from ..outputs.mcap_recording import McapRows, is_mcap_path
+    from ..outputs.mcap_recording import is_mcap_path
     if is_mcap_path(path):
-        t, rows = [], []
-        nan3 = (math.nan,) * 3
-        with McapRows(path) as reader:
-            for sample, _ in reader:
-                t.append(sample.t_s)
-                rows.append((*(sample.accel_mps2 or nan3), *(sample.gyro_radps or nan3), *(sample.mag_uT or nan3)))
-        table = np.asarray(rows, dtype=float).reshape(-1, 9)
-        return np.asarray(t, dtype=float), {"accel": table[:, 0:3], "gyro": table[:, 3:6], "mag": table[:, 6:9]}
+        from ..outputs.mcap_reader import read_imu
+        imu = read_imu(path)  # its IMU topic (the only one, else /imu)
+        return imu.t_s, {"gyro": imu.gyro_radps, "accel": imu.accel_mps2, "mag": imu.mag_uT}
     from ..outputs.csv_recording import read_arrays
     rec = read_arrays(path)
     return rec.t_s, {"gyro": rec.gyro_radps, "accel": rec.accel_mps2, "mag": rec.mag_uT}
