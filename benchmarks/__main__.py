@@ -58,7 +58,8 @@ def main(names: list[str]) -> None:
             _print_table("dashboard fps in headless Chromium", bench_dashboard.run())
         elif name == "offline":
             from benchmarks import bench_offline
-            _print_table("gateway filter on 1 h at 400 Hz", bench_offline.run())
+            _print_table("gateway filter on 1 h at 400 Hz (CSV and MCAP; anchor: the batch update on the arrays)",
+                         bench_offline.run())
         elif name == "seek":
             from benchmarks import bench_seek
             _print_table("replay seek on 1 h at 400 Hz (the seek handler's work)", bench_seek.run())

@@ -240,3 +240,26 @@ def test_a_file_without_an_imu_topic_is_one_line(tmp_path):
         w.finish()
     with pytest.raises(McapReadError, match="no sensor_msgs/msg/Imu topic"):
         read_imu(path)
+
+
+def test_filter_writes_exact_floats_to_csv_and_the_recording_with_its_orientation_to_mcap(tmp_path):
+    from gateway.filters import make_filter
+    from gateway.outputs.csv_recording import read_table
+
+    src = tmp_path / "robot.mcap"
+    write_foreign(src, 300)
+    imu = read_imu(src)
+    q = np.asarray(make_filter("vqf").run_batch(imu.t_s, imu.gyro_radps, imu.accel_mps2, imu.mag_uT))
+    out = tmp_path / "q.csv"
+    assert run_filter([str(src), "-o", str(out), "--filter", "vqf"]) == 0
+    rows = np.array([[float(v) for v in line.split(",")] for line in out.read_text().splitlines()[1:]])
+    assert (rows[:, 0] == imu.t_s).all() and (rows[:, 1:] == q).all()  # the very floats, not 9 digits
+    back = tmp_path / "refiltered.mcap"
+    assert run_filter([str(src), "-o", str(back), "--filter", "vqf"]) == 0
+    again = read_imu(back)
+    assert again.ours and (again.t_s == imu.t_s).all() and (again.quat == q).all()
+    assert (again.accel_mps2 == imu.accel_mps2).all()
+    assert np.allclose(again.mag_uT, imu.mag_uT, rtol=1e-15, atol=0, equal_nan=True)
+    csv_back = tmp_path / "back.csv"
+    assert run_export([str(back), "-o", str(csv_back)]) == 0
+    assert (read_table(csv_back)[:, 10:14] == q).all()

@@ -18,7 +18,7 @@ from typing import Callable, TextIO
 
 from ..outputs.mcap_reader import read_imu, split_topic
 from ..outputs.mcap_recording import McapBlockWriter, is_mcap_path
-from ..outputs.csv_recording import HEADER, RecordingError, read_blocks
+from ..outputs.csv_recording import HEADER, RecordingError, read_blocks, write_exact
 from .errors import EXIT_RUNTIME, Parser as _Parser
 
 PROG = "python -m gateway export"
@@ -96,20 +96,14 @@ def mcap_to_csv(src: Path, dst: Path, progress: Progress, topic: str | None = No
     return line
 
 
-CSV_BLOCK_ROWS = 8192
-
-
 def write_csv_arrays(path: Path, t_s, accel, gyro, mag, quat) -> int:
-    """Writes rows as CsvRecorder does (shortest round-trip floats, empty cells for NaN), in blocks."""
+    """Writes rows as CsvRecorder does (shortest round-trip floats, empty cells for NaN)."""
     import numpy as np
 
     table = np.column_stack([t_s, accel, gyro, mag, quat])
     with open(path, "w", encoding="ascii", newline="") as out:
         out.write(HEADER + "\n")
-        for start in range(0, len(table), CSV_BLOCK_ROWS):
-            block = table[start:start + CSV_BLOCK_ROWS].tolist()
-            text = "\n".join([",".join(map(repr, row)) for row in block]) + "\n"
-            out.write(text.replace("nan", ""))
+        write_exact(out, table)
     return len(table)
 
 

@@ -19,7 +19,8 @@ def filter_parser() -> Parser:
                            "one row per input row.")
     p.add_argument("input", metavar="IN", help="a recording with sensor values: FILE.csv (CSV v1) or FILE.mcap "
                    "(FILE.mcap#/TOPIC: which sensor_msgs/msg/Imu topic; its raw fields are filtered)")
-    p.add_argument("-o", "--output", type=Path, required=True, metavar="OUT.csv", help="where to write")
+    p.add_argument("-o", "--output", type=Path, required=True, metavar="OUT",
+                   help="OUT.csv: t,qw,qx,qy,qz per row; OUT.mcap: the recording with this filter's orientation")
     p.add_argument("--filter", default=DEFAULT_FILTER, choices=sorted(FILTERS),
                    help=f"filter to run (default: {DEFAULT_FILTER})")
     p.add_argument("--force", action="store_true", help="overwrite OUT.csv if it exists")
@@ -29,7 +30,7 @@ def filter_parser() -> Parser:
 def run_filter(argv: list[str]) -> int:
     import numpy as np
 
-    from ..outputs.csv_recording import read_arrays
+    from ..outputs.csv_recording import RecordingTable, read_table, write_exact
     from ..outputs.mcap_reader import read_imu, split_topic
     from ..sample import first_bad_row
 
@@ -51,18 +52,25 @@ def run_filter(argv: list[str]) -> int:
             for note in rec.notes:
                 print(f"{parser.prog}: {args.input.name}: {note}", file=sys.stderr)
         else:
-            rec = read_arrays(args.input)
+            rec = RecordingTable(read_table(args.input))
         missing = np.flatnonzero(~np.isfinite(rec.accel_mps2).all(axis=1) | ~np.isfinite(rec.gyro_radps).all(axis=1))
         if len(missing):
             raise RecordingError(f"{_where(args.input, rec, missing[0])}: no accelerometer/gyro values to filter")
         bad = first_bad_row(rec.t_s, rec.accel_mps2, rec.gyro_radps, rec.mag_uT)
         if bad is not None:  # a value no sensor of the board can read: refused, never filtered into NaN
             raise RecordingError(f"{_where(args.input, rec, bad[0])}: {bad[1]} (beyond the sensors' limits)")
-        q = orientation_filter.run_batch(rec.t_s, rec.gyro_radps, rec.accel_mps2, rec.mag_uT)
-        with open(partial, "w", encoding="ascii", newline="") as out:
-            out.write("t," + ",".join(QUAT_COLUMNS) + "\n")
-            # t to the microsecond up to 10^5 s; 9 significant digits are 1e-9 on a unit quaternion
-            np.savetxt(out, np.column_stack([rec.t_s, q]), fmt=["%.12g"] + ["%.9g"] * 4, delimiter=",")
+        q = np.asarray(orientation_filter.run_batch(rec.t_s, rec.gyro_radps, rec.accel_mps2, rec.mag_uT))
+        if args.output.suffix.lower() == ".mcap":  # the recording again, with this filter's orientation
+            from ..outputs.mcap_recording import McapBlockWriter
+            with McapBlockWriter(partial, source={"kind": "recording", "spec": args.input.name,
+                                                  "description": f"filtered with {args.filter}"}) as w:
+                table = np.column_stack([rec.t_s, rec.accel_mps2, rec.gyro_radps, rec.mag_uT, q])
+                for start in range(0, len(table), 65536):
+                    w.write_block(table[start:start + 65536])
+        else:
+            with open(partial, "w", encoding="ascii", newline="") as out:
+                out.write("t," + ",".join(QUAT_COLUMNS) + "\n")
+                write_exact(out, np.column_stack([rec.t_s, q]))  # the exact floats (shortest repr)
         os.replace(partial, args.output)
     except RecordingError as exc:  # the input is no recording the filter can run over
         partial.unlink(missing_ok=True)

@@ -337,3 +337,62 @@ def _checked_block(body: bytes, width: int, path: Path, first_line: int, last_t:
         rows.append((sample.t_s, *(sample.accel_mps2 or nan3), *(sample.gyro_radps or nan3),
                      *(sample.mag_uT or nan3), *((q or (math.nan,) * 4) if width == 14 else ())))
     return np.array(rows, dtype=float).reshape(-1, width)
+
+
+@dataclass(frozen=True)
+class RecordingTable:
+    """A recording as one N x 14 array (t, a, g, m, q; NaN for an empty cell) and views of it."""
+
+    table: "np.ndarray"
+
+    @property
+    def t_s(self) -> "np.ndarray":
+        return self.table[:, 0]
+
+    @property
+    def accel_mps2(self) -> "np.ndarray":
+        return self.table[:, 1:4]
+
+    @property
+    def gyro_radps(self) -> "np.ndarray":
+        return self.table[:, 4:7]
+
+    @property
+    def mag_uT(self) -> "np.ndarray":
+        return self.table[:, 7:10]
+
+    @property
+    def quat(self) -> "np.ndarray":
+        return self.table[:, 10:14]
+
+
+def read_table(path: str | os.PathLike) -> "np.ndarray":
+    """The recording's rows (N x 14) from `read_blocks` straight into one array (grown by half when
+    the estimate from the file size falls short): no list of rows, no copy of the whole file."""
+    import numpy as np
+
+    path = Path(path)
+    try:
+        capacity = max(1024, path.stat().st_size // 120)
+    except OSError:
+        capacity = 1024
+    table = np.empty((capacity, 14))
+    n = 0
+    for block in read_blocks(path):
+        if n + len(block) > len(table):
+            grown = np.empty((max(n + len(block), len(table) * 3 // 2), 14))
+            grown[:n] = table[:n]
+            table = grown
+        table[n:n + len(block)] = block
+        n += len(block)
+    return table[:n]
+
+
+def write_exact(out, table: "np.ndarray", block_rows: int = 8192) -> None:
+    """Rows of floats as CSV text with Python's shortest round-trip repr (a reader gets the very
+    floats back), NaN as an empty cell; formatted a block at a time in one `%` operation."""
+    width = table.shape[1]
+    row = ",".join(["%r"] * width) + "\n"
+    for start in range(0, len(table), block_rows):
+        block = table[start:start + block_rows]
+        out.write(((row * len(block)) % tuple(block.ravel().tolist())).replace("nan", ""))

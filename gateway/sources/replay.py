@@ -33,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..outputs.csv_recording import RecordingError, read_blocks, read_recording
+from ..outputs.csv_recording import RecordingError, read_recording, read_table
 from ..outputs.mcap_reader import ImuArrays, read_imu, split_topic
 from ..sample import ImuSample, first_bad_row, sample_problem
 from .base import Source, SourceError, SourceEvent, SourceStatus, checked_file_and_speed, file_and_speed
@@ -124,7 +124,7 @@ def load_replay_arrays(path: Path, on_reject: Callable[[str], None], topic: str 
             (on_note or on_reject)(note)
         return mcap_replay_arrays(imu)
     try:
-        table = _csv_table(path)
+        table = read_table(path)
     except RecordingError:
         table = None
     if table is not None and len(table) and first_bad_row(
@@ -132,25 +132,6 @@ def load_replay_arrays(path: Path, on_reject: Callable[[str], None], topic: str 
         return ReplayArrays(table[:, 0], table[:, 1:4], table[:, 4:7], table[:, 7:10], None)
     del table
     return _checked_arrays(path, on_reject)
-
-
-def _csv_table(path: Path) -> np.ndarray:
-    """The CSV's rows (N x 14) straight from numpy's parse of its blocks into one array (grown by
-    half when the estimate from the file size falls short): no list of rows, no copy of the file."""
-    try:
-        capacity = max(1024, path.stat().st_size // 120)
-    except OSError:
-        capacity = 1024
-    table = np.empty((capacity, 14))
-    n = 0
-    for block in read_blocks(path):
-        if n + len(block) > len(table):
-            grown = np.empty((max(n + len(block), len(table) * 3 // 2), 14))
-            grown[:n] = table[:n]
-            table = grown
-        table[n:n + len(block)] = block
-        n += len(block)
-    return table[:n]
 
 
 def _checked_arrays(path: Path, on_reject: Callable[[str], None]) -> ReplayArrays:
