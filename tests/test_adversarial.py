@@ -499,3 +499,63 @@ async def test_a_repeated_host_origin_or_forwarded_header_is_400_with_one_log_li
     assert not [r for r in caplog.records if r.exc_info], "a traceback was logged"
     assert "Traceback" not in err
     assert err.count("\n") == 1 and f"repeated {header} header" in err, err
+
+
+# -- memory under viewer churn (issue 24, finding 6) ------------------------------------------------
+
+@pytest.fixture
+def gateway_gc_settings():
+    """The collector as the gateway runs it (cli/main.py): the start frozen, collections rare."""
+    import gc
+    thresholds = gc.get_threshold()
+    gc.collect()
+    gc.freeze()
+    gc.set_threshold(50_000, 50, 100)
+    try:
+        yield
+    finally:
+        gc.set_threshold(*thresholds)
+        gc.unfreeze()
+
+
+@pytest.mark.slow
+async def test_finished_connections_are_collected_whatever_the_gc_settings(gateway_gc_settings):
+    """Connections that lived long enough to reach the oldest generation (as every viewer of more
+    than a few seconds does) are collected once they finish: with the gateway's thresholds no
+    collection of that generation ran in 10k connections (RSS 54.8 -> 123.9 MB)."""
+    import gc
+    import weakref
+    from gateway.serve.admission import COLLECT_EVERY_CLOSED, GuardedConnection
+    count = COLLECT_EVERY_CLOSED + 30
+    async with running_gateway(SimulatorSource("rest", 20.0), max_viewers=count) as gw:
+        clients = []
+        try:
+            for _ in range(count):
+                clients.append(ws := await connect(gw.url))
+                await ws.recv()
+            await wait_until(lambda: gw.admission.ws_by_role["viewer"] >= count, what="every connection admitted")
+            gc.collect(1)  # what a long life does: the connections are in the oldest generation now
+            served = [weakref.ref(o) for o in gc.get_objects(generation=2) if type(o) is GuardedConnection]
+            assert len(served) >= count
+        finally:
+            await asyncio.gather(*(ws.close() for ws in clients))
+        await wait_until(lambda: gw.admission.tcp_open == 0, what="every connection closed")
+        await wait_until(lambda: sum(r() is not None for r in served) <= count - COLLECT_EVERY_CLOSED,
+                         what="the finished connections collected", timeout=10)
+
+
+async def test_a_viewer_cannot_churn_connections_faster_than_its_connect_rate():
+    """One viewer-token holder opening and closing connections as fast as it can gets 503 past its
+    connect rate (a burst, then CONNECTS_PER_S); the operator and other clients are not slowed."""
+    access = AccessPolicy(share=True)
+    admission = Admission(Limits(max_viewers=20, per_client=4, per_peer=64, viewer_connects_per_s=1.0,
+                                 viewer_connect_burst=5))
+    async with running_gateway(SimulatorSource("rest", 100.0), access=access, admission=admission) as gw:
+        viewer_url = f"{gw.url}?token={access.viewer_token}"
+        statuses = []
+        for _ in range(12):
+            hello = await status_of(viewer_url)
+            statuses.append(hello if isinstance(hello, int) else 101)
+        assert statuses[:5] == [101] * 5 and statuses.count(503) >= 6, statuses
+        assert admission.stats.refused["connect-rate"] == statuses.count(503)
+        assert (await status_of(f"{gw.url}?token={access.operator_token}"))["role"] == "operator"

@@ -129,7 +129,7 @@ def main(argv: list[str] | None = None) -> int:
 
 def run_gateway(argv: list[str]) -> int:
     from ..serve.access import AccessPolicy, is_loopback
-    from ..serve.admission import Admission, Limits, parse_networks
+    from ..serve.admission import VIEWER_CONNECTS_PER_S, Admission, Limits, parse_networks
     from ..calibration.errors import CalibrationError
     from ..serve.hub import Hub
     from ..calibration.live import LiveCalibration
@@ -230,7 +230,8 @@ def run_gateway(argv: list[str]) -> int:
     exposed = args.share or not (is_loopback(args.host) or args.host == "localhost")
     per_client = args.max_per_client if args.max_per_client is not None else (16 if exposed else None)
     admission = Admission(Limits(max_viewers=args.max_viewers, per_client=per_client,
-                                 per_peer=4 * per_client if per_client else None, trusted_proxies=trusted_proxies))
+                                 per_peer=4 * per_client if per_client else None, trusted_proxies=trusted_proxies,
+                                 viewer_connects_per_s=VIEWER_CONNECTS_PER_S if exposed else None))
     gateways = []
     for (name, _), (source, choice) in zip(named, sources):
         print(f"imuscope: {choice}" if len(named) == 1 else f"imuscope: stream {name!r}: {choice}", flush=True)

@@ -15,12 +15,21 @@
   ends (reset, timeout, refused handshake, normal close).
 - `socket.accept()` running out of descriptors anyway (other files open) is logged as one line
   per episode, not a traceback per attempt.
+- A client (as for `per_client`) opens viewer WebSockets at most `viewer_connects_per_s` a second
+  (bursts of `viewer_connect_burst`); past it, 503 (a token holder churning connections).
+- Finished connections are collected whatever the GC settings: the gateway freezes what it built
+  at start and makes collections rare (cli/main.py), so connections that lived long enough to reach
+  the oldest generation were never collected (their objects form cycles). After every
+  COLLECT_EVERY_CLOSED closed connections a full collection runs, at most once every
+  COLLECT_MIN_INTERVAL_S (`collections` in the snapshot): a pace bounded by the churn, none without.
 """
 
 from __future__ import annotations
 
 import asyncio
+import gc
 import ipaddress
+import math
 import sys
 import time
 from collections import Counter, OrderedDict
@@ -36,6 +45,10 @@ OPEN_TIMEOUT_S = 5.0  # a connection that has not finished its request (or hands
 PING_RATE_PER_S, PING_BURST = 2.0, 20.0
 DESCRIPTOR_RESERVE = 64  # descriptors kept for files, the serial port, the simulator's pty...
 ACCEPT_EPISODE_S = 10.0  # accept() errors closer together than this are one episode (one log line)
+COLLECT_EVERY_CLOSED = 100  # closed connections between two full collections ...
+COLLECT_MIN_INTERVAL_S = 1.0  # ... and at least this long between them
+CONNECT_RATES_KEPT = 4096  # clients whose connect rate is remembered (the least recent forgotten)
+VIEWER_CONNECTS_PER_S = 2.0  # under --share (or beyond loopback): a client's viewer connects a second, bursts of 20
 
 
 NO_RLIMIT_TOTAL = 8192  # where there is no descriptor limit to read (Windows has no `resource`)
@@ -85,6 +98,8 @@ class Limits:
     per_peer: int | None = None  # TCP connections from one peer address; None: no cap
     total: int = field(default_factory=default_total)
     trusted_proxies: tuple = ()  # networks whose X-Forwarded-For is believed
+    viewer_connects_per_s: float | None = None  # a client's viewer WebSockets opened a second; None: no cap
+    viewer_connect_burst: float = 20.0  # ... at once
 
 
 @dataclass
@@ -92,6 +107,7 @@ class AdmissionStats:
     refused: Counter = field(default_factory=Counter)  # reason -> connections refused or cut
     half_open_closed: int = 0
     accept_errors: int = 0
+    collections: int = 0  # full collections after closed connections
 
 
 class Admission:
@@ -106,6 +122,10 @@ class Admission:
         self.ws_by_role: Counter[str] = Counter()
         self.ws_by_client: Counter[str] = Counter()
         self._accept_episode: tuple[float, int] | None = None  # (last error time, errors in episode)
+        self._connect_rates: OrderedDict[str, RateLimiter] = OrderedDict()  # client -> its viewer connects
+        self._closed_since_collect = 0
+        self._last_collect = -math.inf
+        self._collect_scheduled = False
 
     # -- TCP ------------------------------------------------------------------------------
     def tcp_opened(self, connection: GuardedConnection, peer: str | None) -> str | None:
@@ -137,6 +157,26 @@ class Admission:
             self.tcp_by_peer[peer] -= 1
             if self.tcp_by_peer[peer] <= 0:
                 del self.tcp_by_peer[peer]
+        self._closed_since_collect += 1
+        if self._closed_since_collect >= COLLECT_EVERY_CLOSED and not self._collect_scheduled:
+            self._schedule_collect()
+
+    def _schedule_collect(self) -> None:
+        """A full collection soon (not inside connection_lost), at the bounded pace."""
+        try:
+            loop = asyncio.get_running_loop()
+        except RuntimeError:
+            return
+        self._collect_scheduled = True
+        wait = max(0.0, self._last_collect + COLLECT_MIN_INTERVAL_S - time.monotonic())
+        loop.call_later(wait, self._collect)
+
+    def _collect(self) -> None:
+        self._collect_scheduled = False
+        self._closed_since_collect = 0
+        self._last_collect = time.monotonic()
+        gc.collect()
+        self.stats.collections += 1
 
     # -- WebSocket roles -----------------------------------------------------------------
     def client_of(self, peer: str | None, forwarded_for: str | None) -> str | None:
@@ -151,11 +191,14 @@ class Admission:
         """Takes a WebSocket slot (`operator` or `viewer`) for `client`; returns a refusal or None.
         The slot is given back when the connection closes."""
         limits = self.limits
+        counted = client if slot != OPERATOR else None  # the operator's own reserve is its cap
+        if counted is not None and limits.viewer_connects_per_s is not None and not self._connect_allowed(counted):
+            self.stats.refused["connect-rate"] += 1
+            return "too many connections a second from one client; try again in a moment"
         cap = limits.max_operators if slot == OPERATOR else limits.max_viewers
         if self.ws_by_role[slot] >= cap:
             self.stats.refused[f"{slot}-cap"] += 1
             return "too many viewers; try again later" if slot != OPERATOR else "too many operator connections"
-        counted = client if slot != OPERATOR else None  # the operator's own reserve is its cap
         if limits.per_client is not None and counted is not None and self.ws_by_client[counted] >= limits.per_client:
             self.stats.refused["per-client"] += 1
             return f"too many connections from one client (at most {limits.per_client})"
@@ -173,10 +216,21 @@ class Admission:
         connection.on_lost(release)
         return None
 
+    def _connect_allowed(self, client: str) -> bool:
+        rates = self._connect_rates
+        limiter = rates.get(client)
+        if limiter is None:
+            limiter = rates[client] = RateLimiter(self.limits.viewer_connects_per_s, self.limits.viewer_connect_burst)
+            if len(rates) > CONNECT_RATES_KEPT:
+                rates.popitem(last=False)
+        rates.move_to_end(client)
+        return limiter.allow(time.monotonic())
+
     def snapshot(self) -> dict:
         return {"tcp_open": self.tcp_open, "half_open": len(self.half_open),
                 "websockets": dict(self.ws_by_role), "refused": dict(self.stats.refused),
-                "half_open_closed": self.stats.half_open_closed, "accept_errors": self.stats.accept_errors}
+                "half_open_closed": self.stats.half_open_closed, "accept_errors": self.stats.accept_errors,
+                "collections": self.stats.collections}
 
     # -- accept() errors -----------------------------------------------------------------
     def exception_handler(self, default: Callable) -> Callable:
