@@ -92,11 +92,12 @@ def normalize_name(name: str) -> str:
 def alignment_name(matrix) -> str:
     """The name of a signed permutation matrix with determinant +1 (CalibrationError otherwise)."""
     try:
-        rows = tuple(tuple(int(round(float(v))) for v in row) for row in matrix)
-        if len(rows) != 3 or any(len(r) != 3 for r in rows):
+        values = tuple(tuple(float(v) for v in row) for row in matrix)
+        if len(values) != 3 or any(len(r) != 3 for r in values):
             raise ValueError
-        if any(abs(float(v) - round(float(v))) > 1e-9 for row in matrix for v in row):
-            raise ValueError
+        if not all(min(abs(v - k) for k in (-1.0, 0.0, 1.0)) <= 1e-9 for row in values for v in row):
+            raise ValueError  # (inf and NaN too: int(round(inf)) raised OverflowError)
+        rows = tuple(tuple(int(round(v)) for v in row) for row in values)
     except (TypeError, ValueError):
         raise CalibrationError("mounting alignment matrix must be 3x3 with entries 0, 1 or -1") from None
     for name, m in ALIGNMENTS.items():

@@ -15,6 +15,7 @@ import time
 from pathlib import Path
 
 from ..serve import wire
+from ..small_files import read_small_text
 from . import store
 from .errors import CalibrationError
 
@@ -72,7 +73,7 @@ def load(device: str, directory: str | os.PathLike | None = None) -> dict | None
     """The device's noise settings, or None; CalibrationError (one line) for a file that is not one."""
     target = path_for(device, directory)
     try:
-        text = target.read_text(encoding="utf-8")
+        text = read_small_text(target)
     except FileNotFoundError:
         return None
     except (OSError, UnicodeDecodeError) as exc:

@@ -29,7 +29,10 @@ import re
 import tempfile
 from pathlib import Path
 
+import numpy as np
+
 from ..serve import wire
+from ..small_files import read_small_text
 from ..portable_names import portable_stem
 from ..user_dirs import found_dir
 from .apply import Calibration
@@ -102,7 +105,7 @@ def load(path: str | os.PathLike, device: str | None = None) -> Calibration:
     """Reads a calibration file; CalibrationError naming the file for anything wrong."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        text = read_small_text(path)
     except FileNotFoundError:
         raise CalibrationError(f"{path}: no such calibration file") from None
     except (OSError, UnicodeDecodeError) as exc:
@@ -112,9 +115,13 @@ def load(path: str | os.PathLike, device: str | None = None) -> Calibration:
     except wire.WireError as exc:
         raise CalibrationError(f"{path}: not valid JSON ({exc}): not an imuscope calibration file") from None
     try:
-        cal = Calibration.from_json(data)
+        with np.errstate(all="raise"):  # numpy's warnings (a huge matrix) become this one line
+            cal = Calibration.from_json(data)
     except CalibrationError as exc:
         raise CalibrationError(f"{path}: {exc}") from None
+    except FloatingPointError as exc:
+        raise CalibrationError(f"{path}: numbers too large to compute with ({exc}): not a calibration "
+                               "of this board") from None
     if device is not None and cal.device != device:
         raise CalibrationError(f"{path}: belongs to device {cal.device!r}, not {device!r}")
     return cal

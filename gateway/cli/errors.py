@@ -23,9 +23,14 @@ def fail(prog: str, exc: ImuscopeError | OSError) -> int:
     reason and, if it has one, the file (`out/x.csv: Permission denied`), never its errno."""
     text = str(exc)
     if isinstance(exc, OSError) and exc.strerror:
-        text = f"{exc.filename}: {exc.strerror}" if exc.filename is not None else exc.strerror
+        text = f"{_short(str(exc.filename))}: {exc.strerror}" if exc.filename is not None else exc.strerror
     print(f"{prog}: error: {' '.join(text.split())}", file=sys.stderr)
     return exit_status(exc)
+
+
+def _short(name: str, limit: int = 120) -> str:
+    """A file name as an error line shows it: a long one (ENAMETOOLONG) cut in the middle."""
+    return name if len(name) <= limit else f"{name[:limit // 2]}…{name[-(limit // 3):]}"
 
 
 class Parser(argparse.ArgumentParser):

@@ -107,8 +107,19 @@ def gateway_parser() -> Parser:
     return p
 
 
+SUBCOMMANDS = ("filter", "export", "calibrate", "noise", "flash")
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
+    try:
+        return _dispatch(argv)
+    except OSError as exc:  # a path the system refuses on any command (a name too long...): one line
+        sub = argv[0] if argv and argv[0] in SUBCOMMANDS else None
+        return fail(f"python -m gateway {sub}" if sub else GATEWAY_PROG, exc)
+
+
+def _dispatch(argv: list[str]) -> int:
     if argv and argv[0] == "filter":
         from .filter import run_filter
         return run_filter(argv[1:])

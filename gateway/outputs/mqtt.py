@@ -39,6 +39,7 @@ import paho.mqtt.client as paho
 from .. import __version__
 from ..cli.errors import number_in
 from ..serve import wire
+from ..small_files import read_small_text
 from ..serve.hub import Decimator
 from ..serve.wire import compact_sample
 
@@ -140,7 +141,7 @@ def read_credentials(path: Path | None, environ: dict[str, str]) -> tuple[str | 
             raise ValueError(f"{ENV_PASSWORD} is set but {ENV_USER} is not")
         return user, password
     try:
-        text = path.read_text(encoding="utf-8")
+        text = read_small_text(path)
     except (OSError, UnicodeDecodeError) as exc:
         raise ValueError(f"--mqtt-password-file {path}: {getattr(exc, 'strerror', None) or exc}") from None
     line = next((raw.strip() for raw in text.splitlines() if raw.strip()), "")

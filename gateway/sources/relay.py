@@ -22,13 +22,13 @@ import asyncio
 import math
 import os
 from collections.abc import AsyncIterator
-from pathlib import Path
 from urllib.parse import parse_qs, quote, urlsplit, urlunsplit
 
 from websockets.asyncio.client import connect
 from websockets.exceptions import InvalidHandshake, InvalidStatus, WebSocketException
 
 from ..serve import wire
+from ..small_files import read_small_text
 from ..quaternion import normalize
 from ..sample import MAX_SEQ, QUAT_NORM_MAX, QUAT_NORM_MIN, ImuSample, sample_problem
 from .base import Source, SourceError, SourceEvent, SourceStatus
@@ -101,7 +101,7 @@ def _token_from_environment() -> str | None:
     if not file:
         return None
     try:
-        return Path(file).read_text(encoding="utf-8").strip()
+        return read_small_text(file).strip()
     except (OSError, UnicodeDecodeError) as exc:
         raise SourceError(f"{TOKEN_FILE_ENV}={file}: cannot read the relay token: "
                           f"{getattr(exc, 'strerror', None) or exc}") from None
