@@ -97,10 +97,9 @@ def run_gateway(broker_port: int, log_path: str) -> None:
     import asyncio
     import signal
 
+    from gateway.assemble import assemble_stream
     from gateway.outputs import mqtt as mqtt_publisher
-    from gateway.filters import make_filter
-    from gateway.pipeline import Pipeline
-    from gateway.serve.server import Gateway, serve_streams
+    from gateway.serve.server import serve_streams
     from gateway.sources import open_source
 
     published: list[tuple[int, float]] = []
@@ -115,19 +114,11 @@ def run_gateway(broker_port: int, log_path: str) -> None:
     async def main() -> None:
         asyncio.get_running_loop().add_signal_handler(signal.SIGTERM, asyncio.current_task().cancel)
         source, _ = open_source(SOURCE)
-        gateway = Gateway(source, Pipeline(make_filter("vqf")))
+        gateway = assemble_stream(source, filter_name="vqf")
         settings = mqtt_publisher.MqttSettings("127.0.0.1", broker_port, "imuscope", user=GATEWAY_USER,
                                                password=GATEWAY_PASSWORD, rate_hz=RATE_HZ)
-        publishers: list = []
-
-        def ready(port: int) -> None:
-            publishers.extend(mqtt_publisher.start_publishers(settings, [gateway]))
-            print("ready", flush=True)
-
-        try:
-            await serve_streams([gateway], "127.0.0.1", 0, on_ready=ready)
-        finally:
-            mqtt_publisher.stop_publishers(publishers)
+        mqtt_publisher.add_publishers(settings, [gateway])  # opened once the port is bound, closed with it
+        await serve_streams([gateway], "127.0.0.1", 0, on_ready=lambda port: print("ready", flush=True))
 
     try:
         asyncio.run(main())

@@ -18,15 +18,15 @@ import time
 from pathlib import Path
 
 from benchmarks.bench_offline import make_recording
-from gateway.filters import DEFAULT_FILTER, make_filter
-from gateway.pipeline import Pipeline
-from gateway.serve.server import Gateway
+from gateway.assemble import assemble_stream
+from gateway.filters import DEFAULT_FILTER
+from gateway.stream import Stream
 from gateway.sources.replay import ReplaySource
 
 SEEKS = 15
 
 
-def _seek_ms(gateway: Gateway, t_s: float) -> float:
+def _seek_ms(gateway: Stream, t_s: float) -> float:
     started = time.perf_counter()
     reply = gateway.controls["replay_control"]({"type": "replay_control", "action": "seek", "t_s": t_s})
     elapsed = (time.perf_counter() - started) * 1000
@@ -40,8 +40,8 @@ def _one_filter(path: Path, name: str, end_s: float, seed: int = 7) -> dict:
     started = time.perf_counter()
     source.load()
     load_s = time.perf_counter() - started
-    gateway = Gateway(source, Pipeline(make_filter(name)))
-    control = gateway.replay_control
+    gateway = assemble_stream(source, filter_name=name)
+    control = gateway.feature("replay_control")
     first_ms = _seek_ms(gateway, end_s * 0.99)  # nothing kept yet: from the start
     started = time.perf_counter()
     control.checkpoints.build()  # the background pass (run here, in the foreground)

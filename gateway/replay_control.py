@@ -22,8 +22,9 @@ position again, in the worker thread (`_resync`): the kept state before the curs
 played meanwhile, until fewer than CATCH_UP_ROWS are left, which the event loop feeds before the
 pipeline takes the filters over. Nothing on the event loop grows with the recording.
 
-`register(gateway)` adds the handler; it looks at `gateway.source` when called, so a replay swapped
-in later (`Gateway.replace_source`) is controlled the same way.
+`ReplayControl(stream)` is a stream feature (gateway/stream_feature.py): it answers
+`replay_control` for whatever `stream.source` is when a message comes, and a replay swapped in later
+(`Stream.replace_source`) is controlled the same way.
 """
 
 from __future__ import annotations
@@ -41,6 +42,7 @@ from .filters import OrientationFilter
 from .filters.vqf_filter import STARTUP_STEPS as VQF_STARTUP_STEPS, VQFFilter
 from .quaternion import angle_between_deg, to_euler_deg
 from .sources.replay import MAX_SPEED, MIN_SPEED, ReplayArrays, ReplaySource
+from .stream_feature import StreamFeature
 
 CHECKPOINT_EVERY_ROWS = 1000  # rows between two kept filter states (2.5 s at 400 Hz)
 MAX_CHECKPOINTS = 2000  # kept states at most (a longer file keeps them further apart)
@@ -200,8 +202,10 @@ def _curves(t_s: np.ndarray, q1: np.ndarray, q2: np.ndarray | None) -> dict[str,
 
 # ---------------------------------------------------------------- the control messages
 
-class ReplayControl:
+class ReplayControl(StreamFeature):
     """The replay controls of one stream (gateway)."""
+
+    name = "replay_control"
 
     def __init__(self, gateway) -> None:
         self.gateway = gateway
@@ -212,6 +216,12 @@ class ReplayControl:
         self._jumps = 0  # seeks and rewinds so far: a resync computed before one is dropped
         self._resyncs: set[asyncio.Task] = set()
         self.attach(gateway.source)
+
+    def controls(self):
+        return {"replay_control": self.handle}
+
+    def source_replaced(self, source) -> None:
+        self.attach(source)  # a replay picked later waits at its end, tells its changes
 
     # -- sources ------------------------------------------------------------------------------
     def replay(self) -> ReplaySource | None:
@@ -426,14 +436,4 @@ def _error(detail: str) -> dict[str, Any]:
     return wire.error("bad-value", detail)
 
 
-def register(gateway) -> ReplayControl:
-    """Adds `replay_control` to the gateway's control table (for whatever replay its source is when
-    a message comes); the same for a source swapped in later. Returns the controller."""
-    control = ReplayControl(gateway)
-    gateway.controls["replay_control"] = control.handle
-    gateway.replay_control = control
-    gateway.source_listeners.append(control.attach)  # a replay picked later waits at its end, tells its changes
-    return control
-
-
-__all__ = ["ReplayControl", "Checkpoints", "register", "copy_filter", "advance"]
+__all__ = ["ReplayControl", "Checkpoints", "copy_filter", "advance"]

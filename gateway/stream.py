@@ -1,8 +1,12 @@
 """One named stream: its source pumped through the pipeline to the hub, its recent history and
-measured rate, and the snapshots viewers and /healthz get of it (hello, config, stats, health),
-all built from the same parts. The streams of one port are kept in a `StreamRegistry`.
+measured rate, its control messages, and the snapshots viewers and /healthz get of it (hello,
+config, stats, health), all built from the same parts. Features (recordings, replay and device
+control, calibration, MQTT, Foxglove) plug in through `StreamFeature` (gateway/stream_feature.py);
+`gateway/assemble.py` puts a stream together with its features. The streams of one port are kept
+in a `StreamRegistry`.
 
-The WebSocket and HTTP side (roles, control messages, /healthz routing) is `server.py`'s.
+The WebSocket and HTTP side (roles, connections, /healthz routing) is `serve/server.py`'s: the
+server owns the streams it serves.
 """
 
 from __future__ import annotations
@@ -12,7 +16,7 @@ import sys
 import time
 from collections import deque
 from collections.abc import Iterator
-from typing import Any, Callable
+from typing import Any
 
 from . import __version__
 from .device import config as device_config
@@ -20,12 +24,13 @@ from .serve import wire
 from .serve.access import OPERATOR
 from .filters import FILTERS, make_filter
 from .serve.hub import Hub
-from .calibration.live import LiveCalibration, wire_summary
+from .calibration.live import wire_summary
 from .pipeline import Pipeline
 from .serve.redact import public_source, public_text
 from .sample import ImuSample, sample_problem
 from .sources import Source, SourceStatus
 from .sources.base import SourceFormat
+from .stream_feature import Handler, StreamFeature
 
 # every filter a viewer may choose, with its default parameters (the same for every hello)
 FILTER_CATALOG = [{"name": name, "params": make_filter(name).describe()["params"]} for name in FILTERS]
@@ -93,17 +98,13 @@ class StreamRegistry:
 
 
 class Stream:
-    def __init__(self, source: Source, pipeline: Pipeline, hub: Hub | None = None,
-                 calibration: LiveCalibration | None = None, name: str = "main", recorder=None) -> None:
+    def __init__(self, source: Source, pipeline: Pipeline, hub: Hub | None = None, name: str = "main",
+                 recorder=None, noise_settings: dict | None = None) -> None:
         self.name = name  # the stream's name (?stream=NAME) when one gateway serves several devices
         self.source = source
         self.pipeline = pipeline
         pipeline.set_source_format(source.sends_fused_quaternions)  # then each SourceFormat event
         pipeline.set_source_mag_reference(source.mag_reference())
-        self.calibration = calibration
-        if calibration is not None:
-            pipeline.set_calibration(calibration.calibration)
-            pipeline.observers.append(calibration.observe)
         self.hub = hub or Hub()
         self.registry = StreamRegistry([self])  # every stream on this port (serve_streams gives the port's)
         self.history: deque[dict[str, Any]] = deque(maxlen=HISTORY_SAMPLES)
@@ -112,19 +113,83 @@ class Stream:
         self.source_detail = ""
         self.started = time.monotonic()
         self.rate = RateMeter()
-        self.mqtt = None  # the stream's MQTT publisher, if any (it sets itself here)
-        self.outputs: dict[str, Any] = {}  # other outputs by name (lsl, osc): each sets itself, has snapshot()
-        self.noise_settings: dict | None = None  # the device's `noise --apply` file (calibration/noise_settings.py)
+        self.noise_settings = noise_settings  # the device's `noise --apply` file (calibration/noise_settings.py)
         self.recorder = recorder  # CsvRecorder (or another with write(raw, q), close(), path); set once bound
         self.recording_error: str | None = None
-        self.recordings = None  # RecordingsControl: dashboard recordings (gateway/outputs/recordings_control.py attach)
         self.out_of_range = 0  # samples refused at the boundary (values no sensor of this kind gives)
         self.last_out_of_range: str | None = None
         self.sample_errors = 0  # samples whose processing failed (the filter was reset)
         self.source_failures = 0  # times the source itself failed and was restarted
         self._last_error_log = -ERROR_LOG_EVERY_S
-        self.source_listeners: list[Callable[[Source], None]] = []  # told of a source swapped in, first
         self._pump_task: asyncio.Task | None = None
+        self.features: dict[str, StreamFeature] = {}  # by name, in the order added
+        self._opened: list[StreamFeature] = []
+        # every control message a viewer may send, by type: the pipeline's here, then each feature's
+        self.controls: dict[str, Handler] = {
+            "tare": self._control_tare,
+            "untare": self._control_untare,
+            "set_filter": self._control_filter,
+            "compare": self._control_filter,
+        }
+
+    # -- features ---------------------------------------------------------------------------
+    def add_feature(self, feature: StreamFeature) -> StreamFeature:
+        """Plugs a feature in: its controls join the stream's (see gateway/stream_feature.py)."""
+        if not feature.name or feature.name in self.features:
+            raise ValueError(f"stream {self.name}: a feature needs a name of its own, got {feature.name!r}")
+        controls = feature.controls()
+        taken = sorted(set(controls) & set(self.controls))
+        if taken:
+            raise ValueError(f"stream {self.name}: feature {feature.name!r} claims control {taken[0]!r}, "
+                             "which is answered already")
+        self.features[feature.name] = feature
+        self.controls.update(controls)
+        return feature
+
+    def remove_feature(self, feature: StreamFeature) -> None:
+        """Unplugs a feature (its controls go with it); nothing if it is not this stream's."""
+        if self.features.get(feature.name) is not feature:
+            return
+        del self.features[feature.name]
+        for kind in feature.controls():
+            self.controls.pop(kind, None)
+        if feature in self._opened:
+            self._opened.remove(feature)
+
+    def feature(self, name: str) -> StreamFeature | None:
+        return self.features.get(name)
+
+    def open_features(self) -> None:
+        """Once the port is bound: every feature's `open()`, in the order added. A feature that
+        raises ends the opening; those opened before it are closed by `close_features()`."""
+        for feature in list(self.features.values()):
+            feature.open()
+            self._opened.append(feature)
+
+    def close_features(self) -> None:
+        """The opened features' `close()`, the last opened first."""
+        while self._opened:
+            self._opened.pop().close()
+
+    # -- the pipeline's controls (the operator's): request -> ack | error ---------------------
+    def _control_tare(self, request: dict[str, Any]) -> dict[str, Any]:
+        return wire.ack("tare", tare_yaw_deg=round(self.pipeline.tare(), 3), from_seq=self.pipeline.next_seq)
+
+    def _control_untare(self, request: dict[str, Any]) -> dict[str, Any]:
+        self.pipeline.untare()
+        return wire.ack("untare", tare_yaw_deg=0.0, from_seq=self.pipeline.next_seq)
+
+    def _control_filter(self, request: dict[str, Any]) -> dict[str, Any]:
+        kind, name = request["type"], request.get("name")
+        if not ((isinstance(name, str) and name in FILTERS) or (kind == "compare" and name is None)):
+            return wire.error("bad-value", f'"name" must be one of {", ".join(FILTERS)}'
+                              + (" or null" if kind == "compare" else ""))
+        if kind == "set_filter":
+            self.pipeline.set_filter(name)
+        else:
+            self.pipeline.set_compare(name)
+        self.publish_config()
+        return wire.ack(kind, name=name, from_seq=self.pipeline.next_seq)
 
     # -- the source side -------------------------------------------------------------------
     async def pump(self) -> None:
@@ -189,10 +254,8 @@ class Stream:
         """The source's link counters and the boundary's."""
         link = {**self.source.stats(), "out_of_range": self.out_of_range, "sample_errors": self.sample_errors,
                 "source_failures": self.source_failures}
-        if self.mqtt is not None:
-            link["broker"] = self.mqtt.snapshot()["state"]  # connected | reconnecting | ...
-        for name, output in self.outputs.items():
-            link[name] = output.snapshot()["state"]
+        for feature in self.features.values():
+            link.update(feature.link_stats())  # MQTT: "broker"
         return link
 
     def _on_sample(self, sample: ImuSample) -> None:
@@ -244,12 +307,13 @@ class Stream:
     def hello(self, role: str = OPERATOR, shared: bool = False) -> dict[str, Any]:
         """What a viewer needs to start; a viewer (shared view) gets names, not paths."""
         source = self.source.describe()
-        return wire.hello(
+        added = {k: v for feature in self.features.values() for k, v in feature.hello().items()}
+        return {**wire.hello(
             gateway=f"imuscope {__version__}", stream=self.name,
             streams=self.streams() if role == OPERATOR else [public_source(s) for s in self.streams()],
             source=source if role == OPERATOR else public_source(source), state=self.source_state,
             config=self.config(), filters=FILTER_CATALOG, sample_rate_hz=self.source.rate_hz, units=UNITS,
-            tare_yaw_deg=round(self.pipeline.tare_yaw_deg, 3), role=role, shared=shared)
+            tare_yaw_deg=round(self.pipeline.tare_yaw_deg, 3), role=role, shared=shared), **added}
 
     def _counters(self, now: float) -> dict[str, Any]:
         """The figures stats and health share."""
@@ -269,7 +333,7 @@ class Stream:
         """/healthz for the operator: the whole state of the stream (paths included)."""
         now = time.monotonic()
         c = self._counters(now)
-        return {
+        health = {
             "status": "ok",
             "gateway": f"imuscope {__version__}",
             "source": {**self.source.describe(), "state": self.source_state, "detail": self.source_detail},
@@ -282,8 +346,7 @@ class Stream:
             "last_out_of_range": self.last_out_of_range,
             "viewers": c["viewers"],
             "hub": vars(self.hub.stats),
-            "mqtt": None if self.mqtt is None else self.mqtt.snapshot(),
-            **{name: output.snapshot() for name, output in self.outputs.items()},
+            "mqtt": None,  # the MQTT feature's snapshot when it publishes this stream
             "noise_settings": self.noise_settings,
             "recording": None if self.recorder is None else str(self.recorder.path),
             "recording_error": self.recording_error,
@@ -291,6 +354,9 @@ class Stream:
             "stream": self.name,
             "streams": self.registry.names(),
         }
+        for feature in self.features.values():
+            health.update(feature.health())
+        return health
 
     async def publish_stats(self) -> None:
         """Once a second: the measured rate and the link counters, for every viewer."""
@@ -310,8 +376,8 @@ class Stream:
     def replace_source(self, source: Source) -> None:
         """Swaps the stream's source while it runs (a recording picked for replay, back to live):
         the old one is stopped and closed, viewers get a `source` message, then the new samples."""
-        for listener in self.source_listeners:
-            listener(source)
+        for feature in list(self.features.values()):
+            feature.source_replaced(source)
         old, self.source = self.source, source
         self.pipeline.set_source_format(source.sends_fused_quaternions)
         self.pipeline.set_source_mag_reference(source.mag_reference())

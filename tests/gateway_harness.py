@@ -1,4 +1,5 @@
-"""Runs a Gateway in-process on a free loopback port, for async tests with a real client; and the
+"""Runs a stream in-process on a free loopback port (put together as the command line does,
+gateway/assemble.py, and served by a `Server`), for async tests with a real client; and the
 small waits those tests share (a condition, a control message's answer, a handshake's outcome)."""
 
 from __future__ import annotations
@@ -14,28 +15,35 @@ from websockets.exceptions import InvalidStatus
 
 from conftest import timeout_s
 
-from gateway.filters import make_filter
+from gateway.assemble import assemble_stream
 from gateway.serve.hub import Hub
 from gateway.calibration.live import LiveCalibration
-from gateway.pipeline import Pipeline
-from gateway.serve.server import Gateway
+from gateway.serve.server import Server
 
 
 @contextlib.asynccontextmanager
 async def running_gateway(source, filter_name="complementary", recorder=None, hub=None, calibration_dir=None,
-                          access=None, max_viewers=200, ssl_context=None, admission=None):
-    """calibration_dir: run with live calibration, its files in that directory (device "test")."""
+                          access=None, max_viewers=200, ssl_context=None, admission=None, recordings_dir=None,
+                          features=()):
+    """Yields the running stream (with `url`, `http_url`, `port` and its `server`).
+    calibration_dir: run with live calibration, its files in that directory (device "test");
+    recordings_dir: the dashboard's recordings go there; features: callables stream -> StreamFeature
+    added before the port is bound (started with it, like --foxglove's)."""
     hub = hub or Hub()
     calibration = None
     if calibration_dir is not None:
         calibration = LiveCalibration("test", Path(calibration_dir) / "test.json", None, hub.publish)
-    gateway = Gateway(source, Pipeline(make_filter(filter_name)), hub=hub, calibration=calibration, recorder=recorder,
-                      access=access, max_viewers=max_viewers, admission=admission)
+    gateway = assemble_stream(source, filter_name=filter_name, hub=hub, calibration=calibration,
+                              recordings_dir=recordings_dir, recorder=recorder)
+    for make in features:
+        gateway.add_feature(make(gateway))
+    server = Server([gateway], access=access, admission=admission, max_viewers=max_viewers)
     ready: asyncio.Future[int] = asyncio.get_running_loop().create_future()
-    task = asyncio.create_task(gateway.run("127.0.0.1", 0, on_ready=ready.set_result, ssl_context=ssl_context))
+    task = asyncio.create_task(server.run("127.0.0.1", 0, on_ready=ready.set_result, ssl_context=ssl_context))
     try:
         port = await asyncio.wait_for(ready, timeout_s(10))
         secure = "s" if ssl_context is not None else ""
+        gateway.server = server
         gateway.port = port
         gateway.url = f"ws{secure}://127.0.0.1:{port}/ws"
         gateway.http_url = f"http{secure}://127.0.0.1:{port}"

@@ -69,7 +69,7 @@ async def test_the_connection_cap_answers_503():
         async with connect(gw.url) as a, connect(gw.url) as b:
             await a.recv(), await b.recv()
             assert await status_of(gw.url) == 503
-        await wait_until(lambda: not any(gw.admission.ws_by_role.values()), what="the two slots given back")
+        await wait_until(lambda: not any(gw.server.admission.ws_by_role.values()), what="the two slots given back")
         assert (await status_of(gw.url))["type"] == "hello"  # room again once they left
 
 

@@ -140,8 +140,8 @@ async def test_connections_reset_right_after_the_handshake_give_their_slots_back
             await asyncio.to_thread(churn, i)
             if i % 4 == 0:
                 await asyncio.sleep(0.0005 * (i % 8))
-        await wait_until(lambda: not gw.hub.viewers and gw.admission.tcp_open == 0
-                         and not any(gw.admission.ws_by_role.values()), what="every slot back")
+        await wait_until(lambda: not gw.hub.viewers and gw.server.admission.tcp_open == 0
+                         and not any(gw.server.admission.ws_by_role.values()), what="every slot back")
         assert (await status_of(gw.url))["type"] == "hello"  # the port still admits
 
 
@@ -236,7 +236,7 @@ async def test_a_ping_flood_is_cut_and_the_other_viewer_keeps_its_rate():
                     received += len(json.loads(await watcher.recv()).get("samples", [None]))
             sock.close()
             assert cut_after is not None and cut_after < 2.0, cut_after
-            assert gw.admission.stats.refused["ping-flood"] == 1
+            assert gw.server.admission.stats.refused["ping-flood"] == 1
             assert received > 0
 
 

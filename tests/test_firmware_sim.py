@@ -41,7 +41,7 @@ async def _run_until(source, sim_seconds, recorder=None, timeout=120):
                     elif m["type"] in ("hello", "config"):  # config: the format became known
                         hellos.append(m)
                     samples += samples_of(m)
-            health = gw.health()
+            health = gw.server.health(gw)
     source.close()
     return hellos, statuses, samples, health
 

@@ -93,7 +93,7 @@ async def test_an_lsl_inlet_gets_the_samples_ws_viewers_get_on_the_mapped_clock(
     assert np.max(np.abs(stamps - mapped)) < 0.005
     assert health["lsl"]["state"] == "streaming" and health["lsl"]["pushed"] >= 500 and health["lsl"]["resyncs"] == 0
     assert stats_link["lsl"] == "streaming"
-    assert "lsl" not in gateway.outputs and source  # stopped: taken off the stream
+    assert gateway.feature("lsl") is None and source  # stopped: taken off the stream
     # the stream is gone from the network once stopped
     assert await asyncio.to_thread(pylsl.resolve_byprop, "name", "imuscope-main", 1, 0.5) == []
 

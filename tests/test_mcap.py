@@ -24,7 +24,7 @@ from websockets.asyncio.client import connect
 
 from conftest import ROOT, timeout_s
 from gateway.cli.export import run_export
-from gateway.outputs.foxglove_live import FoxgloveLive, check_share, listen_address
+from gateway.outputs.foxglove_live import FoxgloveLive, FoxgloveOutput, check_share, listen_address
 from gateway.outputs.mcap_recording import (IMU_TYPE, MAG_TYPE, McapRecorder, McapRows, frame_transform_schema,
                                     open_recorder, stamp)
 from gateway.filters import make_filter
@@ -440,13 +440,16 @@ class FoxgloveClient:
                 return subscription_id, log_time, message[13:]
 
 
+def foxglove_on_a_free_port(stream) -> FoxgloveOutput:
+    """--foxglove 127.0.0.1:0 on the harness's stream (opened once its port is bound)."""
+    return FoxgloveOutput(stream, "127.0.0.1", 0)
+
+
 async def test_foxglove_client_gets_imu_messages_equal_to_what_ws_viewers_get():
-    live = FoxgloveLive("127.0.0.1", 0)
-    port = live.start()
+    source = open_source("sim@100")[0]
     try:
-        source = open_source("sim@100")[0]
-        async with running_gateway(source, filter_name="vqf") as gateway:
-            gateway.hub.taps.append(live.tap)
+        async with running_gateway(source, filter_name="vqf", features=[foxglove_on_a_free_port]) as gateway:
+            port = gateway.feature("foxglove").port
             async with connect(f"ws://127.0.0.1:{port}", subprotocols=FOXGLOVE_SUBPROTOCOLS) as fws, \
                     connect(gateway.url) as viewer:
                 assert fws.subprotocol in FOXGLOVE_SUBPROTOCOLS
@@ -471,7 +474,7 @@ async def test_foxglove_client_gets_imu_messages_equal_to_what_ws_viewers_get():
                         await asyncio.sleep(0.01)  # wait on the condition: the viewer has them too
                     reader.cancel()
     finally:
-        live.stop()
+        source.close()
     for log_time, imu in got:
         sample = ws_samples[_key(imu)]
         q = sample["q"]
@@ -535,13 +538,10 @@ async def test_a_shared_gateway_serves_foxglove_behind_its_tokens():
     from websockets.exceptions import InvalidStatus
 
     from gateway.serve.access import AccessPolicy
-    live = FoxgloveLive("127.0.0.1", 0)
-    port = live.start()
     access = AccessPolicy(share=True)
+    source = open_source("sim@100")[0]
     try:
-        async with running_gateway(open_source("sim@100")[0], access=access) as gateway:
-            gateway.hub.taps.append(live.tap)
-            gateway.foxglove_port = port
+        async with running_gateway(source, access=access, features=[foxglove_on_a_free_port]) as gateway:
             url = gateway.url.removesuffix("/ws") + "/foxglove"
             for query in ("", "?token=wrong"):
                 with pytest.raises(InvalidStatus) as refused:
@@ -557,7 +557,7 @@ async def test_a_shared_gateway_serves_foxglove_behind_its_tokens():
                     subscription_id, _, payload = await client.message_data()
             assert subscription_id == 3 and len(payload) > 100
     finally:
-        live.stop()
+        source.close()
 
 
 async def test_without_foxglove_the_route_answers_404():

@@ -443,7 +443,7 @@ async def test_a_broker_restart_mid_stream_is_survived_and_reported(mosquitto):
         mosquitto.stop()
         await until(lambda: publisher.snapshot()["state"] == "reconnecting", what="the loss noticed")
         health = await healthz(gateway)
-        assert "mqtt" in health, "Gateway.health() must include 'mqtt': self.mqtt.snapshot() (server.py)"
+        assert "mqtt" in health, "the stream's health must include 'mqtt': the publisher's snapshot (its StreamFeature.health)"
         assert health["mqtt"]["state"] == "reconnecting" and health["mqtt"]["connected"] is False
         # meanwhile the gateway's own viewers are served, and nothing piles up for the broker
         seen = len(viewer.samples)

@@ -23,7 +23,6 @@ from websockets.asyncio.client import connect
 
 from conftest import ROOT, timeout_s
 from gateway.serve.access import AccessPolicy
-from gateway.outputs.recordings_control import attach
 from gateway.sources.firmware_sim import FirmwareSimSource
 from gateway.sources.relay import RelaySource
 from gateway.sources.simulated import SimulatorSource
@@ -157,8 +156,8 @@ async def run_controls(tmp_path: Path) -> Contract:
     """One operator drives everything a live stream offers, beside a `?fields=q` and a `?rate=` viewer."""
     contract = Contract()
     source = SimulatorSource("rest", 200.0)  # above 100 Hz: batched `samples`
-    async with running_gateway(source, calibration_dir=tmp_path / "calibration") as gw:
-        attach(gw, tmp_path / "recordings")
+    async with running_gateway(source, calibration_dir=tmp_path / "calibration",
+                               recordings_dir=tmp_path / "recordings") as gw:
         gw.hub.taps.append(lambda message: contract.check(message, "to-viewer"))  # what MQTT / Foxglove get too
         async with viewer(gw.url, contract) as op, viewer(f"{gw.url}?fields=q", contract) as compact, \
                 viewer(f"{gw.url}?rate=10", contract) as slow:
@@ -216,8 +215,8 @@ async def run_sharing(tmp_path: Path) -> Contract:
     """Shared: the operator and a viewer by token; the viewer's control is refused, its token rotated."""
     contract = Contract()
     access = AccessPolicy(share=True)
-    async with running_gateway(SimulatorSource("motion", 50.0), access=access) as gw:
-        attach(gw, tmp_path / "shared-recordings")
+    async with running_gateway(SimulatorSource("motion", 50.0), access=access,
+                               recordings_dir=tmp_path / "shared-recordings") as gw:
         async with viewer(f"{gw.url}?token={access.operator_token}", contract) as op, \
                 viewer(f"{gw.url}?token={access.viewer_token}", contract) as guest:
             refused = await guest.ask({"type": "tare"})

@@ -17,7 +17,6 @@ from websockets.asyncio.client import connect
 from gateway.serve.access import AccessPolicy
 from gateway.outputs.mcap_recording import McapRecorder
 from gateway.outputs.csv_recording import CsvRecorder, read_recording
-from gateway.outputs.recordings_control import attach
 from gateway.outputs.recordings_dir import RecordingsDir, default_recordings_dir, recording_name
 from gateway.sample import ImuSample
 from gateway.sources.simulated import SimulatorSource
@@ -159,8 +158,7 @@ def test_the_listing_reads_rows_and_duration_cheaply_and_skips_a_cut_off_row(rec
 # -- control messages --------------------------------------------------------------------------
 
 async def test_the_operator_records_from_the_dashboard_and_every_row_is_in_the_file(recordings):
-    async with running_gateway(SimulatorSource("motion", 200.0)) as gw:
-        attach(gw, recordings)
+    async with running_gateway(SimulatorSource("motion", 200.0), recordings_dir=recordings) as gw:
         async with connect(gw.url) as ws:
             await ws.recv()
             ack, _ = await ask(ws, {"type": "record", "action": "start", "format": "csv"})
@@ -180,8 +178,7 @@ async def test_the_operator_records_from_the_dashboard_and_every_row_is_in_the_f
 
 
 async def test_bad_record_requests_get_clear_errors(recordings):
-    async with running_gateway(SimulatorSource("rest", 50.0)) as gw:
-        attach(gw, recordings)
+    async with running_gateway(SimulatorSource("rest", 50.0), recordings_dir=recordings) as gw:
         async with connect(gw.url) as ws:
             await ws.recv()
             for request, code in (({"type": "record"}, "bad-value"),
@@ -199,8 +196,7 @@ async def test_bad_record_requests_get_clear_errors(recordings):
 
 async def test_an_mcap_recording_from_the_dashboard_is_complete_when_stopped(recordings):
     from gateway.outputs.mcap_recording import McapRows
-    async with running_gateway(SimulatorSource("motion", 100.0)) as gw:
-        attach(gw, recordings)
+    async with running_gateway(SimulatorSource("motion", 100.0), recordings_dir=recordings) as gw:
         async with connect(gw.url) as ws:
             await ws.recv()
             ack, _ = await ask(ws, {"type": "record", "action": "start", "format": "mcap"})
@@ -215,8 +211,7 @@ async def test_an_mcap_recording_from_the_dashboard_is_complete_when_stopped(rec
 
 async def test_a_viewer_sees_that_a_recording_runs_and_nothing_more(recordings):
     access = AccessPolicy(share=True)
-    async with running_gateway(SimulatorSource("rest", 50.0), access=access) as gw:
-        attach(gw, recordings)
+    async with running_gateway(SimulatorSource("rest", 50.0), access=access, recordings_dir=recordings) as gw:
         async with connect(f"{gw.url}?token={access.operator_token}") as op, \
                 connect(f"{gw.url}?token={access.viewer_token}") as viewer:
             await op.recv(), await viewer.recv()
@@ -233,8 +228,7 @@ async def test_a_viewer_sees_that_a_recording_runs_and_nothing_more(recordings):
 
 @pytest.mark.slow
 async def test_a_write_error_stops_the_recording_keeps_the_rows_and_each_sample_is_filtered_once(recordings):
-    async with running_gateway(SimulatorSource("motion", 200.0)) as gw:
-        attach(gw, recordings)
+    async with running_gateway(SimulatorSource("motion", 200.0), recordings_dir=recordings) as gw:
         updates = {"n": 0}
         real_update = gw.pipeline.filter.update
 
@@ -264,14 +258,13 @@ async def test_a_write_error_stops_the_recording_keeps_the_rows_and_each_sample_
     assert stopped["name"] == ack["name"] and "No space left" in stopped["error"]
     assert str(recordings) not in stopped["error"]  # names, not paths
     assert "recording stopped: No space left on device" in status["detail"]
-    assert gw.recorder is None and gw.recordings.session is None
+    assert gw.recorder is None and gw.feature("recordings").session is None
     assert len(list(read_recording(recordings / ack["name"]))) == recorder.rows == stopped["rows"] == 40
 
 
 async def test_replay_opens_a_recording_as_the_source_and_live_goes_back(recordings):
     write_csv(recordings / "run.csv", [i / 50 for i in range(400)])
-    async with running_gateway(SimulatorSource("rest", 50.0)) as gw:
-        attach(gw, recordings)
+    async with running_gateway(SimulatorSource("rest", 50.0), recordings_dir=recordings) as gw:
         async with connect(gw.url) as ws, connect(gw.url) as other:
             await ws.recv(), await other.recv()
             ack, _ = await ask(ws, {"type": "replay", "name": "run.csv"})
@@ -284,13 +277,12 @@ async def test_replay_opens_a_recording_as_the_source_and_live_goes_back(recordi
             assert back["type"] == "ack" and back["source"] == "sim:rest@50"
             live = await next_of(other, lambda m: m["type"] == "source")
             assert live["source"]["kind"] == "sim"
-    assert gw.source.kind == "sim" and gw.recordings.replaying is None
+    assert gw.source.kind == "sim" and gw.feature("recordings").replaying is None
 
 
 async def test_switching_the_source_stops_a_running_recording_first(recordings):
     write_csv(recordings / "run.csv", [i / 50 for i in range(100)])
-    async with running_gateway(SimulatorSource("rest", 100.0)) as gw:
-        attach(gw, recordings)
+    async with running_gateway(SimulatorSource("rest", 100.0), recordings_dir=recordings) as gw:
         async with connect(gw.url) as ws:
             await ws.recv()
             started, _ = await ask(ws, {"type": "record", "action": "start"})
@@ -305,8 +297,7 @@ async def test_switching_the_source_stops_a_running_recording_first(recordings):
 
 async def test_list_download_range_and_delete_over_http(recordings):
     write_csv(recordings / "old.csv", [i / 100 for i in range(50)])
-    async with running_gateway(SimulatorSource("rest", 100.0)) as gw:
-        attach(gw, recordings)
+    async with running_gateway(SimulatorSource("rest", 100.0), recordings_dir=recordings) as gw:
         async with connect(gw.url) as ws:
             await ws.recv()
             ack, _ = await ask(ws, {"type": "record", "action": "start"})
@@ -340,8 +331,7 @@ async def test_a_file_over_the_download_cap_goes_in_byte_ranges(recordings, monk
     monkeypatch.setattr(gateway.outputs.recordings_http, "MAX_DOWNLOAD_BYTES", 100)
     write_csv(recordings / "big.csv", [i / 100 for i in range(20)])
     content = (recordings / "big.csv").read_bytes()
-    async with running_gateway(SimulatorSource("rest", 50.0)) as gw:
-        attach(gw, recordings)
+    async with running_gateway(SimulatorSource("rest", 50.0), recordings_dir=recordings) as gw:
         whole = await http_request(gw.port, "GET", "/recordings/big.csv")
         parts = [await http_request(gw.port, "GET", "/recordings/big.csv", {"Range": f"bytes={first}-"})
                  for first in range(0, len(content), 100)]
@@ -355,8 +345,7 @@ async def test_no_path_outside_the_directory_can_be_reached(recordings, tmp_path
     secret.write_text("t,ax\nTOP-SECRET-ROW\n")
     (recordings / "link.csv").symlink_to(secret)
     (recordings / "ok.csv").write_text("t\n")
-    async with running_gateway(SimulatorSource("rest", 50.0)) as gw:
-        attach(gw, recordings)
+    async with running_gateway(SimulatorSource("rest", 50.0), recordings_dir=recordings) as gw:
         for path in ("/recordings/..", "/recordings/%2e%2e", "/recordings/%2E%2E/secret.csv",
                      "/recordings/..%2fsecret.csv", "/recordings/%2e%2e%2fsecret.csv", "/recordings/x%2fok.csv",
                      "/recordings/ok.csv%00", "/recordings/ok.csv%2500", "/recordings/%c0%ae%c0%ae",
@@ -376,8 +365,7 @@ async def test_no_path_outside_the_directory_can_be_reached(recordings, tmp_path
 async def test_only_the_operator_reaches_recordings_when_shared(recordings):
     (recordings / "a.csv").write_text("t\n")
     access = AccessPolicy(share=True)
-    async with running_gateway(SimulatorSource("rest", 50.0), access=access) as gw:
-        attach(gw, recordings)
+    async with running_gateway(SimulatorSource("rest", 50.0), access=access, recordings_dir=recordings) as gw:
         for path in ("/recordings", "/recordings/a.csv"):
             for method in ("GET", "DELETE"):
                 assert (await http_request(gw.port, method, path))[0] == 401
@@ -458,8 +446,7 @@ async def test_a_record_file_in_the_recordings_dir_is_listed_running_and_cannot_
     recordings.mkdir(exist_ok=True)
     path = recordings / f"by-hand{suffix}"
     recorder = open_recorder(path)
-    async with running_gateway(SimulatorSource("rest", 100.0), recorder=recorder) as gw:
-        attach(gw, recordings)
+    async with running_gateway(SimulatorSource("rest", 100.0), recorder=recorder, recordings_dir=recordings) as gw:
         await wait_until(lambda: recorder.rows > 5, what="rows recorded")
         status, _, body = await http_request(gw.port, "GET", "/recordings")
         listed = {e["name"]: e for e in json.loads(body)["recordings"]}

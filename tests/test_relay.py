@@ -60,11 +60,10 @@ async def test_a_relay_reports_a_lost_upstream_and_comes_back():
                     m = json.loads(await viewer.recv())
                     if m["type"] == "status" and m["state"] == "lost":
                         break
-            from gateway.serve.server import Gateway  # the upstream starts on that port
-            from gateway.filters import make_filter
-            from gateway.pipeline import Pipeline
-            upstream = Gateway(SimulatorSource("rest", 100.0), Pipeline(make_filter("complementary")))
-            task = asyncio.create_task(upstream.run("127.0.0.1", port))
+            from gateway.assemble import assemble_stream  # the upstream starts on that port
+            from gateway.serve.server import serve_streams
+            upstream = assemble_stream(SimulatorSource("rest", 100.0), filter_name="complementary")
+            task = asyncio.create_task(serve_streams([upstream], "127.0.0.1", port))
             try:
                 async with asyncio.timeout(timeout_s(15)):
                     while True:

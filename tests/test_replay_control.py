@@ -135,9 +135,9 @@ async def test_seek_gives_the_orientation_of_a_straight_run_at_that_time(recordi
                 assert sample["t"] == pytest.approx(times[k], abs=1e-6)
                 assert q_of(sample) == pytest.approx(qs[k].tolist(), abs=2e-6)
                 async with asyncio.timeout(timeout_s(20)):  # later seeks start from a kept state
-                    while not gw.replay_control.checkpoints.done:
+                    while not gw.feature("replay_control").checkpoints.done:
                         await asyncio.sleep(0.02)
-            assert len(gw.replay_control.checkpoints.kept) == 2000 // CHECKPOINT_EVERY_ROWS  # of 2000 rows
+            assert len(gw.feature("replay_control").checkpoints.kept) == 2000 // CHECKPOINT_EVERY_ROWS  # of 2000 rows
 
 
 @pytest.mark.slow
@@ -388,7 +388,7 @@ async def test_a_filter_switch_while_playing_resyncs_off_the_event_loop(tmp_path
         client, ws = await open_client(gw.url)
         async with ws:
             async with asyncio.timeout(timeout_s(60)):  # the first pass is done: its resync is not measured
-                while not gw.replay_control.checkpoints.done:
+                while not gw.feature("replay_control").checkpoints.done:
                     await asyncio.sleep(0.05)
             ack = await client.control(action="seek", t_s=121.3)  # between two kept states
             assert ack["type"] == "ack" and ack["timeline"]["state"] == "playing"

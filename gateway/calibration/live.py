@@ -41,6 +41,7 @@ from .apply import Calibration
 from .errors import CalibrationError
 from .session import STEPS, CalibrationSession
 from ..sample import ImuSample
+from ..stream_feature import StreamFeature
 
 STATUS_INTERVAL_S = 0.1
 CLOUD_INTERVAL_S = 0.5
@@ -307,3 +308,34 @@ def _clear_part(cal: Calibration, step: str) -> None:
 
 def _error(detail: str) -> dict[str, Any]:
     return wire.error("calibration", detail)
+
+
+class CalibrationControl(StreamFeature):
+    """A stream's calibration as a feature: the stored calibration applied by its pipeline, the
+    live session fed every raw sample, and the `calibrate` control. Without a LiveCalibration
+    (`live=None`) the control answers that this gateway runs without calibration."""
+
+    name = "calibration"
+
+    def __init__(self, stream, live: LiveCalibration | None) -> None:
+        self.stream, self.live = stream, live
+        if live is not None:
+            stream.pipeline.set_calibration(live.calibration)
+            stream.pipeline.observers.append(live.observe)
+
+    @property
+    def device(self) -> str | None:
+        """The device whose calibration file this stream uses (None: uncalibrated)."""
+        return None if self.live is None else self.live.device
+
+    def controls(self):
+        return {"calibrate": self.handle}
+
+    def handle(self, request: dict[str, Any]) -> dict[str, Any]:
+        if self.live is None:
+            return wire.error("calibration", "this gateway runs without calibration")
+        reply = self.live.handle(request)
+        if reply["type"] == "ack" and request.get("action") == "save":
+            self.stream.pipeline.set_calibration(self.live.calibration)
+            self.stream.publish_config()
+        return reply

@@ -142,15 +142,14 @@ def run_gateway(argv: list[str]) -> int:
     from ..serve.access import AccessPolicy, is_loopback
     from ..serve.admission import VIEWER_CONNECTS_PER_S, Admission, Limits, parse_networks
     from ..calibration.errors import CalibrationError
+    from ..assemble import assemble_stream
     from ..serve.hub import Hub
     from ..calibration.live import LiveCalibration
-    from ..pipeline import Pipeline
-    from ..serve.server import WEB_ROOT, Gateway, serve_streams
+    from ..serve.server import WEB_ROOT, serve_streams
     from ..sources import SourceError, open_source
 
     from ..outputs import foxglove_live, mqtt as mqtt_publisher
-    from ..outputs.mcap_recording import open_recorder
-    from ..outputs.recordings_control import attach as attach_recordings
+    from ..outputs.record_files import RawCapture, RecordFile
     from ..outputs.recordings_dir import default_recordings_dir
 
     parser = gateway_parser()
@@ -160,8 +159,6 @@ def run_gateway(argv: list[str]) -> int:
     lsl.check_arguments(args, parser)
     osc.check_arguments(args, parser)
     lab_outputs: list = []  # LSL outlets and OSC senders, one per stream
-    publishers: list = []
-    foxglove = None
     if args.host is None:
         args.host = "0.0.0.0" if args.share else "127.0.0.1"
     refusal = foxglove_live.check_share(args.foxglove, args.share)
@@ -232,7 +229,6 @@ def run_gateway(argv: list[str]) -> int:
             opened.close()
         parser.error(f"--record-raw needs a byte-stream source (serial, firmware-sim); "
                      f"{specs[0]!r} gave {sources[0][0].kind!r}")
-    recorder = raw_capture = None
     if not (WEB_ROOT / "node_modules" / "three").is_dir():
         print(f"imuscope: warning: the dashboard's packages are missing: run `npm ci --prefix {WEB_ROOT}` "
               "(make run does it)", flush=True)
@@ -257,33 +253,24 @@ def run_gateway(argv: list[str]) -> int:
         cal = calibration.calibration
         print(f"imuscope: calibration of device {calibration.device!r}: "
               f"{', '.join(cal.parts) if cal is not None and cal.parts else 'none (uncalibrated)'}", flush=True)
-        gateways.append(Gateway(source, Pipeline(make_filter(args.filter)), hub=hub, calibration=calibration,
-                                access=access, name=name, admission=admission))
-        gateways[-1].noise_settings = _noise_settings(calibration.device)
-    for gateway in gateways:
-        attach_recordings(gateway, recordings_dir)
+        gateways.append(assemble_stream(source, name=name, filter_name=args.filter, hub=hub,
+                                        calibration=calibration, recordings_dir=recordings_dir,
+                                        noise_settings=_noise_settings(calibration.device)))
+    # the files, the Foxglove server and the broker connections start once the port is bound
+    recording = gateways[0].add_feature(RecordFile(gateways[0], args.record, args.force)) if args.record else None
+    if args.record_raw is not None:
+        gateways[0].add_feature(RawCapture(gateways[0], args.record_raw, args.force))
+    foxglove = (gateways[0].add_feature(foxglove_live.FoxgloveOutput(gateways[0], *args.foxglove))
+                if args.foxglove is not None else None)
+    if mqtt_settings is not None:
+        mqtt_publisher.add_publishers(mqtt_settings, gateways)
     if not args.share and not is_loopback(args.host) and args.host != "localhost":
         print(f"imuscope: warning: listening on {args.host} without --share: anyone who reaches this port "
               "controls the gateway", flush=True)
 
     scheme = "https" if ssl_context else "http"
 
-    def open_recordings() -> None:
-        """Once the port is bound: the recording and the raw capture (RecordingError if not)."""
-        nonlocal recorder, raw_capture
-        if args.record is not None:
-            recorder = open_recorder(args.record, args.force, pipeline=gateways[0].pipeline,
-                                     source=gateways[0].source.describe())
-            gateways[0].recorder = recorder
-        if args.record_raw is not None:
-            try:
-                raw_capture = open(args.record_raw, "wb" if args.force else "xb")
-            except OSError as exc:
-                raise RecordingError(f"{args.record_raw}: {exc.strerror or exc}") from None
-            sources[0][0].raw_capture = raw_capture
-
     def ready(port: int) -> None:
-        open_recordings()
         host = f"[{args.host}]" if ":" in args.host else args.host
         print(f"imuscope: dashboard at {scheme}://{host}:{port}/  (WebSocket /ws, health /healthz)", flush=True)
         if args.share:
@@ -304,26 +291,20 @@ def run_gateway(argv: list[str]) -> int:
                 page = (f"{scheme}://{link_hosts(args.host)[0]}:{port}/side-by-side.html?streams={names}"
                         f"&token={access.viewer_token}")
             print(f"imuscope: streams: {names.replace(',', ', ')} (/?stream=NAME); side by side: {page}", flush=True)
-        if recorder is not None:
-            print(f"imuscope: recording to {recorder.path}", flush=True)
-        if args.foxglove is not None:
-            nonlocal foxglove
-            foxglove = foxglove_live.FoxgloveLive(*args.foxglove)
-            fox_port = foxglove.start()  # FoxgloveError (one line) if it cannot listen
-            gateways[0].hub.taps.append(foxglove.tap)
-            gateways[0].foxglove_port = fox_port
-            print(f"imuscope: Foxglove WebSocket at ws://{args.foxglove[0]}:{fox_port} (stream "
+        if recording is not None:
+            print(f"imuscope: recording to {recording.path}", flush=True)
+        if foxglove is not None:
+            print(f"imuscope: Foxglove WebSocket at ws://{args.foxglove[0]}:{foxglove.port} (stream "
                   f"{gateways[0].name!r}; no token: this machine only)"
                   + (f", and at {scheme.replace('http', 'ws')}://HOST:{port}/foxglove?token=... with the links' tokens"
                      if args.share else ""), flush=True)
         if mqtt_settings is not None:
-            publishers.extend(mqtt_publisher.start_publishers(mqtt_settings, gateways))
             print(f"imuscope: publishing to {mqtt_settings.url} ({', '.join(g.name for g in gateways)})", flush=True)
         if args.lsl:
             outlets = lsl.start_outlets(gateways, args.lsl_orientation_only)  # none (one line) without liblsl
             lab_outputs.extend(outlets)
             if outlets:
-                print(f"imuscope: LSL outlets {', '.join(o.name for o in outlets)}", flush=True)
+                print(f"imuscope: LSL outlets {', '.join(o.outlet_name for o in outlets)}", flush=True)
         if args.osc is not None:
             try:
                 lab_outputs.extend(osc.start_outputs(args.osc, args.osc_rate, args.osc_tcp, gateways))
@@ -339,13 +320,11 @@ def run_gateway(argv: list[str]) -> int:
         loop = asyncio.get_running_loop()
         cancel_on_stop_signals(task, loop)  # (Windows' loop has no add_signal_handler)
         try:
-            await serve_streams(gateways, args.host, args.port, on_ready=ready, ssl_context=ssl_context)
+            await serve_streams(gateways, args.host, args.port, on_ready=ready, ssl_context=ssl_context,
+                                access=access, admission=admission)
         finally:
-            mqtt_publisher.stop_publishers(publishers)  # a retained "offline" goes out first
             for output in lab_outputs:
                 output.stop()
-            if foxglove is not None:
-                foxglove.stop()
 
     # Python's cyclic GC: with 500 viewers a full collection stalled the loop long enough to lift the
     # p99 latency from ~35 ms to ~100 ms (python -m benchmarks fanout). The objects built so far live
@@ -365,10 +344,6 @@ def run_gateway(argv: list[str]) -> int:
     finally:
         for source, _ in sources:
             source.close()
-        if recorder is not None:
-            recorder.close()
-        if raw_capture is not None:
-            raw_capture.close()
     print(f"imuscope: stopped after {sum(g.pipeline.samples for g in gateways)} samples", flush=True)
     return 0
 

@@ -1,5 +1,5 @@
 """The board's configuration as viewers see it and the operator changes it: the `device` summary in
-hello/config, and the `device` control (`register(gateway)`).
+hello/config, and the `device` control (`DeviceControl(stream)`, a stream feature).
 
 - `device_summary`: null for a source without a board (or one speaking the thesis / legacy lines);
   else the baud, the link budget, the allowed values (`gateway/device/settings.py`) and the board's
@@ -21,6 +21,7 @@ from typing import Any
 
 from ..serve import wire
 from ..decoders.detect import PROTOCOL_V1
+from ..stream_feature import StreamFeature
 from .link import DeviceLink
 from .settings import (ACCEL_FS_G, GYRO_FS_DPS, LINK_SHARE, MAG_FS_GAUSS, RATE_CHOICES_HZ, DeviceConfigError,
                               Wanted, budget_refusal, check_accel_fs, check_gyro_fs, check_mag_fs, check_rate,
@@ -95,13 +96,18 @@ def parse_request(request: dict[str, Any], source) -> Wanted | dict[str, Any]:
     return Wanted(**values)
 
 
-class DeviceControl:
+class DeviceControl(StreamFeature):
     """The `device` control of one stream. (The config viewers get also follows the board's INFO
     without a request: the serial source reports every new INFO as a status, and the gateway sends a
     config with each status of a source that has a board.)"""
 
+    name = "device"
+
     def __init__(self, gateway) -> None:
         self.gateway = gateway
+
+    def controls(self):
+        return {"device": self.handle}
 
     def handle(self, request: dict[str, Any]):
         source = self.gateway.source
@@ -135,8 +141,3 @@ class DeviceControl:
         return wire.ack("device", action=action, results=outcome["results"], device=summary,
                         from_seq=self.gateway.pipeline.next_seq)
 
-
-def register(gateway) -> DeviceControl:
-    control = DeviceControl(gateway)
-    gateway.controls["device"] = control.handle
-    return control

@@ -23,6 +23,7 @@ import ipaddress
 from typing import Any
 
 from ..cli.errors import PORT_NUMBER
+from ..stream_feature import StreamFeature
 
 from .mcap_recording import (IMU_MSGDEF, IMU_TYPE, INFO_SCHEMA, INFO_SCHEMA_NAME, MAG_MSGDEF,
                              MAG_TYPE, TOPIC_IMU, TOPIC_INFO, TOPIC_MAG, TOPIC_TF, frame_transform,
@@ -77,7 +78,7 @@ def check_share(address: tuple[str, int] | None, share: bool) -> str | None:
 
 class FoxgloveLive:
     """A Foxglove WebSocket server fed with the hub's messages: `start()`, hub.taps.append(live.tap),
-    `stop()`."""
+    `stop()`. On a stream: `FoxgloveOutput`."""
 
     def __init__(self, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT, name: str = "imuscope") -> None:
         self.host, self.requested_port, self.name = host, port, name
@@ -146,6 +147,31 @@ class FoxgloveLive:
             return  # nobody subscribed: nothing to encode
         channel.log(build(), log_time=log_time)
         self.messages_logged += 1
+
+
+class FoxgloveOutput(StreamFeature):
+    """--foxglove on a stream: the Foxglove server starts once the gateway's port is bound (a
+    FoxgloveError if it cannot listen) and is fed the stream's hub; the port's /foxglove relays to
+    it (`port`)."""
+
+    name = "foxglove"
+
+    def __init__(self, stream, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT) -> None:
+        self.stream = stream
+        self.live = FoxgloveLive(host, port)
+
+    @property
+    def port(self) -> int | None:
+        return self.live.port
+
+    def open(self) -> None:
+        self.live.start()
+        self.stream.hub.taps.append(self.live.tap)
+
+    def close(self) -> None:
+        if self.live.tap in self.stream.hub.taps:
+            self.stream.hub.taps.remove(self.live.tap)
+        self.live.stop()
 
 
 def _make_channels(context) -> dict[str, Any]:

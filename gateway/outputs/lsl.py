@@ -27,6 +27,7 @@ import math
 from typing import Any
 
 from .. import __version__
+from ..stream_feature import StreamFeature
 
 FULL_CHANNELS = (
     ("qw", "OrientationW", "normalized"), ("qx", "OrientationX", "normalized"),
@@ -76,17 +77,20 @@ def _one_line(exc: BaseException) -> str:
     return (text.splitlines()[0] if text else type(exc).__name__)[:200]
 
 
-class LslOutlet:
+class LslOutlet(StreamFeature):
     """One stream's outlet, fed by the hub: `start()` puts `tap` on the hub, `stop()` takes it off
-    and destroys the outlet (recorders see the stream end)."""
+    and destroys the outlet (recorders see the stream end). A stream feature
+    (gateway/stream_feature.py): /healthz shows `snapshot()` under "lsl", the link counters its state."""
+
+    name = "lsl"
 
     def __init__(self, gateway, pylsl, orientation_only: bool = False) -> None:
         self.gateway = gateway
         self.pylsl = pylsl
         self.orientation_only = orientation_only
-        self.name = f"imuscope-{gateway.name}"
-        calibration = getattr(gateway, "calibration", None)
-        device = calibration.device if calibration is not None else gateway.source.device_name()
+        self.outlet_name = f"imuscope-{gateway.name}"
+        calibration = gateway.feature("calibration")  # the calibration's device name, if it has one
+        device = (calibration.device if calibration is not None else None) or gateway.source.device_name()
         self.source_id = f"imuscope/{device}/{gateway.name}"
         self.channels = ORIENTATION_CHANNELS if orientation_only else FULL_CHANNELS
         self.kind = "MoCap" if orientation_only else "IMU"
@@ -100,20 +104,18 @@ class LslOutlet:
 
     def start(self) -> None:
         self.gateway.hub.taps.append(self.tap)
-        self.gateway.outputs["lsl"] = self
 
     def stop(self) -> None:
         if self.tap in self.gateway.hub.taps:
             self.gateway.hub.taps.remove(self.tap)
-        if self.gateway.outputs.get("lsl") is self:
-            del self.gateway.outputs["lsl"]
         self._outlet = None  # the only reference: CPython destroys the outlet now (lsl_destroy_outlet)
         self.state = "stopped"
 
     def _info(self, offset_s: float):
         pylsl = self.pylsl
         rate = self.gateway.source.rate_hz or pylsl.IRREGULAR_RATE
-        info = pylsl.StreamInfo(self.name, self.kind, len(self.channels), rate, pylsl.cf_double64, self.source_id)
+        info = pylsl.StreamInfo(self.outlet_name, self.kind, len(self.channels), rate, pylsl.cf_double64,
+                                self.source_id)
         desc = info.desc()
         channels = desc.append_child("channels")
         for label, kind, unit in self.channels:
@@ -151,7 +153,7 @@ class LslOutlet:
                 self._outlet = self.pylsl.StreamOutlet(self._info(self.offset_s))
             except Exception as exc:  # noqa: BLE001 - liblsl's own failure: LSL stops, the gateway goes on
                 self.state, self.last_error = "failed", _one_line(exc)
-                print(f"imuscope: warning: LSL outlet {self.name!r} failed ({self.last_error}); going on "
+                print(f"imuscope: warning: LSL outlet {self.outlet_name!r} failed ({self.last_error}); going on "
                       "without LSL", flush=True)
                 return
             self.state = "streaming"
@@ -168,8 +170,20 @@ class LslOutlet:
         self._outlet.push_sample(values, stamp)
         self.pushed += 1
 
+    def open(self) -> None:
+        self.start()
+
+    def close(self) -> None:
+        self.stop()
+
+    def health(self) -> dict[str, Any]:
+        return {"lsl": self.snapshot()}
+
+    def link_stats(self) -> dict[str, Any]:
+        return {"lsl": self.state}
+
     def snapshot(self) -> dict[str, Any]:
-        return {"name": self.name, "type": self.kind, "source_id": self.source_id, "state": self.state,
+        return {"name": self.outlet_name, "type": self.kind, "source_id": self.source_id, "state": self.state,
                 "channels": len(self.channels), "clock_offset_s": self.offset_s, "pushed": self.pushed,
                 "resyncs": self.resyncs, "has_consumers": bool(self._outlet is not None and
                                                               self._outlet.have_consumers()),
@@ -183,7 +197,7 @@ def start_outlets(gateways, orientation_only: bool = False) -> list[LslOutlet]:
     except LslUnavailable as exc:
         print(f"imuscope: warning: {exc}; going on without LSL", flush=True)
         return []
-    outlets = [LslOutlet(gateway, pylsl, orientation_only) for gateway in gateways]
+    outlets = [gateway.add_feature(LslOutlet(gateway, pylsl, orientation_only)) for gateway in gateways]
     for outlet in outlets:
         outlet.start()
     return outlets
@@ -192,4 +206,5 @@ def start_outlets(gateways, orientation_only: bool = False) -> list[LslOutlet]:
 def stop_outlets(outlets: list[LslOutlet]) -> None:
     for outlet in outlets:
         outlet.stop()
+        outlet.gateway.remove_feature(outlet)
 

@@ -42,6 +42,7 @@ from ..serve import wire
 from ..small_files import read_small_text
 from ..serve.hub import Decimator
 from ..serve.wire import compact_sample
+from ..stream_feature import StreamFeature
 
 DEFAULT_RATE_HZ = 30.0
 DEFAULT_PREFIX = "imuscope"
@@ -199,8 +200,12 @@ class _Outgoing:
     retain: bool = False
 
 
-class StreamPublisher:
-    """One stream (one Gateway) to one broker connection, with its own last will."""
+class StreamPublisher(StreamFeature):
+    """One stream to one broker connection, with its own last will; a stream feature
+    (gateway/stream_feature.py): /healthz shows `snapshot()` under "mqtt", the link counters the
+    broker's state."""
+
+    name = "mqtt"
 
     def __init__(self, gateway, settings: MqttSettings, client_id: str | None = None) -> None:
         self.gateway = gateway
@@ -240,14 +245,13 @@ class StreamPublisher:
 
     def start(self) -> None:
         """Connects in paho's thread (retrying with back-off) and starts handing messages over; needs a
-        running event loop. Registers the tap on the gateway's hub."""
+        running event loop. Registers the tap on the stream's hub."""
         self._loop = asyncio.get_running_loop()
         self._wake = asyncio.Event()
         self._set_state("connecting")
         self.client.connect_async(self.settings.host, self.settings.port, keepalive=KEEPALIVE_S)
         self.client.loop_start()
         self.gateway.hub.taps.append(self.tap)
-        self.gateway.mqtt = self  # Gateway.health() shows snapshot() under "mqtt"
         self._task = self._loop.create_task(self._run(), name=f"mqtt {self.base}")
 
     def stop(self) -> None:
@@ -256,8 +260,6 @@ class StreamPublisher:
         self._set_state("stopped")
         if self.tap in self.gateway.hub.taps:
             self.gateway.hub.taps.remove(self.tap)
-        if getattr(self.gateway, "mqtt", None) is self:
-            self.gateway.mqtt = None
         if self._task is not None:
             self._task.cancel()
         if was_connected:
@@ -397,6 +399,19 @@ class StreamPublisher:
             if self._outbox and self.state == "connected":
                 await asyncio.sleep(0.005)  # the in-flight window is full: let paho's thread write
 
+    # -- as a stream feature (gateway/stream_feature.py) ----------------------------------------
+    def open(self) -> None:
+        self.start()
+
+    def close(self) -> None:
+        self.stop()
+
+    def health(self) -> dict[str, Any]:
+        return {"mqtt": self.snapshot()}
+
+    def link_stats(self) -> dict[str, Any]:
+        return {"broker": self.snapshot()["state"]}  # connected | reconnecting | ...
+
     def snapshot(self) -> dict[str, Any]:
         """How the broker link is, for /healthz (no credentials)."""
         with self._lock:
@@ -406,17 +421,24 @@ class StreamPublisher:
                     **self.counts}
 
 
-def start_publishers(settings: MqttSettings, gateways) -> list[StreamPublisher]:
-    """One publisher per stream, started (inside a running event loop)."""
-    publishers = [StreamPublisher(gateway, settings) for gateway in gateways]
+def add_publishers(settings: MqttSettings, streams) -> list[StreamPublisher]:
+    """One publisher per stream, plugged in as its feature (the server opens it once the port is bound)."""
+    return [stream.add_feature(StreamPublisher(stream, settings)) for stream in streams]
+
+
+def start_publishers(settings: MqttSettings, streams) -> list[StreamPublisher]:
+    """One publisher per stream of a running server, plugged in and started (inside its event loop)."""
+    publishers = add_publishers(settings, streams)
     for publisher in publishers:
         publisher.start()
     return publishers
 
 
 def stop_publishers(publishers: list[StreamPublisher]) -> None:
+    """Stops publishers started with `start_publishers` and unplugs them."""
     for publisher in publishers:
         publisher.stop()
+        publisher.gateway.remove_feature(publisher)
 
 
 async def run_publishers(settings: MqttSettings | None, gateways) -> None:

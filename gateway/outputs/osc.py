@@ -30,6 +30,7 @@ from pythonosc.osc_bundle_builder import OscBundleBuilder
 from pythonosc.osc_message_builder import OscMessageBuilder
 
 from ..serve.hub import Decimator
+from ..stream_feature import StreamFeature
 
 DEFAULT_HOST = "127.0.0.1"
 DEFAULT_RATE_HZ = 60.0
@@ -97,8 +98,12 @@ def bundle_for(base: str, m: dict[str, Any]) -> bytes:
     return builder.build().dgram
 
 
-class OscOutput:
-    """One stream to one OSC destination: `start()` (in the running loop) puts `tap` on the hub."""
+class OscOutput(StreamFeature):
+    """One stream to one OSC destination: `start()` (in the running loop) puts `tap` on the hub. A
+    stream feature (gateway/stream_feature.py): /healthz shows `snapshot()` under "osc", the link
+    counters its state."""
+
+    name = "osc"
 
     def __init__(self, gateway, host: str, port: int, rate_hz: float = DEFAULT_RATE_HZ, tcp: bool = False) -> None:
         self.gateway = gateway
@@ -125,13 +130,10 @@ class OscOutput:
             self._address = address
             self.state = "sending"
         self.gateway.hub.taps.append(self.tap)
-        self.gateway.outputs["osc"] = self
 
     def stop(self) -> None:
         if self.tap in self.gateway.hub.taps:
             self.gateway.hub.taps.remove(self.tap)
-        if self.gateway.outputs.get("osc") is self:
-            del self.gateway.outputs["osc"]
         if self._task is not None:
             self._task.cancel()
         if self._writer is not None:
@@ -198,6 +200,18 @@ class OscOutput:
                 return
         self.counts["bundles"] += 1
 
+    def open(self) -> None:
+        self.start()
+
+    def close(self) -> None:
+        self.stop()
+
+    def health(self) -> dict[str, Any]:
+        return {"osc": self.snapshot()}
+
+    def link_stats(self) -> dict[str, Any]:
+        return {"osc": self.state}
+
     def snapshot(self) -> dict[str, Any]:
         host = f"[{self.host}]" if ":" in self.host else self.host
         return {"to": f"{'tcp' if self.tcp else 'udp'}://{host}:{self.port}", "addresses": f"{self.base}/*",
@@ -206,7 +220,7 @@ class OscOutput:
 
 def start_outputs(address: tuple[str, int], rate_hz: float, tcp: bool, gateways) -> list[OscOutput]:
     """One sender per stream, started; OSError (the host does not resolve...) leaves none running."""
-    outputs = [OscOutput(gateway, *address, rate_hz=rate_hz, tcp=tcp) for gateway in gateways]
+    outputs = [gateway.add_feature(OscOutput(gateway, *address, rate_hz=rate_hz, tcp=tcp)) for gateway in gateways]
     try:
         for output in outputs:
             output.start()
@@ -219,3 +233,4 @@ def start_outputs(address: tuple[str, int], rate_hz: float, tcp: bool, gateways)
 def stop_outputs(outputs: list[OscOutput]) -> None:
     for output in outputs:
         output.stop()
+        output.gateway.remove_feature(output)

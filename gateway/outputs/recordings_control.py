@@ -19,6 +19,7 @@ from ..serve import wire
 from .csv_recording import RecordingError
 from ..serve.redact import public_text
 from .recordings_dir import FORMATS, RecordingsDir
+from ..stream_feature import StreamFeature
 
 TICK_S = 1.0  # a running recording is announced this often
 
@@ -68,9 +69,11 @@ class RecordingSession:
                 "rows": self.rows, "bytes": size}
 
 
-class RecordingsControl:
+class RecordingsControl(StreamFeature):
     """One stream's recording controls: `record`, `replay`, `live` (operator messages) and the
-    `recording` broadcast. `attach` creates it and registers the messages."""
+    `recording` broadcast; a stream feature (gateway/stream_feature.py)."""
+
+    name = "recordings"
 
     def __init__(self, gateway, directory: RecordingsDir) -> None:
         self.gateway = gateway
@@ -80,6 +83,9 @@ class RecordingsControl:
         self.replaying: str | None = None  # the recording's name while one replays
         self._ticker: asyncio.Task | None = None
         self._stop_reason: str | None = None
+
+    def controls(self):
+        return {"record": self.handle_record, "replay": self.handle_replay, "live": self.handle_live}
 
     # -- control messages ----------------------------------------------------------------------
     def handle_record(self, request: dict[str, Any]) -> dict[str, Any]:
@@ -168,7 +174,7 @@ class RecordingsControl:
 
     # -- the `recording` broadcast -----------------------------------------------------------
     def _ended(self, session: RecordingSession) -> None:
-        """A session closed: by stop, by a write error (Gateway._stop_recording) or at shutdown."""
+        """A session closed: by stop, by a write error (Stream._stop_recording) or at shutdown."""
         if self._ticker is not None and self._ticker is not asyncio.current_task():
             self._ticker.cancel()
         self._ticker = None
@@ -220,16 +226,6 @@ class RecordingsControl:
 def send_by_role(gateway, operator_message: dict[str, Any], viewer_message: dict[str, Any]) -> None:
     """The operator's version to the operator's connections, the viewers' to the viewers."""
     gateway.hub.publish(operator_message, for_viewers=viewer_message)
-
-
-def attach(gateway, root: Path) -> RecordingsControl:
-    """Gives `gateway` its recordings (directory `root`, shared by the port's streams) and registers
-    the `record`, `replay` and `live` control messages."""
-    control = RecordingsControl(gateway, RecordingsDir(Path(root)))
-    gateway.recordings = control
-    gateway.controls.update({"record": control.handle_record, "replay": control.handle_replay,
-                             "live": control.handle_live})
-    return control
 
 
 TOPIC = re.compile(r"/[A-Za-z0-9_/]{1,200}")  # a ROS 2 topic name (no "@", "#" or spaces)

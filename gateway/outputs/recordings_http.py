@@ -35,12 +35,13 @@ def is_recordings_path(path: str) -> bool:
     return path == ROUTE or path.startswith(ROUTE + "/")
 
 
-async def recordings_response(gateway, request: Request) -> Response:
-    """The answer to a request for /recordings or /recordings/NAME (any method); never raises."""
-    refusal = _refusal(gateway, request)
+async def recordings_response(access, stream, request: Request) -> Response:
+    """The answer to a request for /recordings or /recordings/NAME (any method) on `stream` under
+    the port's AccessPolicy `access`; never raises."""
+    refusal = _refusal(access, request)
     if refusal is not None:
         return refusal
-    control = getattr(gateway, "recordings", None)
+    control = stream.feature("recordings")
     if control is None:
         return _text(http.HTTPStatus.NOT_FOUND, "this gateway keeps no recordings\n")
     path = request.path.split("?", 1)[0]
@@ -62,14 +63,14 @@ async def recordings_response(gateway, request: Request) -> Response:
     return _not_allowed("GET, HEAD, DELETE")
 
 
-def _refusal(gateway, request: Request) -> Response | None:
+def _refusal(access, request: Request) -> Response | None:
     """401 without a valid token (shared), 403 for a viewer or a foreign page's Origin."""
-    role = gateway.access.role_of(request.path)
+    role = access.role_of(request.path)
     if role is None:
         return _text(http.HTTPStatus.UNAUTHORIZED, "the recordings are the operator's: open the operator link\n")
     if role != OPERATOR:
         return _text(http.HTTPStatus.FORBIDDEN, "the recordings are the operator's; this is a viewer link\n")
-    if not gateway.access.origin_allowed(request.headers.get("Origin"), request.headers.get("Host")):
+    if not access.origin_allowed(request.headers.get("Origin"), request.headers.get("Host")):
         return _text(http.HTTPStatus.FORBIDDEN, "origin not allowed\n")
     return None
 
@@ -87,7 +88,7 @@ def all_running(gateway) -> dict[str, dict[str, Any]]:
     """The recordings being written by any stream of this port."""
     running: dict[str, dict[str, Any]] = {}
     for stream in gateway.registry:
-        control = getattr(stream, "recordings", None)
+        control = stream.feature("recordings")
         if control is not None:
             running.update(control.running_entries())
     return running

@@ -1,9 +1,9 @@
 """One port: the dashboard at `/`, the WebSocket at `/ws`, a health check at `/healthz`.
 
 Data flows one way: source -> pipeline (filter, tare, record) -> hub -> viewers (a `Stream`,
-gateway/stream.py). Here: the viewer side of a stream (its hello and history, roles, the control
-messages, every one validated and answered) and the HTTP routes of the port; `serve_streams`
-serves a registry of streams on one port.
+gateway/stream.py). Here: the `Server` that owns the streams of one port: the viewer side of each
+(its hello and history, roles, the control messages, every one validated and answered) and the
+HTTP routes of the port; `serve_streams` serves a list of streams on one port.
 """
 
 from __future__ import annotations
@@ -15,16 +15,13 @@ import time
 import weakref
 from urllib.parse import parse_qs, urlsplit
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 from websockets.asyncio.server import ServerConnection, serve
 from websockets.exceptions import ConnectionClosed
 from websockets.http11 import Request, Response
 
-from ..device import config as device_config
-from .. import replay_control
 from . import wire
-from ..filters import FILTERS
 from .access import OPERATOR, VIEWER, AccessPolicy, RateLimiter
 from .admission import DEFAULT_MAX_VIEWERS, OPEN_TIMEOUT_S, Admission, Limits, connection_factory
 from .redact import public_text
@@ -34,10 +31,7 @@ from .http_routes import static_response
 from .http_response import make_response as _response
 from .dashboard_root import dashboard_root
 from ..outputs.recordings_http import is_recordings_path, recordings_response
-from .hub import FULL, Hub, Subscription
-from ..calibration.live import LiveCalibration
-from ..pipeline import Pipeline
-from ..sources import Source
+from .hub import FULL, Subscription
 from ..stream import RateMeter, Stream, StreamRegistry  # noqa: F401 - RateMeter: tests import it from here
 
 PROTOCOL_VERSION = wire.PROTOCOL_VERSION
@@ -49,37 +43,38 @@ CONTROL_RATE_PER_S, CONTROL_BURST = 5.0, 10.0  # client messages per connection
 CONTROL_ABUSE_LIMIT = 50  # refused messages before the connection is closed (1008)
 
 
-class Gateway(Stream):
-    """A stream as the port serves it: its viewers (roles, subscriptions), its control messages
-    and its HTTP requests."""
+class Server:
+    """One port and the streams it serves (`/ws?stream=NAME` picks one; default: the first): the
+    viewers of each (roles, subscriptions, their hello and history, their control messages), the
+    HTTP routes, and the streams' features opened once the port is bound and closed with it.
+    The streams are plain `Stream`s (gateway/stream.py, put together by gateway/assemble.py)."""
 
-    def __init__(self, source: Source, pipeline: Pipeline, hub: Hub | None = None,
-                 web_root: Path = WEB_ROOT, calibration: LiveCalibration | None = None,
-                 access: AccessPolicy | None = None, max_viewers: int = DEFAULT_MAX_VIEWERS, name: str = "main",
-                 admission: Admission | None = None, recorder=None) -> None:
-        super().__init__(source, pipeline, hub=hub, calibration=calibration, name=name, recorder=recorder)
+    def __init__(self, streams: list[Stream], access: AccessPolicy | None = None,
+                 admission: Admission | None = None, web_root: Path = WEB_ROOT,
+                 max_viewers: int = DEFAULT_MAX_VIEWERS) -> None:
+        self.registry = StreamRegistry(streams)
         self.access = access or AccessPolicy()
-        self.admission = admission or Admission(Limits(max_viewers=max_viewers))  # shared by the port's streams
+        self.admission = admission or Admission(Limits(max_viewers=max_viewers))  # one port, one set of slots
+        self.web_root = web_root
         self.roles: weakref.WeakKeyDictionary[ServerConnection, str] = weakref.WeakKeyDictionary()  # at handshake
         self.subscriptions: weakref.WeakKeyDictionary[ServerConnection, Subscription] = weakref.WeakKeyDictionary()
-        self.web_root = web_root
-        self.foxglove_port: int | None = None  # the loopback Foxglove server behind /foxglove (--foxglove)
-        self.controls = self._control_table()
-        replay_control.register(self)  # replay_control messages, for a replay now or swapped in later
-        device_config.register(self)  # the board's rate and full scales (serial, firmware-sim)
+        self.chosen: weakref.WeakKeyDictionary[ServerConnection, Stream] = weakref.WeakKeyDictionary()
+        self.single_headers = SingleHeaders()
+        # the port's own control messages, beside each stream's (gateway/stream.py, its features)
+        self.controls = {"rotate_viewer_token": lambda request: self.rotate_viewer_token()}
 
     # -- the viewer side -------------------------------------------------------------------
-    async def handle_viewer(self, connection: ServerConnection) -> None:
+    async def handle_viewer(self, stream: Stream, connection: ServerConnection) -> None:
         role = self.roles.get(connection, VIEWER)
         limiter = RateLimiter(CONTROL_RATE_PER_S, CONTROL_BURST)
         try:  # everything inside: a peer that resets at any point leaves no trace in the hub
-            await connection.send(wire.dumps(self.hello(role, self.access.share)))
+            await connection.send(wire.dumps(stream.hello(role, self.access.share)))
             # a late joiner's charts fill at once: the recent samples (decimated), the newest last; those
             # still waiting in the hub reach it live (it is added before the next flush)
-            waiting = self.hub.pending_from_seq()
+            waiting = stream.hub.pending_from_seq()
             subscription = self.subscriptions.get(connection, FULL)
-            history = [subscription.shape(m) for m in self.history if waiting is None or m["seq"] < waiting]
-            self.hub.add(connection, subscription, role)
+            history = [subscription.shape(m) for m in stream.history if waiting is None or m["seq"] < waiting]
+            stream.hub.add(connection, subscription, role)
             await connection.send(wire.dumps(wire.history(history)))
             async for message in connection:
                 if not limiter.allow(time.monotonic()):
@@ -88,19 +83,19 @@ class Gateway(Stream):
                         break
                     reply = _error("rate-limited", f"at most {CONTROL_RATE_PER_S:g} messages a second")
                 else:
-                    reply = self.handle_client_message(message, role)
+                    reply = self.handle_client_message(stream, message, role)
                     if inspect.isawaitable(reply):  # a handler whose work runs off the event loop (a seek)
                         reply = await reply
                 await connection.send(wire.dumps(reply))
         except ConnectionClosed:
             pass
         finally:
-            self.hub.remove(connection)
+            stream.hub.remove(connection)
             self.roles.pop(connection, None)
 
-    def handle_client_message(self, message: str | bytes, role: str = OPERATOR):
-        """Validates one client message and answers it (`ack` or `error`, or an awaitable of one
-        from a handler whose work must not hold the event loop); never raises."""
+    def handle_client_message(self, stream: Stream, message: str | bytes, role: str = OPERATOR):
+        """Validates one client message to `stream` and answers it (`ack` or `error`, or an
+        awaitable of one from a handler whose work must not hold the event loop); never raises."""
         if isinstance(message, bytes):
             return _error("bad-message", "send JSON text messages, not binary")
         try:
@@ -112,70 +107,47 @@ class Gateway(Stream):
         kind = request["type"]
         if role != OPERATOR:
             return _error("forbidden", "this is a shared, read-only view: only the operator controls the gateway")
-        handler = self.controls.get(kind)
+        handler = stream.controls.get(kind) or self.controls.get(kind)
         if handler is None:
-            return _error("unknown-type", f"unknown message type {kind[:40]!r}; known: {', '.join(self.controls)}")
+            known = [*stream.controls, *self.controls]
+            return _error("unknown-type", f"unknown message type {kind[:40]!r}; known: {', '.join(known)}")
         return handler(request)
 
-    # -- control messages (the operator's): type -> handler(request) -> ack | error ----------
-    def _control_table(self) -> dict[str, Callable[[dict[str, Any]], dict[str, Any]]]:
-        """Every control message a viewer may send, by type. A feature adds its own entries
-        (`gateway.controls[type] = handler`); each handler validates its request and answers."""
-        return {
-            "tare": self._control_tare,
-            "untare": self._control_untare,
-            "set_filter": self._control_filter,
-            "compare": self._control_filter,
-            "calibrate": self._control_calibrate,
-            "rotate_viewer_token": lambda request: self.rotate_viewer_token(),
-        }
-
-    def _control_tare(self, request: dict[str, Any]) -> dict[str, Any]:
-        return wire.ack("tare", tare_yaw_deg=round(self.pipeline.tare(), 3), from_seq=self.pipeline.next_seq)
-
-    def _control_untare(self, request: dict[str, Any]) -> dict[str, Any]:
-        self.pipeline.untare()
-        return wire.ack("untare", tare_yaw_deg=0.0, from_seq=self.pipeline.next_seq)
-
-    def _control_filter(self, request: dict[str, Any]) -> dict[str, Any]:
-        kind, name = request["type"], request.get("name")
-        if not ((isinstance(name, str) and name in FILTERS) or (kind == "compare" and name is None)):
-            return _error("bad-value", f'"name" must be one of {", ".join(FILTERS)}'
-                          + (" or null" if kind == "compare" else ""))
-        if kind == "set_filter":
-            self.pipeline.set_filter(name)
-        else:
-            self.pipeline.set_compare(name)
-        self.publish_config()
-        return wire.ack(kind, name=name, from_seq=self.pipeline.next_seq)
-
-    def _control_calibrate(self, request: dict[str, Any]) -> dict[str, Any]:
-        if self.calibration is None:
-            return _error("calibration", "this gateway runs without calibration")
-        reply = self.calibration.handle(request)
-        if reply["type"] == "ack" and request.get("action") == "save":
-            self.pipeline.set_calibration(self.calibration.calibration)
-            self.publish_config()
-        return reply
-
-    # -- plain HTTP on the same port -------------------------------------------------------
     def rotate_viewer_token(self) -> dict[str, Any]:
         """A new viewer token; viewers holding the old one are disconnected (policy close)."""
         token = self.access.rotate_viewer_token()
-        for stream in self.registry:  # the token is the same for every stream
-            for connection, role in list(stream.roles.items()):
-                if role == VIEWER:
-                    asyncio.ensure_future(connection.close(1008, "viewer token rotated"))
+        for connection, role in list(self.roles.items()):  # the token is the same for every stream
+            if role == VIEWER:
+                asyncio.ensure_future(connection.close(1008, "viewer token rotated"))
         return wire.ack("rotate_viewer_token", viewer_token=token)
 
+    # -- plain HTTP on the same port -------------------------------------------------------
     def process_request(self, connection: ServerConnection, request: Request) -> Response | None:
-        """Every request: the Host first (DNS rebinding), then the path. /ws: Origin, token, a slot."""
+        """Every request: the stream it names (`?stream=NAME`), then `stream_request`."""
+        if (refused := self.single_headers.refusal(request, (connection.remote_address or (None,))[0])) is not None:
+            return refused  # two Host, Origin or X-Forwarded-For headers: before anything reads them
+        names = parse_qs(urlsplit(request.path).query).get("stream")
+        stream = self.registry.get(names[0]) if names else self.registry.default
+        if stream is None:
+            refused = host_refusal(self.access, request)
+            if refused is not None:
+                return refused
+            # the names are the operator's to know
+            known = (f"; streams: {', '.join(self.registry.names())}"
+                     if self.access.role_of(request.path) == OPERATOR else "")
+            return _response(http.HTTPStatus.NOT_FOUND, "text/plain; charset=utf-8",
+                             f"no stream {public_text(names[0], 40)!r}{known}\n".encode())
+        self.chosen[connection] = stream
+        return self.stream_request(stream, connection, request)
+
+    def stream_request(self, stream: Stream, connection: ServerConnection, request: Request) -> Response | None:
+        """The Host first (DNS rebinding), then the path. /ws: Origin, token, a slot."""
         path = request.path.split("?", 1)[0]
         refused = host_refusal(self.access, request)
         if refused is not None:
             return refused
         role = self.access.role_of(request.path)
-        if path == foxglove_relay.ROUTE and self.foxglove_port is None:
+        if path == foxglove_relay.ROUTE and foxglove_port(stream) is None:
             return _response(http.HTTPStatus.NOT_FOUND, "text/plain; charset=utf-8",
                              b"no Foxglove server here: start the gateway with --foxglove PORT\n")
         if path in ("/ws", foxglove_relay.ROUTE):
@@ -204,74 +176,69 @@ class Gateway(Stream):
                 return _response(http.HTTPStatus.METHOD_NOT_ALLOWED, "text/plain; charset=utf-8",
                                  b"GET or HEAD only\n", allow="GET, HEAD")
             # `token`: a page whose WebSocket was refused (a browser sees only a close) asks here why
-            body = (self.health() if role == OPERATOR
+            body = (self.health(stream) if role == OPERATOR
                     else {"status": "ok", "token": "refused" if role is None else "accepted"})
             response = _response(http.HTTPStatus.OK, "application/json", wire.dumps(body).encode())
             if request.method == "HEAD":
                 response.body = b""
             return response
         if is_recordings_path(path):  # operator only; a coroutine (the file work runs in a thread)
-            return recordings_response(self, request)
+            return recordings_response(self.access, stream, request)
         return static_response(self.web_root, request.method, path, request.headers)
 
-    def health(self) -> dict[str, Any]:
-        return {**super().health(), "connections": self.admission.snapshot()}
+    def health(self, stream: Stream) -> dict[str, Any]:
+        """/healthz for the operator: the stream's whole state and the port's connections."""
+        return {**stream.health(), "connections": self.admission.snapshot()}
 
-    async def run(self, host: str, port: int, on_ready=None, ssl_context=None) -> None:
-        await serve_streams([self], host, port, on_ready=on_ready, ssl_context=ssl_context)
-
-
-async def serve_streams(gateways: list[Gateway], host: str, port: int, on_ready=None, ssl_context=None) -> None:
-    """One port for one or several streams (devices): `/ws?stream=NAME` picks one (default: the
-    first); the dashboard, /healthz and every other path are the same for all."""
-    registry = StreamRegistry(gateways)
-    chosen: weakref.WeakKeyDictionary[ServerConnection, Gateway] = weakref.WeakKeyDictionary()
-
-    single = SingleHeaders()
-
-    def process_request(connection: ServerConnection, request: Request) -> Response | None:
-        if (refused := single.refusal(request, (connection.remote_address or (None,))[0])) is not None:
-            return refused  # two Host, Origin or X-Forwarded-For headers: before anything reads them
-        names = parse_qs(urlsplit(request.path).query).get("stream")
-        gateway = registry.get(names[0]) if names else registry.default
-        if gateway is None:
-            refused = host_refusal(registry.default.access, request)
-            if refused is not None:
-                return refused
-            # the names are the operator's to know
-            known = (f"; streams: {', '.join(registry.names())}"
-                     if registry.default.access.role_of(request.path) == OPERATOR else "")
-            return _response(http.HTTPStatus.NOT_FOUND, "text/plain; charset=utf-8",
-                             f"no stream {public_text(names[0], 40)!r}{known}\n".encode())
-        chosen[connection] = gateway
-        return gateway.process_request(connection, request)
-
-    async def handler(connection: ServerConnection) -> None:
-        gateway = chosen[connection]
+    # -- running -----------------------------------------------------------------------------
+    async def _handler(self, connection: ServerConnection) -> None:
+        stream = self.chosen[connection]
         if connection.request.path.split("?", 1)[0] == foxglove_relay.ROUTE:
-            await foxglove_relay.relay(connection, gateway.foxglove_port)  # admitted like a /ws viewer
+            await foxglove_relay.relay(connection, foxglove_port(stream))  # admitted like a /ws viewer
         else:
-            await gateway.handle_viewer(connection)
+            await self.handle_viewer(stream, connection)
 
-    def select_subprotocol(connection: ServerConnection, offered) -> str | None:
+    @staticmethod
+    def _select_subprotocol(connection: ServerConnection, offered) -> str | None:
         if connection.request.path.split("?", 1)[0] == foxglove_relay.ROUTE:
             return foxglove_relay.choose_subprotocol(offered)
         return None  # /ws speaks the wire protocol without a subprotocol
 
-    admission = gateways[0].admission
-    for g in gateways:
-        g.admission = admission  # one port, one set of slots
-    loop = asyncio.get_running_loop()
-    loop.set_exception_handler(admission.exception_handler(loop.get_exception_handler()))
-    async with serve(handler, host, port, process_request=process_request, compression=None,
-                     max_size=MAX_CLIENT_MESSAGE_BYTES, ssl=ssl_context, close_timeout=CLOSE_TIMEOUT_S,
-                     open_timeout=OPEN_TIMEOUT_S, create_connection=connection_factory(admission),
-                     select_subprotocol=select_subprotocol) as server:
-        if on_ready is not None:
-            on_ready(server.sockets[0].getsockname()[1])
-        async with asyncio.TaskGroup() as tasks:
-            for g in gateways:
-                tasks.create_task(g.tasks())
+    async def run(self, host: str, port: int, on_ready=None, ssl_context=None) -> None:
+        """Serves until cancelled. Once the port is bound, every stream's features open (one that
+        cannot raises its error out of here), then `on_ready(port)`; at the end they close."""
+        loop = asyncio.get_running_loop()
+        loop.set_exception_handler(self.admission.exception_handler(loop.get_exception_handler()))
+        async with serve(self._handler, host, port, process_request=self.process_request, compression=None,
+                         max_size=MAX_CLIENT_MESSAGE_BYTES, ssl=ssl_context, close_timeout=CLOSE_TIMEOUT_S,
+                         open_timeout=OPEN_TIMEOUT_S, create_connection=connection_factory(self.admission),
+                         select_subprotocol=self._select_subprotocol) as server:
+            try:
+                for stream in self.registry:
+                    stream.open_features()
+                if on_ready is not None:
+                    on_ready(server.sockets[0].getsockname()[1])
+                async with asyncio.TaskGroup() as tasks:
+                    for stream in self.registry:
+                        tasks.create_task(stream.tasks())
+            finally:
+                for stream in reversed(self.registry.streams):
+                    stream.close_features()
+
+
+def foxglove_port(stream: Stream) -> int | None:
+    """The port of the stream's Foxglove server behind /foxglove (--foxglove), if it has one."""
+    feature = stream.feature("foxglove")
+    return None if feature is None else feature.port
+
+
+async def serve_streams(streams: list[Stream], host: str, port: int, on_ready=None, ssl_context=None,
+                        access: AccessPolicy | None = None, admission: Admission | None = None,
+                        web_root: Path = WEB_ROOT) -> None:
+    """One port for one or several streams (devices): `/ws?stream=NAME` picks one (default: the
+    first); the dashboard, /healthz and every other path are the same for all."""
+    server = Server(streams, access=access, admission=admission, web_root=web_root)
+    await server.run(host, port, on_ready=on_ready, ssl_context=ssl_context)
 
 
 def host_refusal(access: AccessPolicy, request: Request) -> Response | None:
@@ -287,4 +254,4 @@ def host_refusal(access: AccessPolicy, request: Request) -> Response | None:
 _error = wire.error
 
 
-__all__ = ["Gateway", "RateMeter", "Stream", "StreamRegistry", "WEB_ROOT", "host_refusal", "serve_streams"]
+__all__ = ["RateMeter", "Server", "StreamRegistry", "WEB_ROOT", "foxglove_port", "host_refusal", "serve_streams"]
