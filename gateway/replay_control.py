@@ -33,6 +33,7 @@ import asyncio
 import contextlib
 import math
 import threading
+import time
 from typing import Any, Callable
 
 import numpy as np
@@ -47,6 +48,10 @@ from .stream_feature import StreamFeature
 CHECKPOINT_EVERY_ROWS = 1000  # rows between two kept filter states (2.5 s at 400 Hz)
 MAX_CHECKPOINTS = 2000  # kept states at most (a longer file keeps them further apart)
 CATCH_UP_ROWS = 50  # rows a resync leaves to the event loop (the rest runs in the worker thread)
+# A filter without a compiled batch path (Fusion's update per row) is fed this many rows at a time in
+# the pass, which gives up the GIL after each slice (about a millisecond): else the event loop waits
+# up to the 5 ms switch interval for it after every socket call, and the stream falls behind.
+PASS_SLICE_ROWS = 100
 MAX_CATCH_UPS = 20  # worker-thread rounds a resync chases a playing cursor before it gives up
 CURVE_POINTS = 1000  # points of the whole-recording curves (replay_curves)
 # a fresh filter gets its first rows through `update`, as live (VQF sets its sample time from them)
@@ -135,13 +140,19 @@ class Checkpoints:
         picks = np.unique(np.linspace(0, n - 1, min(CURVE_POINTS, n)).astype(int)) if n else np.empty(0, int)
         q1, q2 = np.empty((len(picks), 4)), np.empty((len(picks), 4)) if pair[1] is not None else None
 
+        per_row = any(f is not None and type(f).run_batch is OrientationFilter.run_batch for f in pair)
+        step = PASS_SLICE_ROWS if per_row else self.every  # (a compiled batch path: its whole chunk)
+
         def run(lo: int, hi: int) -> None:
-            out1, out2 = self.advance_pair(pair, lo, hi)
-            here = (picks >= lo) & (picks < hi)
-            q1[here] = out1[picks[here] - lo]
-            if out2 is not None:
-                q2[here] = out2[picks[here] - lo]
-            self.rows_done = hi
+            for a in range(lo, hi, step):  # slices, the GIL given up after each (see PASS_SLICE_ROWS)
+                b = min(a + step, hi)
+                out1, out2 = self.advance_pair(pair, a, b)
+                here = (picks >= a) & (picks < b)
+                q1[here] = out1[picks[here] - a]
+                if out2 is not None:
+                    q2[here] = out2[picks[here] - a]
+                self.rows_done = b
+                time.sleep(0)
 
         lo = 0
         while lo < n:
