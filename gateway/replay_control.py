@@ -63,11 +63,6 @@ FilterPair = tuple[OrientationFilter, OrientationFilter | None]
 
 # ---------------------------------------------------------------- filter state
 
-def copy_filter(f: OrientationFilter) -> OrientationFilter | None:
-    """An independent copy of a filter with its whole state, or None if it cannot be copied now."""
-    return f.copy()
-
-
 def fresh_like(f: OrientationFilter) -> OrientationFilter:
     """A new filter of the same kind and parameters, at its start."""
     return type(f)(f.params)
@@ -447,4 +442,4 @@ def _error(detail: str) -> dict[str, Any]:
     return wire.error("bad-value", detail)
 
 
-__all__ = ["ReplayControl", "Checkpoints", "copy_filter", "advance"]
+__all__ = ["ReplayControl", "Checkpoints", "advance"]
