@@ -75,8 +75,11 @@ def test_each_source_names_its_calibration_device(pty_port):
         assert default_device(serial, "desk") == "desk"  # several streams: the stream's name
     finally:
         serial.close()
-    assert default_device(SimulatorSource.from_spec("", "sim")) == "sim"
-    assert FirmwareSimSource.device_name(SimpleNamespace(kind="firmware-sim")) == "firmware-sim"  # not its pty
+    # each simulator scenario is a device of its own, the firmware in the simulator another
+    assert default_device(SimulatorSource.from_spec("", "sim")) == "sim-motion"
+    assert default_device(SimulatorSource.from_spec("calibrate", "sim:calibrate")) == "sim-calibrate"
+    fw = SimpleNamespace(kind="firmware-sim", scenario="rest")
+    assert FirmwareSimSource.device_name(fw) == "firmware-sim-rest"  # not its pty
 
 
 @pytest.mark.parametrize("spec, words", [("sim:nope", "unknown scenario"), ("sim@0", "must be > 0"),

@@ -240,19 +240,18 @@ def run_gateway(argv: list[str]) -> int:
                                  per_peer=4 * per_client if per_client else None, trusted_proxies=trusted_proxies,
                                  viewer_connects_per_s=VIEWER_CONNECTS_PER_S if exposed else None))
     gateways = []
+    own_names = [source.device_name() for source, _ in sources]  # two streams of one kind: named by stream
     for (name, _), (source, choice) in zip(named, sources):
         print(f"imuscope: {choice}" if len(named) == 1 else f"imuscope: stream {name!r}: {choice}", flush=True)
         hub = Hub()
         try:
-            device = args.device or default_device(source, name if len(named) > 1 else None)
+            device = args.device or default_device(source, name if own_names.count(source.device_name()) > 1 else None)
             calibration = LiveCalibration.load(device, args.calibration, hub.publish, source=source)
         except CalibrationError as exc:
             for opened, _ in sources:
                 opened.close()
             parser.error(f"calibration: {exc}")
-        cal = calibration.calibration
-        print(f"imuscope: calibration of device {calibration.device!r}: "
-              f"{', '.join(cal.parts) if cal is not None and cal.parts else 'none (uncalibrated)'}", flush=True)
+        print(f"imuscope: {calibration.describe()}", flush=True)
         gateways.append(assemble_stream(source, name=name, filter_name=args.filter, hub=hub,
                                         calibration=calibration, recordings_dir=recordings_dir,
                                         noise_settings=_noise_settings(calibration.device)))
@@ -387,6 +386,7 @@ def _stream_names(specs: list[str], parser) -> list[tuple[str, str]]:
 
 
 def default_device(source, stream: str | None = None) -> str:
-    """The calibration device name a source implies: with several streams the stream's name (two
-    simulators must not share one file), else the one the source names (`Source.device_name`)."""
+    """The calibration device name a source implies: the one the source names (`Source.device_name`:
+    `sim-rest`, `firmware-sim-motion`, a port's name), or the stream's name when given (several streams
+    whose sources name the same device must not share one file)."""
     return stream if stream is not None else source.device_name()

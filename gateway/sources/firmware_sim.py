@@ -130,8 +130,9 @@ class FirmwareSimSource(SerialSource):
         return cls(scenario or "motion", tuple(options), baud_of_spec(baud, spec), spec=spec)
 
     def device_name(self) -> str:
-        """`firmware-sim` (its port is a temporary pty, named anew every run)."""
-        return self.kind
+        """`firmware-sim-SCENARIO` (its port is a temporary pty, named anew every run): a device apart
+        from the plain simulator's and per scenario, as `sim-SCENARIO`."""
+        return f"{self.kind}-{self.scenario}"
 
     def _wait_for_pty(self, link: Path) -> None:
         deadline = time.monotonic() + START_TIMEOUT_S

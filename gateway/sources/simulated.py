@@ -29,6 +29,11 @@ class SimulatorSource(Source):
         self.spec = spec or f"sim:{scenario}@{rate_hz:g}"
         self.description = f"simulator, scenario {scenario}, {rate_hz:g} Hz"
 
+    def device_name(self) -> str:
+        """`sim-SCENARIO`: each scenario is a device of its own (the `calibrate` one has iron in its
+        magnetometer, the others none), so a calibration made on one is never applied to another."""
+        return f"{self.kind}-{self.simulator.scenario}"
+
     def mag_reference(self) -> tuple[float, float] | None:
         """The simulated Earth field (norm, inclination) for the scenarios whose magnetometer is
         calibrated; the `calibrate` scenario's has iron to find, so its readings do not match it."""
