@@ -94,3 +94,59 @@ def test_pushes_show_under_every_filter(page: Page, gateway_process, fresh_confi
     pushed = [w for _, _, warns, _ in page.evaluate("window.__health") for w in warns if "pushed" in w]
     assert pushed and all(w in ("pushed: accel ≠ g", "pushed: tilt from gyro") for w in pushed), pushed
     assert page.get_by_test_id("health").get_attribute("data-pushed") in ("true", "false")
+
+
+def saved_calibration(device: str):
+    from gateway.calibration import store
+    from gateway.calibration.apply import Calibration
+    cal = Calibration(device=device, created_unix_s=1798110000.0)  # 2026-12-24 11:00 UTC
+    cal.set_gyro_offset((0.01, 0.02, 0.03))
+    return store.save(cal)
+
+
+def test_a_calibration_saved_on_sim_calibrate_is_not_applied_to_sim(page: Page, gateway_process, fresh_config,
+                                                                    tmp_path):
+    # finding 2: a calibration belongs to its device; each simulator scenario is one
+    saved_calibration("sim-calibrate")
+    g = gateway_process("--source", "sim:rest@100")
+    page.goto(g.http_url + "/")
+    expect(page.get_by_test_id("connection")).to_have_text("connected", timeout=timeout_s(15) * MS)
+    assert page.evaluate("window.imuscope.config().calibration") is None
+    page.get_by_test_id("calibration-toggle").click()
+    applied = page.get_by_test_id("calibration-applied")
+    expect(applied).to_have_text("applied to this run: none (no saved calibration of this device)")
+    expect(page.get_by_test_id("calibration-use")).to_be_hidden()
+    page.screenshot(path=str(tmp_path / "sim-rest-uncalibrated.png"))
+
+
+@pytest.mark.parametrize("size", SIZES, ids=[f"{w}x{h}" for w, h in SIZES])
+def test_the_panel_says_which_calibration_applies_and_offers_none_for_this_run(page: Page, gateway_process,
+                                                                               fresh_config, tmp_path, size):
+    path = saved_calibration("sim-calibrate")
+    page.set_viewport_size({"width": size[0], "height": size[1]})
+    g = gateway_process("--source", "sim:calibrate@100")
+    page.goto(g.http_url + "/")
+    expect(page.get_by_test_id("connection")).to_have_text("connected", timeout=timeout_s(15) * MS)
+    toggle = page.get_by_test_id("calibration-toggle")
+    assert "device sim-calibrate, saved 2026-12-24 11:00 UTC: gyro" in toggle.get_attribute("title")
+    toggle.click()
+    applied = page.get_by_test_id("calibration-applied")
+    expect(applied).to_have_text("applied to this run: device sim-calibrate, saved 2026-12-24 11:00 UTC: gyro")
+    use = page.get_by_test_id("calibration-use")
+    expect(use).to_have_text("none for this run")
+    page.screenshot(path=str(tmp_path / f"calibration-applied-{size[0]}x{size[1]}.png"))
+    use.click()
+    expect(applied).to_have_text("applied to this run: none (the saved calibration of device sim-calibrate "
+                                 "from 2026-12-24 11:00 UTC is kept)", timeout=timeout_s(5) * MS)
+    page.wait_for_function("window.imuscope.config().calibration === null", timeout=timeout_s(5) * MS)
+    expect(page.get_by_test_id("calibration-state")).to_have_text("uncalibrated")
+    expect(page.get_by_test_id("messages")).to_contain_text("no calibration for this run")
+    assert path.exists()  # the file is kept
+    page.screenshot(path=str(tmp_path / f"calibration-none-{size[0]}x{size[1]}.png"))
+    expect(use).to_have_text("use the saved one")
+    use.click()
+    expect(applied).to_contain_text("device sim-calibrate", timeout=timeout_s(5) * MS)
+    page.wait_for_function("window.imuscope.config().calibration !== null", timeout=timeout_s(5) * MS)
+    # the panel fits the viewport across
+    box = page.get_by_test_id("calibration-panel").bounding_box()
+    assert box["x"] >= 0 and box["x"] + box["width"] <= size[0] + 0.5, box

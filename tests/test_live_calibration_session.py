@@ -6,12 +6,14 @@ streams get a calibration device each."""
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pytest
 
 from gateway.calibration import store
 from gateway.cli.main import default_device
+from gateway.calibration.apply import Calibration
 from gateway.calibration.live import LiveCalibration, steps_unavailable
 from gateway.sources.simulator import Simulator
 from gateway.sources.simulated import SimulatorSource
@@ -164,12 +166,46 @@ def test_the_simulator_says_which_steps_need_a_real_board(tmp_path):
 
 def test_several_streams_get_a_device_name_each():
     src = SimulatorSource("rest", RATE_HZ)
-    assert default_device(src) == "sim"
+    assert default_device(src) == "sim-rest"
     assert default_device(src, "sim-2") == "sim-2"
 
 
 def test_each_simulated_stream_has_its_own_calibration_device(gateway_process):
     g = gateway_process("--source", "sim:rest", "--source", "sim:calibrate")
     out = g.stop()
-    devices = [line.split("device ", 1)[1].split(":")[0] for line in out.splitlines() if "calibration of device" in line]
-    assert devices == ["'sim'", "'sim-2'"], out
+    devices = re.findall(r"calibration of device '([^']+)'", out)
+    assert devices == ["sim-rest", "sim-calibrate"], out
+
+
+def test_two_streams_of_one_scenario_are_told_apart_by_their_stream_names(gateway_process):
+    g = gateway_process("--source", "a=sim:rest", "--source", "b=sim:rest", "--source", "sim:motion")
+    out = g.stop()
+    assert re.findall(r"calibration of device '([^']+)'", out) == ["a", "b", "sim-motion"], out
+
+
+def test_a_calibration_saved_on_one_scenario_is_not_applied_to_another(gateway_process, tmp_path, monkeypatch):
+    monkeypatch.setenv("IMUSCOPE_CONFIG_DIR", str(tmp_path))
+    cal = Calibration(device="sim-calibrate", created_unix_s=1798110000.0)
+    cal.set_gyro_offset((0.01, 0.02, 0.03))
+    store.save(cal)
+    out = gateway_process("--source", "sim:rest").stop()
+    assert "calibration of device 'sim-rest': none (uncalibrated)" in out, out
+    out = gateway_process("--source", "sim:calibrate").stop()
+    assert "calibration of device 'sim-calibrate' (saved 2026-12-24 11:00 UTC): gyro" in out, out
+
+
+def test_none_for_this_run_keeps_the_file_and_saved_brings_it_back(tmp_path):
+    cal = Calibration(device="d")
+    cal.set_gyro_offset((0.01, 0.02, 0.03))
+    sent: list[dict] = []
+    live = LiveCalibration("d", tmp_path / "d.json", cal, sent.append)
+    assert live.applied_calibration() is cal
+    assert live.handle({"type": "calibrate", "action": "use", "calibration": "none"})["type"] == "ack"
+    assert live.applied_calibration() is None and live.calibration is cal
+    assert sent[-1]["applied"] is False and sent[-1]["summary"] is None and sent[-1]["stored"]["device"] == "d"
+    assert "none (uncalibrated)" in live.describe()
+    assert live.handle({"type": "calibrate", "action": "use", "calibration": "saved"})["type"] == "ack"
+    assert live.applied_calibration() is cal and sent[-1]["applied"] is True
+    assert live.handle({"type": "calibrate", "action": "use", "calibration": "x"})["type"] == "error"
+    empty = LiveCalibration("e", None, None, sent.append)
+    assert "no saved calibration" in empty.handle({"type": "calibrate", "action": "use", "calibration": "saved"})["detail"]

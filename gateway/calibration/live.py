@@ -58,7 +58,7 @@ def wire_summary(cal: Calibration | None) -> dict[str, Any] | None:
         "device": cal.device, "created_unix_s": cal.created_unix_s,
         "gyro": cal.gyro_offset_radps is not None, "accel": cal.accel_offset_mps2 is not None,
         "mag": cal.mag_hard_iron_uT is not None, "mounting": cal.alignment,
-        "heading_offset_deg": cal.heading_offset_deg,
+        "heading_offset_deg": cal.heading_offset_deg, "dip_deg": cal.mag_dip_deg,
         "mag_quality": None if not q else {k: q.get(k) for k in ("gaps_pct", "fit_error_pct", "spread_pct", "field_uT")},
     }
 
@@ -99,7 +99,8 @@ class LiveCalibration:
                  clock: Callable[[], float] = time.monotonic) -> None:
         self.device = device
         self.path = path  # where `save` writes; None: the device's file in the store directory
-        self.calibration = calibration
+        self.calibration = calibration  # the stored one (or the last saved)
+        self.applied = True  # False: "none for this run" (the stored one stays on disk, unused)
         self.publish = publish
         self.unavailable = dict(unavailable or {})
         self.session: CalibrationSession | None = None
@@ -118,6 +119,19 @@ class LiveCalibration:
         cal = store.load(path, device=None) if path is not None and path.exists() else (
             None if path is not None else store.load_device(device))
         return cls(device, path, cal, publish, steps_unavailable(source))
+
+    def applied_calibration(self) -> Calibration | None:
+        """What the pipeline applies: the stored calibration, unless the user chose none for this run."""
+        return self.calibration if self.applied else None
+
+    def describe(self) -> str:
+        """One line for the console: whose calibration is applied, from when, what it covers."""
+        cal = self.applied_calibration()
+        if cal is None:
+            return f"calibration of device {self.device!r}: none (uncalibrated)"
+        when = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime(cal.created_unix_s))
+        return (f"calibration of device {self.device!r} (saved {when}): "
+                f"{', '.join(cal.parts) if cal.parts else 'nothing'}")
 
     # -- the pipeline side: every raw sample ----------------------------------------------------
     def observe(self, raw: ImuSample) -> None:
@@ -186,11 +200,25 @@ class LiveCalibration:
             return wire.ack("calibrate", action="discard")
         if action == "save":
             return self._save()
+        if action == "use":
+            return self._use(request.get("calibration"))
         if action == "status":  # a page that just opened its panel: the state now, to every viewer
             running = self.session is not None and self.state == "running"
             self.publish(self.message(self.session.report() if running else None))
             return wire.ack("calibrate", action="status")
-        return _error('calibrate needs "action": start, finish, cancel, save, discard or status')
+        return _error('calibrate needs "action": start, finish, cancel, save, discard, use or status')
+
+    def _use(self, which) -> dict[str, Any]:
+        """`use` `none` (this run goes uncalibrated; the file stays) or `saved` (the stored one again)."""
+        if which not in ("none", "saved"):
+            return _error('calibrate "use" needs "calibration": "none" or "saved"')
+        if which == "saved" and self.calibration is None:
+            return _error(f"no saved calibration of device {self.device!r} to use")
+        self.applied = which == "saved"
+        self.note = ("using the saved calibration again" if self.applied
+                     else "no calibration for this run (the saved one is kept)")
+        self.publish(self.message(self.session.status() if self.session else None))
+        return wire.ack("calibrate", action="use", calibration=which)
 
     def _start(self, step) -> dict[str, Any]:
         steps = STEPS if step in (None, "all") else (step,)
@@ -236,6 +264,7 @@ class LiveCalibration:
             return _error(f"could not save the calibration: {exc}")
         words = _finished_words(self.finished)
         self.calibration, self.finished, self.saved_path = cal, {}, str(saved_to)
+        self.applied = True  # what was just made is what this run uses
         if self.session is None:
             self.state = "idle"
         self.note = f"saved {words} to {saved_to}"
@@ -246,9 +275,10 @@ class LiveCalibration:
         running = self.state == "running" and self.session is not None
         out = wire.calibration(
             state=self.state, step=None, progress=1.0 if self.state == "done" else 0.0, message=self.note,
-            quality=None, summary=wire_summary(self.calibration),
+            quality=None, summary=wire_summary(self.applied_calibration()),
             results={s: (result_json(s, self.finished[s]) if s in self.finished else None) for s in STEPS},
             saved_path=self.saved_path, unavailable=self.unavailable)
+        out["applied"], out["stored"] = self.applied, wire_summary(self.calibration)
         if running and status is not None:
             phase = status.get("phase")
             out.update(step=phase, progress=status.get("progress", 0.0))
@@ -335,7 +365,7 @@ class CalibrationControl(StreamFeature):
         if self.live is None:
             return wire.error("calibration", "this gateway runs without calibration")
         reply = self.live.handle(request)
-        if reply["type"] == "ack" and request.get("action") == "save":
-            self.stream.pipeline.set_calibration(self.live.calibration)
+        if reply["type"] == "ack" and request.get("action") in ("save", "use"):
+            self.stream.pipeline.set_calibration(self.live.applied_calibration())
             self.stream.publish_config()
         return reply

@@ -29,7 +29,7 @@ export function calibrationStateText(c) {
 }
 
 function detailsText(c) {
-  if (!c) return 'no calibration file for this device: raw sensor values are used';
+  if (!c) return 'raw sensor values are used (no calibration applied)';
   const out = [];
   if (c.device) out.push(`device ${c.device}`);
   if (Number.isFinite(c.created_unix_s)) out.push(`created ${new Date(c.created_unix_s * 1000).toISOString().slice(0, 16).replace('T', ' ')} UTC`);
@@ -37,9 +37,23 @@ function detailsText(c) {
   if (Number.isFinite(c.heading_offset_deg)) out.push(`heading offset ${c.heading_offset_deg.toFixed(1)}°`);
   const q = c.mag_quality;
   if (q && typeof q === 'object') {
-    out.push(`mag: spread ${fmt(q.spread_pct, 1)} %, field ${fmt(q.field_uT, 1)} µT`);
+    const dip = Number.isFinite(c.dip_deg) ? `, dip ${c.dip_deg.toFixed(1)}° (the filters start from this field)` : '';
+    out.push(`mag: spread ${fmt(q.spread_pct, 1)} %, field ${fmt(q.field_uT, 1)} µT${dip}`);
   }
   return out.join(' · ');
+}
+
+const when = (c) => (Number.isFinite(c.created_unix_s)
+  ? new Date(c.created_unix_s * 1000).toISOString().slice(0, 16).replace('T', ' ') + ' UTC' : 'an unknown date');
+const covers = (c) => STEPS.filter((s) => c[s]).map((s) => STEP_WORDS[s]).join(', ') || 'nothing';
+
+/** Which calibration this run applies, in one line: whose, from when, what it covers (or none, and
+ * whether a saved one is kept). applied: config.calibration; stored: the `calibration` message's
+ * (undefined until the panel asked). */
+export function appliedText(applied, stored) {
+  if (applied) return `applied to this run: device ${applied.device}, saved ${when(applied)}: ${covers(applied)}`;
+  if (stored) return `applied to this run: none (the saved calibration of device ${stored.device} from ${when(stored)} is kept)`;
+  return 'applied to this run: none (no saved calibration of this device)';
 }
 
 /** The sweep's live figures, MotionCal's four numbers and the field. */
@@ -115,6 +129,8 @@ export class CalibrationPanel {
       faces: el('calibration-faces'),
       results: el('calibration-results'),
       saved: el('calibration-saved'),
+      applied: el('calibration-applied'),
+      use: el('calibration-use'),
     };
     this.startButtons = [...STEPS, 'all'].map((s) => el(`calibrate-${s}`));
     this.faceCells = {};
@@ -135,6 +151,8 @@ export class CalibrationPanel {
     this.cloud = null;
     this.configVersion = -1;
     this.calVersion = -1;
+    this.appliedCalVersion = -1;
+    this.appliedDirty = true;
 
     this.toggle.addEventListener('click', () => this.setOpen(!this.open));
     el('calibration-close').addEventListener('click', () => this.setOpen(false));
@@ -143,6 +161,7 @@ export class CalibrationPanel {
     this.el.save.addEventListener('click', () => this.action('save'));
     this.el.finish.addEventListener('click', () => this.action('finish'));
     this.el.discard.addEventListener('click', () => this.action('discard'));
+    this.el.use.addEventListener('click', () => this.send({ type: 'calibrate', action: 'use', calibration: this.el.use.dataset.use }));
     document.addEventListener('keydown', (e) => {
       if (e.key === 'Escape' && this.open) {
         this.setOpen(false);
@@ -218,8 +237,22 @@ export class CalibrationPanel {
       this.el.state.textContent = text;
       this.el.state.dataset.calibrated = String(st.config.calibration !== null);
       this.toggle.classList.toggle('warn', st.config.calibration === null);
-      this.toggle.title = `calibration: ${text}`;
+      this.toggle.title = `calibration: ${text}. ${appliedText(st.config.calibration, undefined)}`;
       this.el.details.textContent = detailsText(st.config.calibration);
+      this.appliedDirty = true;
+    }
+    if (st.calVersion !== this.appliedCalVersion || this.appliedDirty) {
+      this.appliedCalVersion = st.calVersion;
+      this.appliedDirty = false;
+      const applied = st.config.calibration;
+      const stored = st.cal.stored;
+      this.el.applied.textContent = appliedText(applied, stored);
+      const use = this.el.use;
+      use.hidden = !applied && !stored;
+      use.textContent = applied ? 'none for this run' : 'use the saved one';
+      use.dataset.use = applied ? 'none' : 'saved';
+      use.title = applied ? 'run uncalibrated until the gateway restarts (the saved file is kept)'
+        : 'apply the saved calibration again';
     }
     if (!this.open) return;
 

@@ -14,7 +14,8 @@ export function ackText(msg) {
     case 'live': return { topic: 'source', text: 'back to the live source' };
     case 'calibrate': {
       const words = { start: 'calibration started', cancel: 'calibration cancelled', discard: 'calibration results dropped',
-        finish: 'magnetometer sweep finished', save: 'calibration saved' };
+        finish: 'magnetometer sweep finished', save: 'calibration saved and applied',
+        use: msg.calibration === 'none' ? 'no calibration for this run (the saved one is kept)' : 'saved calibration applied again' };
       return words[a] ? { topic: 'calibration', text: words[a] } : null;
     }
     case 'rotate_viewer_token': return { topic: 'share', text: 'new viewer link made: the old one no longer works' };

@@ -13,6 +13,7 @@ export function initialCalibration() {
       state: 'idle', step: null, progress: 0, message: '', quality: null, summary: null,
       results: { gyro: null, accel: null, mag: null }, savedPath: null, unavailable: {}, faces: null,
       centre: [0, 0, 0], radius: NaN, // of the sweep points (uT): the sphere drawn around them
+      applied: true, stored: undefined, // "none for this run" chosen: applied false; the stored one (undefined: not told yet)
     },
     calPoints: new Float32Array(MAX_CAL_POINTS * 3),
     calPointCount: 0,
@@ -88,6 +89,8 @@ export const calibrationReducer = {
     c.results = { gyro: obj(r.gyro), accel: obj(r.accel), mag: obj(r.mag) };
     c.savedPath = typeof m.saved_path === 'string' ? m.saved_path : null;
     c.unavailable = obj(m.unavailable) || {};
+    c.applied = m.applied !== false;
+    c.stored = 'stored' in m ? obj(m.stored) : undefined;
     const a = obj(m.accel);
     const faces = (v) => (Array.isArray(v) ? v.filter((f) => typeof f === 'string') : []);
     c.faces = a ? { done: faces(a.faces_done), next: typeof a.next_face === 'string' ? a.next_face : null,
