@@ -150,3 +150,101 @@ def test_the_panel_says_which_calibration_applies_and_offers_none_for_this_run(p
     # the panel fits the viewport across
     box = page.get_by_test_id("calibration-panel").bounding_box()
     assert box["x"] >= 0 and box["x"] + box["width"] <= size[0] + 0.5, box
+
+
+# --- finding 3, 4: a layout that does not move -------------------------------------------------------
+
+LAYOUT_JS = """() => {
+  const r = (sel) => { const e = document.querySelector(sel); const b = e.getBoundingClientRect();
+    return [Math.round(b.top), Math.round(b.height)]; };
+  const canvas = document.createElement('canvas').getContext('2d');
+  const selects = [...document.querySelectorAll('.topbar select')].filter((s) => s.offsetParent).map((s) => {
+    const cs = getComputedStyle(s);
+    canvas.font = `${cs.fontSize} ${cs.fontFamily}`;
+    const text = s.selectedOptions[0] ? s.selectedOptions[0].textContent : '';
+    // room for the text: the box less its padding, border and the arrow (~20 px)
+    const room = s.clientWidth - parseFloat(cs.paddingLeft) - parseFloat(cs.paddingRight) - 20;
+    return { id: s.dataset.testid, text, fits: canvas.measureText(text).width <= room };
+  });
+  return { topbar: r('.topbar'), readouts: r('.readouts'), view: r('#view3d'), charts: r('#charts'), selects,
+           scrollWidth: document.documentElement.scrollWidth };
+}"""
+
+
+def layout(page: Page) -> dict:
+    return page.evaluate(LAYOUT_JS)
+
+
+@pytest.mark.parametrize("size", SIZES[:2], ids=[f"{w}x{h}" for w, h in SIZES[:2]])
+def test_nothing_moves_when_recording_starts_the_source_changes_or_the_health_grows(page: Page, gateway_process,
+                                                                                   fresh_config, tmp_path, size):
+    page.set_viewport_size({"width": size[0], "height": size[1]})
+    g = gateway_process("--source", "sim:rest@100", "--recordings-dir", str(tmp_path / "recordings"))
+    page.goto(g.http_url + "/")
+    expect(page.get_by_test_id("connection")).to_have_text("connected", timeout=timeout_s(15) * MS)
+    page.wait_for_function("window.imuscope.latest() !== null", timeout=timeout_s(10) * MS)
+    page.wait_for_timeout(300)
+    before = layout(page)
+    assert all(s["fits"] for s in before["selects"]), before["selects"]  # each select shows its choice whole
+    assert before["scrollWidth"] <= size[0]
+    page.get_by_test_id("record-toggle").click()
+    page.wait_for_function("window.imuscope.recording().state === 'running'", timeout=timeout_s(10) * MS)
+    page.wait_for_function("window.imuscope.recording().rows > 50", timeout=timeout_s(10) * MS)
+    page.screenshot(path=str(tmp_path / f"recording-{size[0]}x{size[1]}.png"))
+    during = layout(page)
+    page.get_by_test_id("record-toggle").click()
+    page.wait_for_function("window.imuscope.recording().state === 'stopped'", timeout=timeout_s(10) * MS)
+    after = layout(page)
+    # the source changes: a long description (a replay of a recording with a long name)
+    page.evaluate("""() => window.imuscope._internals.connection.handleMessage({type: 'status', state: 'connected',
+        detail: 'replay of /a/very/long/path/to/some/recording/made/yesterday/afternoon.csv at 1x', t: 1})""")
+    # the longest health: every chip of both filters
+    flags = {"mode": "9D", "heading": "disturbed", "accel_rejected": True, "mag_disturbed": True, "at_rest": True,
+             "warming_up": False, "pushed": True}
+    # (the live samples would put their own health back at once: the page stops reading them first;
+    # the socket stays open, so the link stays "connected")
+    page.evaluate("""(f) => { const c = window.imuscope._internals.connection;
+        c.ws.onmessage = null;
+        c.handleMessage({type: 'config', filter: {name: 'vqf', params: {}}, compare: {name: 'complementary', params: {}},
+                         calibration: null, device: null});
+        const t = window.imuscope.latest().t + 0.01;
+        c.handleMessage({type: 'sample', seq: window.imuscope.lastSeq() + 1, t, rx: Date.now() / 1000,
+                         q: {w: 1, x: 0, y: 0, z: 0}, euler_deg: {roll: 0, pitch: 0, yaw: 0}, accel_mps2: [0, 0, 9.8],
+                         gyro_radps: [0, 0, 0], mag_uT: [20, 0, -40], health: f, health2: f, q2: {w: 1, x: 0, y: 0, z: 0},
+                         angle_deg: 0});
+        c.handleMessage({type: 'stats', rate_hz: 100, samples: 1, viewers: 1, link: {},
+                         filter_health: {...f, gyro_bias_radps: [-0.0123, -0.0345, 0.0156]}, compare_health: f,
+                         calibration: null}); }""", flags)
+    page.wait_for_timeout(300)
+    page.screenshot(path=str(tmp_path / f"longest-health-{size[0]}x{size[1]}.png"))
+    grown = layout(page)
+    for name, state in (("recording", during), ("stopped", after), ("long texts", grown)):
+        for part in ("topbar", "readouts", "view", "charts"):
+            assert state[part] == before[part], (name, part, state[part], before[part])
+        if name != "long texts":  # (that one compares with complementary: its own choice, whole)
+            assert [s["text"] for s in state["selects"]] == [s["text"] for s in before["selects"]], name
+        assert all(s["fits"] for s in state["selects"]), (name, state["selects"])
+        assert state["scrollWidth"] <= size[0], name
+    # the full health text is one hover away where the row cuts it
+    assert "vs complementary" in page.get_by_test_id("health").get_attribute("title")
+
+
+def test_hovering_a_chart_keeps_its_legend_on_one_line_and_its_plot_whole(page: Page, gateway_process,
+                                                                          fresh_config, tmp_path):
+    page.set_viewport_size({"width": 1024, "height": 640})
+    g = gateway_process("--source", "sim:motion@100")
+    page.goto(g.http_url + "/")
+    expect(page.get_by_test_id("connection")).to_have_text("connected", timeout=timeout_s(15) * MS)
+    page.wait_for_function("window.imuscope.latest() && window.imuscope.latest().t > 3", timeout=timeout_s(15) * MS)
+    chart = page.get_by_test_id("chart-quat")
+    head, plot = chart.locator("header"), chart.locator(".chart-plot")
+    h0, p0 = head.bounding_box(), plot.bounding_box()
+    box = chart.bounding_box()
+    page.mouse.move(p0["x"] + p0["width"] / 2, p0["y"] + p0["height"] / 2)
+    page.mouse.move(p0["x"] + p0["width"] * 0.9, p0["y"] + p0["height"] / 2, steps=5)  # near the right edge
+    expect(page.get_by_test_id("cursor-quat-t")).not_to_have_text("", timeout=timeout_s(5) * MS)
+    page.screenshot(path=str(tmp_path / "chart-hover-1024x640.png"))
+    h1, p1 = head.bounding_box(), plot.bounding_box()
+    assert h1["height"] == h0["height"] and p1 == p0, (h0, h1, p0, p1)
+    t = page.get_by_test_id("cursor-quat-t").bounding_box()
+    assert box["x"] <= t["x"] and t["x"] + t["width"] <= box["x"] + box["width"], (t, box)  # the time is not clipped

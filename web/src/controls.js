@@ -92,8 +92,11 @@ export class Controls {
     if (withNone) opts.push(new Option('none', NONE));
     for (const n of names) {
       const [short, line] = describe(n);
-      const o = new Option(short === n ? n : `${n} — ${short}`, n);
+      // the name alone reads whole in a narrow select; the description is its hover title and its
+      // accessible name (screen readers)
+      const o = new Option(n, n);
       o.title = line;
+      o.setAttribute('aria-label', short === n ? n : `${n}: ${short}`);
       opts.push(o);
     }
     select.replaceChildren(...opts);

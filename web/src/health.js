@@ -134,6 +134,7 @@ export class Health {
       nodes.push(s);
     });
     this.el.replaceChildren(...nodes);
+    this.el.title = text; // whole, where the row cuts a long one
     this.el.dataset.accelRejected = String(text.includes('pushed: tilt from gyro'));
     this.el.dataset.pushed = String(text.includes('pushed'));
     this.el.dataset.magDisturbed = String(st.health.magDisturbed);
