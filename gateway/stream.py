@@ -229,7 +229,7 @@ class Stream:
         self.source_state, self.source_detail = status.state, status.detail[:2000]
         # viewers get a bounded detail without paths; the operator sees the whole one in /healthz
         self.hub.publish(wire.status(status.state, public_text(status.detail), time.time()))
-        if getattr(self.source, "device_link", None) is not None:
+        if self.source.device_link is not None:
             self.publish_config()  # a board's status follows its INFO: viewers get its configuration
 
     def _on_sample_guarded(self, sample: ImuSample) -> None:

@@ -119,20 +119,24 @@ def test_samples_without_raw_sensors_or_outside_a_step_are_ignored(live, publish
 
 
 def test_the_simulator_says_which_steps_it_cannot_do():
-    class Sim:
+    class Sim:  # what a source declares (gateway/sources/base.py Source.simulated_scenario)
         kind = "sim"
-        simulator = Simulator("motion", rate_hz=100.0, seed=1)
+        simulated_scenario = "motion"
 
     class FirmwareSim:
         kind = "firmware-sim"
-        scenario = "calibrate"
+        simulated_scenario = "calibrate"
+
+    class Board:
+        kind = "serial"
+        simulated_scenario = None
 
     unavailable = steps_unavailable(Sim())
     assert set(unavailable) == {"accel", "mag"} and "sim:calibrate" in unavailable["accel"]
     assert steps_unavailable(FirmwareSim()) == {}  # its calibrate scenario does hold the faces
-    FirmwareSim.scenario = "rest"
+    FirmwareSim.simulated_scenario = "rest"
     assert "firmware-sim:calibrate" in steps_unavailable(FirmwareSim())["mag"]
-    assert steps_unavailable(object()) == {}  # a real board: every step
+    assert steps_unavailable(Board()) == {}  # a real board: every step
 
 
 def test_a_step_the_source_cannot_do_still_starts_and_says_so(tmp_path, published):

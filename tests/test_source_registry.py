@@ -115,3 +115,17 @@ async def test_a_serial_source_announces_its_format_itself_before_the_first_samp
         source.close()
     assert [type(e).__name__ for e in events] == ["SourceStatus", "SourceFormat"] + ["ImuSample"] * 3
     assert isinstance(events[0], SourceStatus) and events[1] == SourceFormat(True)
+
+
+def test_sources_declare_what_they_can_do_instead_of_being_probed(tmp_path):
+    """Capabilities live on `Source` with the defaults of a source that cannot: a byte stream
+    (--record-raw, --euler-order), a board to configure, a simulated scenario (calibration steps)."""
+    assert (Source.byte_stream, Source.device_link, Source.simulated_scenario) == (False, None, None)
+    sim = SimulatorSource("rest", 50.0)
+    assert sim.simulated_scenario == "rest" and not sim.byte_stream and sim.device_link is None
+    assert sim.detected_format is None and sim.device_info() is None
+    sim.set_euler_order("zyx")  # nothing to set: no sketch lines
+    (tmp_path / "r.csv").write_text("t,ax,ay,az,gx,gy,gz,mx,my,mz\n0,0,0,9.8,0,0,0,20,0,-40\n")
+    replay = ReplaySource(str(tmp_path / "r.csv"))
+    assert replay.simulated_scenario is None and not replay.byte_stream and replay.device_link is None
+    assert SerialSource.byte_stream and FirmwareSimSource.byte_stream  # a serial port opens when made

@@ -67,17 +67,10 @@ def steps_unavailable(source) -> dict[str, str]:
     """The steps a source cannot do, with the reason in words: the simulator's scenarios other
     than `calibrate` never hold the six faces or sweep every orientation (and their magnetometer
     has no iron to find)."""
-    kind = getattr(source, "kind", None)
-    if kind == "sim":
-        scenario = getattr(getattr(source, "simulator", None), "scenario", None)
-        spec = "sim:calibrate"
-    elif kind == "firmware-sim":
-        scenario = getattr(source, "scenario", None)
-        spec = "firmware-sim:calibrate"
-    else:
-        return {}
+    scenario = None if source is None else source.simulated_scenario
     if scenario is None or scenario == CALIBRATE_SCENARIO:
         return {}
+    spec = f"{source.kind}:{CALIBRATE_SCENARIO}"
     return {
         "accel": f"needs a real board (or --source {spec}): the simulator's {scenario} scenario never "
                  "holds the six faces still",

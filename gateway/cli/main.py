@@ -214,8 +214,7 @@ def run_gateway(argv: list[str]) -> int:
                 opened.close()
             parser.error(str(exc))
         sources.append((source, choice))
-        if hasattr(source, "decoder") and hasattr(source.decoder, "set_euler_order"):  # byte-stream sources
-            source.decoder.set_euler_order(args.euler_order)
+        source.set_euler_order(args.euler_order)  # the sources that decode a sketch's lines
     from ..device.settings import apply_to_sources, wanted_from_args
     wanted = wanted_from_args(args)
     refusal = apply_to_sources(wanted, [s for s, _ in sources]) if wanted is not None else None
@@ -223,8 +222,7 @@ def run_gateway(argv: list[str]) -> int:
         for opened, _ in sources:
             opened.close()
         parser.error(refusal)
-    from ..sources.serial_port import SerialSource
-    if args.record_raw is not None and not isinstance(sources[0][0], SerialSource):
+    if args.record_raw is not None and not sources[0][0].byte_stream:
         for opened, _ in sources:
             opened.close()
         parser.error(f"--record-raw needs a byte-stream source (serial, firmware-sim); "

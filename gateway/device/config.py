@@ -34,9 +34,7 @@ JOB_TIMEOUT_S = 10.0  # what the control waits for a whole job at most
 
 def device_summary(source) -> dict[str, Any] | None:
     """The board's configuration for hello/config: None for a source without a board."""
-    link = getattr(source, "device_link", None)
-    fmt = getattr(getattr(source, "decoder", None), "format", None)
-    if link is None or fmt not in (None, PROTOCOL_V1):  # the thesis / legacy lines: nothing to set
+    if source.device_link is None or source.detected_format not in (None, PROTOCOL_V1):  # the thesis / legacy lines: nothing to set
         return None
     info = source.device_info()
     baud = info.baud if info is not None and info.baud else source.baud
@@ -111,7 +109,7 @@ class DeviceControl(StreamFeature):
 
     def handle(self, request: dict[str, Any]):
         source = self.gateway.source
-        link = getattr(source, "device_link", None)
+        link = source.device_link
         if link is None:
             return wire.error("device", f"the source {source.kind!r} has no board to configure "
                                     "(serial and firmware-sim sources do)")

@@ -144,8 +144,7 @@ def wanted_from_args(args) -> Wanted | None:
 def apply_to_sources(wanted: Wanted, sources) -> str | None:
     """Gives the command line's settings to every source; the refusal (one line) if one cannot take them."""
     for source in sources:
-        link = getattr(source, "device_link", None)
-        if link is None:
+        if source.device_link is None:
             return (f"--rate/--accel-fs/--gyro-fs/--mag-fs set a board's configuration: they work with serial and "
                     f"firmware-sim sources, not {source.kind!r} ({source.spec})")
         if wanted.rate_hz is not None:

@@ -342,7 +342,7 @@ class StreamPublisher(StreamFeature):
 
     def _status_payload(self, state: str, reason: str | None = None) -> bytes:
         status = {"state": state, "stream": self.gateway.name, "gateway": f"imuscope {__version__}",
-                  "source_state": getattr(self.gateway, "source_state", None), "rx": round(time.time(), 6)}
+                  "source_state": self.gateway.source_state, "rx": round(time.time(), 6)}
         if reason is not None:
             status["reason"] = reason
         return wire.dumps(status).encode()

@@ -68,6 +68,10 @@ class Source(abc.ABC):
     description: str = ""  # for people: what it is
     rate_hz: float | None = None  # nominal sample rate, if known
     sends_fused_quaternions: bool | None = False  # True: samples carry `quat` (no filter); None: not known yet
+    # what a source can do, declared here with the defaults of a source that cannot (no probing):
+    byte_stream: bool = False  # reads bytes through a decoder (serial, firmware-sim): --record-raw works
+    device_link = None  # gateway/device/link.py DeviceLink of a board whose rate and full scales can be set
+    simulated_scenario: str | None = None  # the simulator scenario whose data it gives (None: real data)
 
     @classmethod
     def from_spec(cls, rest: str, spec: str) -> Source:
@@ -78,6 +82,20 @@ class Source(abc.ABC):
     def device_name(self) -> str:
         """The calibration device this source implies when none is named (`--device`)."""
         return self.kind
+
+    @property
+    def detected_format(self) -> str | None:
+        """The format a decoder learnt from the bytes (protocol v1, sketch or thesis lines); None: none
+        yet, or no decoder."""
+        return None
+
+    def set_euler_order(self, euler_order: str) -> None:
+        """The order of the angles of a sketch's `Orientation:` lines (--euler-order), for a source that
+        decodes them; the others have no such lines."""
+
+    def device_info(self):
+        """The board's last INFO (gateway/decoders/protocol_v1 InfoFrame), None without one."""
+        return None
 
     def mag_reference(self) -> tuple[float, float] | None:
         """The local magnetic field this source knows without measuring it, (norm uT, dip deg positive

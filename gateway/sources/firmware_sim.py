@@ -121,6 +121,7 @@ class FirmwareSimSource(SerialSource):
         super().__init__(str(link), baud, spec=spec or f"firmware-sim:{scenario}@{baud}",
                          description=f"{what} on a simulated UNO (simavr), scenario {scenario}, {baud} baud{extra}")
         self.scenario, self.seed, self.options = scenario, seed, options
+        self.simulated_scenario = scenario
 
     @classmethod
     def from_spec(cls, rest: str, spec: str) -> FirmwareSimSource:

@@ -39,6 +39,13 @@ class RawReplaySource(Source):
         """`raw:FILE[@SPEED]`."""
         return cls(*file_and_speed(rest, spec, "raw:capture.bin"), spec=spec)
 
+    @property
+    def detected_format(self) -> str | None:
+        return self.decoder.format
+
+    def set_euler_order(self, euler_order: str) -> None:
+        self.decoder.set_euler_order(euler_order)
+
     def stats(self) -> dict:
         return {"format": self.decoder.format, **self.decoder.stats()}
 

@@ -138,6 +138,7 @@ def delimited_pieces(data: bytes) -> list[bytes]:
 
 class SerialSource(Source):
     kind = "serial"
+    byte_stream = True
 
     def __init__(self, url: str, baud: int = 115200, spec: str = "", description: str = "",
                  raw_capture: BinaryIO | None = None) -> None:
@@ -185,6 +186,13 @@ class SerialSource(Source):
     @property
     def sends_fused_quaternions(self) -> bool | None:
         return self.decoder.sends_fused_quaternions
+
+    @property
+    def detected_format(self) -> str | None:
+        return self.decoder.format
+
+    def set_euler_order(self, euler_order: str) -> None:
+        self.decoder.set_euler_order(euler_order)
 
     def stats(self) -> dict:
         return {"format": self.decoder.format, "bytes_read": self.bytes_read, "reconnects": self.reconnects,

@@ -25,6 +25,7 @@ class SimulatorSource(Source):
 
     def __init__(self, scenario: str = "motion", rate_hz: float = 100.0, seed: int = 1, spec: str = "") -> None:
         self.simulator = simulator_for(scenario, rate_hz, seed)
+        self.simulated_scenario = scenario
         self.rate_hz = rate_hz
         self.spec = spec or f"sim:{scenario}@{rate_hz:g}"
         self.description = f"simulator, scenario {scenario}, {rate_hz:g} Hz"
