@@ -253,7 +253,9 @@ def noise_report(t_s: np.ndarray, arrays: dict[str, np.ndarray], source: str = "
         summary = sensors[name]["summary"]
         for figure, need in summary["needs_s"].items():
             if not summary["enough"][figure]:
-                warnings.append(f"{name}: the {figure.replace('_', ' ')} needs about {need / 60:.0f} min still "
+                unseen = need >= 3.0 * duration - 1e-6  # its slope was not reached: a lower bound
+                warnings.append(f"{name}: the {figure.replace('_', ' ')} needs {'at least' if unseen else 'about'} "
+                                f"{need / 60:.0f} min still "
                                 f"to be read to {WHITE_REL_ERROR if figure == 'white' else OTHER_REL_ERROR:.0%}; "
                                 f"this recording has {duration / 60:.1f} min")
     if not sensors:
