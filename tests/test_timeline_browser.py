@@ -101,7 +101,36 @@ def test_a_viewer_follows_the_operators_seek_and_cannot_control(page: Page, gate
     page.evaluate("window.imuscope.replayControl({action: 'seek', t_s: 12.0})")
     wait_for_timeline(viewer, "tl.state === 'paused' && tl.t_s === 12")
     viewer.wait_for_function("window.imuscope.latest().t === 12", timeout=timeout_s(10) * MS)
-    assert viewer.get_by_test_id("timeline-position").inner_text() == "0:12.00 / 0:19.99"  # the last row of 20 s at 100 Hz
+    assert viewer.get_by_test_id("timeline-position").inner_text() == "00:12.000 / 00:19.990"  # last row of 20 s at 100 Hz
     # what the viewer sends is refused (its controls are off; the message itself too)
     viewer.evaluate("window.imuscope.replayControl({action: 'play'})")
     expect(viewer.get_by_test_id("messages")).to_contain_text("forbidden", timeout=timeout_s(10) * MS)
+
+
+def test_the_timeline_counts_recording_time_from_the_first_sample_and_shows_the_wall_clock_start(
+        page: Page, gateway_process, tmp_path):
+    """A device clock that started long before the recording (t from 6.76 s): the bar reads 0 at the
+    first sample and the duration the recordings list gives; the file's name tells the start."""
+    import dataclasses
+    import json
+    import urllib.request
+
+    recordings = tmp_path / "recordings"
+    recordings.mkdir()
+    name = "20261224-130512-main.csv"
+    with CsvRecorder(recordings / name) as rec:
+        for s in Simulator("motion", 100.0, seed=11).samples(10.0):
+            rec.write(dataclasses.replace(s, t_s=round(s.t_s + 6.76, 6)), None)
+    g = gateway_process("--source", f"replay:{recordings / name}", "--recordings-dir", str(recordings))
+    open_replay(page, g.http_url + "/")
+    page.evaluate("window.imuscope.replayControl({action: 'pause'})")  # playing: paused; ended: stays
+    page.evaluate("window.imuscope.replayControl({action: 'seek', t_s: 6.76 + 2.5})")  # and paused there
+    wait_for_timeline(page, "tl.state === 'paused' && Math.abs(tl.t_s - 9.26) < 1e-6")
+    with urllib.request.urlopen(g.http_url + "/recordings", timeout=timeout_s(10)) as response:
+        entry = {e["name"]: e for e in json.loads(response.read())["recordings"]}[name]
+    expect(page.get_by_test_id("timeline-position")).to_have_text(
+        f"00:02.500 / 00:{entry['duration_s']:06.3f}", timeout=timeout_s(10) * MS)
+    assert entry["duration_s"] == pytest.approx(9.99)
+    expect(page.get_by_test_id("timeline-wall-start")).to_have_text("started 2026-12-24 13:05:12")
+    page.evaluate("window.imuscope.replayControl({action: 'seek', t_s: 6.76})")  # the first sample
+    expect(page.get_by_test_id("timeline-position")).to_have_text("00:00.000 / 00:09.990", timeout=timeout_s(10) * MS)

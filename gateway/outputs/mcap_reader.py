@@ -67,6 +67,7 @@ class ImuArrays:
     stopped: str | None = None  # why reading ended before the footer (None: the whole file was read)
     refused: int = 0  # rows refused (non-finite, beyond the sensors' limits, stamps going back)
     messages: int = 0  # messages read, on every channel
+    log_start_s: float | None = None  # the first row's log time (s; Unix time when written live)
 
     def __len__(self) -> int:
         return len(self.t_s)
@@ -530,7 +531,8 @@ class _Walker:
         return ImuArrays(path=self.path, topic=imu.topic, mag_topic=mag.topic if mag else None,
                          t_s=table[:, 0], accel_mps2=table[:, 1:4], gyro_radps=table[:, 4:7],
                          mag_uT=table[:, 7:10], quat=table[:, 10:14], ours=ours, imu_topics=topics, notes=notes,
-                         stopped=self.stopped, refused=refused, messages=self.messages)
+                         stopped=self.stopped, refused=refused, messages=self.messages,
+                         log_start_s=float(log_ns[0]) / 1e9 if len(log_ns) else None)
 
 
 def _closest_topic(imu_topic: str, mags: list[_Channel]) -> _Channel | None:

@@ -168,6 +168,8 @@ class ReplaySource(Source):
         self.rejected = 0
         self.last_rejected: str | None = None  # why, with the line (no path: viewers see it)
         self.notes: list[str] = []  # what the MCAP reader skipped or noticed, one line each
+        self.wall_start_unix_s: float | None = None  # when the first sample was taken, if the file tells
+        self._mcap_log_start: float | None = None
         self.imu_topics: list[str] = []
         self.rate_hz, self.sends_fused_quaternions = (_inspect_mcap(self) if is_mcap(self.path)
                                                       else _inspect(self.path))
@@ -199,7 +201,9 @@ class ReplaySource(Source):
     def load(self) -> ReplayArrays:
         """Reads the whole recording (once); RecordingError if it cannot be read."""
         if self.arrays is None:
-            self.arrays = load_replay_arrays(self.path, self._reject, self.topic, self._note)
+            arrays = load_replay_arrays(self.path, self._reject, self.topic, self._note)
+            self.wall_start_unix_s = wall_start(self.path, arrays, self._mcap_log_start)
+            self.arrays = arrays
         return self.arrays
 
     # -- the operator's controls ----------------------------------------------------------------
@@ -271,7 +275,7 @@ class ReplaySource(Source):
         shown = min(max(self.position_index - 1, 0), len(arrays) - 1)
         return {"state": self.state, "t_s": round(float(arrays.t_s[shown]), 6),
                 "start_s": round(float(arrays.t_s[0]), 6), "end_s": round(float(arrays.t_s[-1]), 6),
-                "speed": self.speed, "loop": self.loop}
+                "wall_start_unix_s": self.wall_start_unix_s, "speed": self.speed, "loop": self.loop}
 
     def _loaded(self) -> ReplayArrays:
         if self.arrays is None:
@@ -376,6 +380,24 @@ class ReplaySource(Source):
         return text.replace(f"{self.path}:", "line ").replace(str(self.path), self.path.name)
 
 
+def _plausible_wall_clock(t: float | None) -> float | None:
+    """t if it reads as a Unix time of this century up to tomorrow, else None."""
+    import time
+    return round(float(t), 3) if t is not None and 946_684_800 <= t <= time.time() + 86_400 else None
+
+
+def wall_start(path: Path, arrays: ReplayArrays, mcap_log_start: float | None) -> float | None:
+    """When the recording's first sample was taken (Unix s), where the file tells: an MCAP's first
+    log time (the gateway's or the robot's clock), sensor times that are Unix times, or the
+    dashboard's file name (YYYYmmdd-HHMMSS-...)."""
+    for candidate in (mcap_log_start, float(arrays.t_s[0]) if len(arrays) else None):
+        found = _plausible_wall_clock(candidate)
+        if found is not None:
+            return found
+    from ..outputs.recordings_dir import _start_of
+    return _plausible_wall_clock(_start_of(path.name))
+
+
 def _inspect_mcap(source: ReplaySource) -> tuple[float | None, bool]:
     """An MCAP's first rows: rate and format, the IMU topics; refused at start if unreadable."""
     try:
@@ -383,6 +405,7 @@ def _inspect_mcap(source: ReplaySource) -> tuple[float | None, bool]:
     except RecordingError as exc:
         raise SourceError(f"replay: {exc}") from None
     source.topic, source.imu_topics = imu.topic, imu.imu_topics
+    source._mcap_log_start = imu.log_start_s
     for note in imu.notes:
         if note.startswith("IMU topics"):  # the others are said once the whole file is read
             source._note(note)

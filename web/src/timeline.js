@@ -6,11 +6,24 @@
 export const SPEEDS = [0.1, 0.25, 0.5, 1, 2, 4, 10];
 const SEEK_EVERY_MS = 250; // while dragging: at most this often (the gateway allows 5 messages/s)
 
-function clock(s) {
-  if (!Number.isFinite(s)) return '—';
-  const m = Math.floor(s / 60);
-  const sec = s - 60 * m;
-  return `${m}:${sec.toFixed(2).padStart(5, '0')}`;
+/** Recording time as mm:ss.mmm (hours first when there are any: h:mm:ss.mmm). */
+export function clock(s) {
+  if (!Number.isFinite(s) || s < 0) return '—';
+  const ms = Math.round(s * 1000);
+  const h = Math.floor(ms / 3_600_000);
+  const m = Math.floor(ms / 60_000) % 60;
+  const sec = (ms % 60_000) / 1000;
+  const mmss = `${String(m).padStart(2, '0')}:${sec.toFixed(3).padStart(6, '0')}`;
+  return h > 0 ? `${h}:${mmss}` : mmss;
+}
+
+/** The wall-clock start, local time, to the second ('' when the file does not tell). */
+export function wallStartText(unixS) {
+  if (!Number.isFinite(unixS)) return '';
+  const d = new Date(unixS * 1000);
+  if (Number.isNaN(d.getTime())) return '';
+  const p = (n) => String(n).padStart(2, '0');
+  return `started ${d.getFullYear()}-${p(d.getMonth() + 1)}-${p(d.getDate())} ${p(d.getHours())}:${p(d.getMinutes())}:${p(d.getSeconds())}`;
 }
 
 export class Timeline {
@@ -31,7 +44,8 @@ export class Timeline {
       <button type="button" data-testid="timeline-play" title="play / pause (at the end: play again)">play</button>
       <button type="button" data-testid="timeline-step" title="one sample forward (pauses)">step</button>
       <input type="range" data-testid="timeline-slider" min="0" max="1" step="0.001" value="0" aria-label="replay position">
-      <span class="num" data-testid="timeline-position">—</span>
+      <span class="num" data-testid="timeline-position" title="recording time: 0 at its first sample">—</span>
+      <span class="timeline-wall" data-testid="timeline-wall-start"></span>
       <span class="timeline-state" data-testid="timeline-state">—</span>
       <label title="replay speed, times the recorded pace"><select data-testid="timeline-speed">
         ${SPEEDS.map((s) => `<option value="${s}">${s}x</option>`).join('')}</select></label>
@@ -41,6 +55,7 @@ export class Timeline {
     this.step = el('timeline-step');
     this.slider = el('timeline-slider');
     this.position = el('timeline-position');
+    this.wallStart = el('timeline-wall-start');
     this.stateLabel = el('timeline-state');
     this.speed = el('timeline-speed');
     this.loop = el('timeline-loop');
@@ -91,7 +106,10 @@ export class Timeline {
     this.slider.min = String(tl.start_s);
     this.slider.max = String(Math.max(tl.end_s, tl.start_s + 1e-3));
     if (!this.dragging) this.slider.value = String(tl.t_s);
-    this.position.textContent = `${clock(tl.t_s)} / ${clock(tl.end_s)}`;
+    // recording time: 0 at the first sample, the duration as the recordings list gives it
+    this.position.textContent = `${clock(tl.t_s - tl.start_s)} / ${clock(tl.end_s - tl.start_s)}`;
+    this.wallStart.textContent = wallStartText(tl.wallStartUnixS);
+    this.wallStart.hidden = this.wallStart.textContent === '';
     this.position.dataset.tS = String(tl.t_s);
     const speed = SPEEDS.includes(tl.speed) ? String(tl.speed) : null;
     if (speed !== null) this.speed.value = speed;

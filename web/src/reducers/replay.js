@@ -18,7 +18,9 @@ export const replayReducer = {
   },
   timeline(st, m) {
     const state = ['playing', 'paused', 'ended'].includes(m.state) ? m.state : 'paused';
+    const wall = num(m.wall_start_unix_s);
     st.replay.timeline = { state, t_s: num(m.t_s), start_s: num(m.start_s), end_s: num(m.end_s), speed: num(m.speed),
+      wallStartUnixS: Number.isFinite(wall) && wall > 0 && wall < 1e11 ? wall : null,
       loop: m.loop === true,
       filtersProgress: Number.isFinite(m.filters_progress) ? Math.min(Math.max(m.filters_progress, 0), 1) : null };
     st.replay.version++;
