@@ -6,6 +6,7 @@ from __future__ import annotations
 import asyncio
 import json
 import os
+import re
 import socket
 import sys
 import threading
@@ -78,7 +79,7 @@ async def test_an_lsl_inlet_gets_the_samples_ws_viewers_get_on_the_mapped_clock(
                 reader.cancel()
     assert len(got) == 500
     assert (info.type(), info.channel_count(), info.nominal_srate()) == ("IMU", 13, 200.0)
-    assert info.source_id() == "imuscope/sim/main"
+    assert info.source_id() == f"imuscope/{source.device_name()}/main"  # the device: the same after a restart
     assert info.get_channel_labels() == [c[0] for c in lsl.FULL_CHANNELS]
     assert info.get_channel_units()[4:] == ["m/s^2"] * 3 + ["rad/s"] * 3 + ["uT"] * 3
     offset = float(info.desc().child("imuscope").child_value("clock_offset_s"))
@@ -238,7 +239,8 @@ def test_the_gateway_starts_both_outlets_shows_them_in_healthz_and_stops_cleanly
             if health["lsl"]["state"] == "streaming" or time.monotonic() > deadline:
                 break
             time.sleep(0.05)
-        assert health["lsl"]["state"] == "streaming" and health["lsl"]["source_id"] == "imuscope/sim/main"
+        assert health["lsl"]["state"] == "streaming"
+        assert re.fullmatch(r"imuscope/sim[\w-]*/main", health["lsl"]["source_id"])  # imuscope/DEVICE/STREAM
         assert health["osc"]["state"] == "sending" and health["osc"]["rate_hz"] == 20
         output = g.stop()
         assert g.proc.returncode == 0 and "stopped after" in output and "Traceback" not in output
