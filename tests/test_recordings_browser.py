@@ -109,6 +109,8 @@ def test_an_mcap_recording_replays_from_its_row_and_a_foreign_one_offers_its_imu
     expect(page.get_by_test_id("source")).to_contain_text(f"replay of {name}", timeout=timeout_s(10) * MS)
     page.wait_for_function("window.imuscope.timeline && window.imuscope.timeline().end_s > 0",
                            timeout=timeout_s(10) * MS)
+    page.wait_for_function("window.imuscope._internals.ghost.labels().main === 'replay: vqf'",
+                           timeout=timeout_s(10) * MS)  # the 3D label names a replay a replay
 
     foreign = page.locator('[data-testid="recordings-list"] tr[data-name="robot.mcap"]')
     expect(foreign).to_be_visible(timeout=timeout_s(10) * MS)

@@ -39,7 +39,9 @@ export class Ghost {
   /** Frame loop. */
   update() {
     const st = this.state;
-    this.mainLabel.set(st.config.filter ? `live: ${st.config.filter.name}` : null);
+    // a replay is named a replay: its filter runs over the recording, not live
+    const mode = st.replay.timeline !== null ? 'replay' : 'live';
+    this.mainLabel.set(st.config.filter ? `${mode}: ${st.config.filter.name}` : null);
     const show = st.config.compare !== null && st.compared.has;
     if (show !== this.holder.visible) {
       this.holder.visible = show;
