@@ -155,7 +155,7 @@ async def test_tls_serves_wss(certificate):
 def test_share_prints_links_and_never_logs_tokens(gateway_process):
     g = gateway_process("--source", "sim", "--share", "--host", "127.0.0.1")
     g.wait_for_line("operator link")
-    links = [line for line in g.lines if "link" in line]
+    links = [line for line in g.lines if " link " in line]  # (the bare address says it needs one of them)
     assert len(links) == 2 and "?token=" in links[0]
     viewer_token = links[0].rsplit("token=", 1)[1]
     async def visit():

@@ -248,3 +248,48 @@ def test_hovering_a_chart_keeps_its_legend_on_one_line_and_its_plot_whole(page: 
     assert h1["height"] == h0["height"] and p1 == p0, (h0, h1, p0, p1)
     t = page.get_by_test_id("cursor-quat-t").bounding_box()
     assert box["x"] <= t["x"] and t["x"] + t["width"] <= box["x"] + box["width"], (t, box)  # the time is not clipped
+
+
+# --- finding 6 of the issue (sharing from the console) ------------------------------------------------
+
+def test_the_consoles_operator_link_opens_as_the_operator_who_can_replace_the_viewer_link(
+        page: Page, gateway_process, fresh_config, tmp_path):
+    g = gateway_process("--source", "sim:rest@100", "--share")
+    bare = g.wait_for_line("dashboard at")
+    assert "needs a token" in bare  # the bare address is not offered as if it worked
+    viewer_url = re.search(r"viewer link \(read-only\): (\S+)", g.wait_for_line("viewer link")).group(1)
+    operator_line = g.wait_for_line("operator link")
+    assert "yours" in operator_line and "keep it private" in operator_line
+    operator_url = re.search(r"operator link [^:]*: (\S+)", operator_line).group(1)
+    assert "token=" in operator_url and "token=" in viewer_url and operator_url != viewer_url
+    # (this machine's address as the console prints it; the test's browser reaches loopback only)
+    port = re.search(r":(\d+)/", operator_url).group(1)
+    local = lambda url: re.sub(r"^https?://[^/]+", f"http://127.0.0.1:{port}", url)  # noqa: E731
+    operator_url, viewer_url = local(operator_url), local(viewer_url)
+    page.set_viewport_size({"width": 1280, "height": 800})
+    page.goto(operator_url)
+    expect(page.get_by_test_id("connection")).to_have_text("connected", timeout=timeout_s(15) * MS)
+    assert page.evaluate("window.imuscope.hello().role") == "operator"
+    expect(page.get_by_test_id("shared-badge")).to_be_hidden()
+    rotate = page.get_by_test_id("share-rotate")
+    expect(rotate).to_be_visible()
+    viewer = page.context.new_page()
+    viewer.set_viewport_size({"width": 390, "height": 844})
+    viewer.goto(viewer_url)
+    expect(viewer.get_by_test_id("connection")).to_have_text("connected", timeout=timeout_s(15) * MS)
+    expect(viewer.get_by_test_id("shared-badge")).to_be_visible()
+    expect(viewer.get_by_test_id("share-rotate")).to_be_hidden()
+    rotate.click()
+    toast = page.get_by_test_id("messages")
+    expect(toast).to_contain_text("new viewer link: http", timeout=timeout_s(5) * MS)
+    new_url = re.search(r"new viewer link: (\S+)", toast.inner_text()).group(1)
+    assert new_url != viewer_url and "token=" in new_url
+    page.screenshot(path=str(tmp_path / "operator-rotated-1280x800.png"))
+    # the old viewer is told, not left with a bare "invalid link"
+    expect(viewer.get_by_test_id("link-overlay")).to_have_text(
+        "the operator made a new viewer link: this one no longer works, ask them for the new one",
+        timeout=timeout_s(10) * MS)
+    viewer.screenshot(path=str(tmp_path / "old-viewer-390x844.png"))
+    viewer.goto(local(new_url))
+    expect(viewer.get_by_test_id("connection")).to_have_text("connected", timeout=timeout_s(15) * MS)
+    assert viewer.evaluate("window.imuscope.hello().role") == "viewer"

@@ -269,12 +269,16 @@ def run_gateway(argv: list[str]) -> int:
 
     def ready(port: int) -> None:
         host = f"[{args.host}]" if ":" in args.host else args.host
-        print(f"imuscope: dashboard at {scheme}://{host}:{port}/  (WebSocket /ws, health /healthz)", flush=True)
-        if args.share:
+        if not args.share:
+            print(f"imuscope: dashboard at {scheme}://{host}:{port}/  (WebSocket /ws, health /healthz)", flush=True)
+        else:
             from ..serve.host_addresses import link_hosts
+            # the bare address opens as "invalid link": said so, the two links that work follow, labelled
+            print(f"imuscope: dashboard at {scheme}://{host}:{port}/ needs a token: open the operator one below "
+                  "(WebSocket /ws, health /healthz)", flush=True)
             # one link per address of this machine (IP addresses first: other machines may not resolve its name)
             for what, token in (("viewer link (read-only)", access.viewer_token),
-                                ("operator link (full control; keep it private; open this one yourself)",
+                                ("operator link (yours, full control; keep it private; open this one yourself)",
                                  access.operator_token)):
                 first, *others = [f"{scheme}://{h}:{port}/?token={token}" for h in link_hosts(args.host)]
                 print(f"imuscope: {what}: {first}", flush=True)

@@ -131,9 +131,12 @@ export class Connection {
       if (ws !== this.ws) return;
       this._timed(() => this._onMessage(ev.data));
     };
-    ws.onclose = () => {
+    ws.onclose = (ev) => {
       if (ws !== this.ws) return;
       this.ws = null;
+      // the operator replaced the viewer link (policy close, server.rotate_viewer_token): /healthz then
+      // refuses this page's token, and the overlay says why
+      if (ev && ev.code === 1008 && /rotated/.test(ev.reason || '')) st.link.rotated = true;
       st.link.wsOpen = false;
       if (this.stopped) {
         st.setConnection('disconnected');

@@ -54,6 +54,7 @@ export class Controls {
     this.chartsToggle.addEventListener('click', () => this.toggleCharts());
     el('tare').addEventListener('click', () => connection.send({ type: 'tare' }));
     el('untare').addEventListener('click', () => connection.send({ type: 'untare' }));
+    el('share-rotate')?.addEventListener('click', () => connection.send({ type: 'rotate_viewer_token' }));
     this.filterSelect.addEventListener('change', () => this.setFilter(this.filterSelect.value));
     this.compareSelect.addEventListener('change', () => {
       const v = this.compareSelect.value;

@@ -10,8 +10,9 @@ function clockText(ms) {
 }
 
 /** The overlay's line for a reach ({state, sinceMs, what}); '' when the link is fine. */
-export function reachText(reach) {
+export function reachText(reach, rotated = false) {
   if (reach.state === 'unreachable') return `${reach.what} unreachable since ${clockText(reach.sinceMs)}, retrying`;
+  if (reach.state === 'invalid' && rotated) return 'the operator made a new viewer link: this one no longer works, ask them for the new one';
   if (reach.state === 'invalid') return 'this link is invalid or has expired: ask whoever shared it for a new one';
   return '';
 }
@@ -29,7 +30,7 @@ export class LinkStatus {
 
   update() {
     const r = this.state.link.reach;
-    const text = reachText(r);
+    const text = reachText(r, this.state.link.rotated === true);
     if (text === this.text) return;
     this.text = text;
     document.body.dataset.link = r.state;

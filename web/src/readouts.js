@@ -115,6 +115,9 @@ export class Readouts {
       this._set('link', linkText(st.source.counters));
       if (document.body.dataset.role !== (st.link.role || 'operator')) document.body.dataset.role = st.link.role || 'operator';
       if (this.el.sharedBadge) this.el.sharedBadge.hidden = st.link.role !== 'viewer';
+      // the operator of a shared gateway can replace the viewer link (controls.js sends it)
+      const rotate = document.querySelector('[data-testid="share-rotate"]');
+      if (rotate) rotate.hidden = !(st.link.shared && st.link.role === 'operator');
       this._renderStreams(st);
     }
   }

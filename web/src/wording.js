@@ -18,7 +18,12 @@ export function ackText(msg) {
         use: msg.calibration === 'none' ? 'no calibration for this run (the saved one is kept)' : 'saved calibration applied again' };
       return words[a] ? { topic: 'calibration', text: words[a] } : null;
     }
-    case 'rotate_viewer_token': return { topic: 'share', text: 'new viewer link made: the old one no longer works' };
+    case 'rotate_viewer_token': {
+      // the link itself, for the operator to pass on (this page's address with the new token)
+      const url = typeof msg.viewer_token === 'string' && typeof location !== 'undefined'
+        ? ` ${location.origin}${location.pathname}?token=${encodeURIComponent(msg.viewer_token)}` : '';
+      return { topic: 'share', text: `new viewer link:${url} (the old one no longer works; its viewers were told)` };
+    }
     default: return null; // replay_control and others: the page shows their effect itself
   }
 }

@@ -10,6 +10,7 @@ export function initialLink() {
     connection: 'connecting', wsOpen: false, reach: { state: 'ok', sinceMs: NaN, what: 'gateway' },
     hello: null, role: 'operator', shared: false,
     viewers: NaN, // connections to the stream (stats.viewers), this page included
+    rotated: false, // the operator replaced the viewer link this page held (its socket closed so)
   };
 }
 
