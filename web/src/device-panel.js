@@ -4,7 +4,7 @@
 // in words. Viewers never see it (.operator-only, and hidden for them). Its DOM is built here, inside
 // the page's existing top bar and 3D view. Messages: hello / config carry `device` (null for a source
 // without a board), `device` broadcasts and the `ack` / `error` answering this panel's own requests
-// (gateway/device_config.py, README "Wire protocol v1 (WebSocket)"). Drawing happens on the next animation
+// (gateway/device_config.py, docs/protocol.md "Wire protocol v1 (WebSocket)"). Drawing happens on the next animation
 // frame, never in the message handler.
 
 const SENSOR_NAME = { accel: 'accelerometer', gyro: 'gyro', mag: 'magnetometer' };
