@@ -11,11 +11,12 @@ from __future__ import annotations
 import math
 
 from .sample import Quaternion, Vector3
+from .errors import ImuscopeError
 
 IDENTITY: Quaternion = (1.0, 0.0, 0.0, 0.0)
 
 
-class QuaternionError(ValueError):
+class QuaternionError(ImuscopeError, ValueError):
     """A quaternion that cannot be normalized (zero, or not finite): no orientation. Callers that
     take quaternions from outside (a source, a filter's state) catch it and hold the last one."""
 

@@ -30,3 +30,27 @@ def test_a_failure_is_one_line_on_stderr(capsys):
     err = capsys.readouterr().err.splitlines()
     assert err == ["python -m gateway: error: Address already in use",
                    "python -m gateway: error: --source 'x': unknown source"]
+
+
+def test_every_deliberate_error_is_under_the_base_with_its_exit_status_and_old_bases():
+    from gateway.decoders.serial_protocol.errors import CrcError, ProtocolError
+    from gateway.device.flash import FlashError
+    from gateway.device.settings import DeviceConfigError
+    from gateway.outputs.csv_recording import RecordingError
+    from gateway.outputs.csv_row import CellError
+    from gateway.outputs.foxglove_live import FoxgloveError
+    from gateway.outputs.lsl import LslUnavailable
+    from gateway.outputs.mqtt import MqttUrlError
+    from gateway.quaternion import QuaternionError
+    from gateway.sources.relay import BadSample
+
+    usage = (DeviceConfigError, MqttUrlError)
+    runtime = (FoxgloveError, FlashError, LslUnavailable)
+    others = (ProtocolError, CrcError, RecordingError, CellError, QuaternionError, BadSample)
+    for cls in usage + runtime + others:
+        assert issubclass(cls, ImuscopeError), cls
+    assert all(exit_status(cls("x")) == EXIT_USAGE for cls in usage)
+    assert all(exit_status(cls("x")) == EXIT_RUNTIME for cls in runtime + others)
+    for cls in (DeviceConfigError, MqttUrlError, RecordingError, CellError, QuaternionError, BadSample):
+        assert issubclass(cls, ValueError), cls  # code that catches ValueError still does
+    assert issubclass(FoxgloveError, RuntimeError) and issubclass(LslUnavailable, RuntimeError)

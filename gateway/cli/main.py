@@ -14,9 +14,8 @@ from pathlib import Path
 from .stop_signals import cancel_on_stop_signals
 from .. import __version__
 from ..filters import DEFAULT_FILTER, FILTERS, make_filter
-from ..outputs.csv_recording import RecordingError
 from .errors import PORT_NUMBER, Parser, fail
-from ..errors import RuntimeFailure
+from ..errors import ImuscopeError, RuntimeFailure
 
 GATEWAY_PROG = "imuscope"  # the runtime failures' prefix, like the console's lines
 
@@ -336,10 +335,8 @@ def run_gateway(argv: list[str]) -> int:
         asyncio.run(run())
     except asyncio.CancelledError:
         pass
-    except RecordingError as exc:  # the file could not be created once the port was bound
-        return fail(GATEWAY_PROG, RuntimeFailure(f"cannot record: {exc}"))
-    except foxglove_live.FoxgloveError as exc:
-        return fail(GATEWAY_PROG, RuntimeFailure(str(exc)))
+    except ImuscopeError as exc:  # a feature that could not open once the port was bound (a file, a server)
+        return fail(GATEWAY_PROG, exc)
     except OSError as exc:
         return fail(GATEWAY_PROG, RuntimeFailure(f"cannot listen on {args.host}:{args.port}: {exc.strerror or exc}"))
     finally:

@@ -44,6 +44,7 @@ from ..decoders.serial_protocol import InfoFrame, SerialProtocolDecoder
 from ..sources.autodetect import find_boards
 from ..sources.port_errors import BUSY, DENIED, IN_USE, MISSING, NOT_SERIAL, open_problem, permission_advice
 from ..cli.errors import EXIT_RUNTIME, Parser, number_in
+from ..errors import RuntimeFailure
 
 PROG = "python -m gateway flash"
 FIRMWARE = Path(__file__).resolve().parents[2] / "firmware"  # in a checkout
@@ -68,7 +69,7 @@ DEFAULT_TIMEOUT_S = 10.0  # bootloader window (~1 s) + sensor setup + INFO, with
 READ_TIMEOUT_S = 0.1
 
 
-class FlashError(Exception):
+class FlashError(RuntimeFailure):
     """A failure the user can act on; its text is the one line printed."""
 
 

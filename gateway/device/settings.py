@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from ..full_scales import ACCEL_FS_G, GYRO_FS_DPS, MAG_FS_GAUSS
+from ..errors import UsageError
 
 RATE_MIN_HZ, RATE_MAX_HZ = 1, 1000
 RATE_CHOICES_HZ = (25, 50, 100, 200, 300, 400, 500, 800, 1000)  # the dashboard's list
@@ -30,7 +31,7 @@ BITS_PER_BYTE = 10  # 8N1: start bit, 8 data bits, stop bit
 LINK_SHARE = 0.8  # the most of the baud SAMPLE frames may use
 
 
-class DeviceConfigError(ValueError):
+class DeviceConfigError(UsageError, ValueError):
     """A value outside what the board supports, or a rate the link cannot carry; one line."""
 
 

@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING
 
 from .csv_row import SENSOR_COLUMNS, CellError, parse_sensor_cells, parse_vector
 from ..sample import ImuSample, Quaternion
+from ..errors import ImuscopeError
 
 if TYPE_CHECKING:
     import numpy as np
@@ -30,7 +31,7 @@ MAX_LINE_BYTES = 4096  # a row is ~200 bytes; a longer line is no recording (and
 BOM = b"\xef\xbb\xbf"  # a UTF-8 byte order mark, which some editors put first: skipped
 
 
-class RecordingError(ValueError):
+class RecordingError(ImuscopeError, ValueError):
     """A recording file that cannot be read or written; the message names the file and line."""
 
 

@@ -10,12 +10,14 @@ from __future__ import annotations
 
 import math
 
+from ..errors import ImuscopeError
+
 SENSOR_COLUMNS = ("t", "ax", "ay", "az", "gx", "gy", "gz", "mx", "my", "mz")
 
 Vector = tuple[float, ...]
 
 
-class CellError(ValueError):
+class CellError(ImuscopeError, ValueError):
     """A cell that is not what its column holds; the message names the column and shows the cell."""
 
 

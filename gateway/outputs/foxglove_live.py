@@ -28,13 +28,14 @@ from ..stream_feature import StreamFeature
 from .mcap_recording import (IMU_MSGDEF, IMU_TYPE, INFO_SCHEMA, INFO_SCHEMA_NAME, MAG_MSGDEF,
                              MAG_TYPE, TOPIC_IMU, TOPIC_INFO, TOPIC_MAG, TOPIC_TF, frame_transform,
                              frame_transform_schema, imu_message, info_sample, mag_message, ros2_encoder)
+from ..errors import RuntimeFailure
 
 DEFAULT_HOST = "127.0.0.1"
 DEFAULT_PORT = 8765
 BACKLOG_MESSAGES = 1024  # per client, in the sdk; beyond it the oldest data message is dropped
 
 
-class FoxgloveError(RuntimeError):
+class FoxgloveError(RuntimeFailure, RuntimeError):
     """The Foxglove server cannot start (port in use...); the message is one line."""
 
 

@@ -28,6 +28,7 @@ from typing import Any
 
 from .. import __version__
 from ..stream_feature import StreamFeature
+from ..errors import RuntimeFailure
 
 FULL_CHANNELS = (
     ("qw", "OrientationW", "normalized"), ("qx", "OrientationX", "normalized"),
@@ -43,7 +44,7 @@ RESYNC_S = 1.0  # sensor time this far behind LSL's clock (the source stalled an
 NAN3 = (math.nan, math.nan, math.nan)
 
 
-class LslUnavailable(RuntimeError):
+class LslUnavailable(RuntimeFailure, RuntimeError):
     """pylsl or its liblsl cannot be loaded or cannot make an outlet; the message is one line."""
 
 

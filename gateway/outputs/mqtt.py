@@ -43,6 +43,7 @@ from ..small_files import read_small_text
 from ..serve.hub import Decimator
 from ..serve.wire import compact_sample
 from ..stream_feature import StreamFeature
+from ..errors import UsageError
 
 DEFAULT_RATE_HZ = 30.0
 DEFAULT_PREFIX = "imuscope"
@@ -79,7 +80,7 @@ class MqttSettings:
         return f"{'mqtts' if self.tls else 'mqtt'}://{host}:{self.port}/{self.prefix}"
 
 
-class MqttUrlError(ValueError):
+class MqttUrlError(UsageError, ValueError):
     """A --mqtt URL that cannot be used; the message says why in one line."""
 
 

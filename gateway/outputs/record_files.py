@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ..errors import RuntimeFailure
 from ..stream_feature import StreamFeature
 from .csv_recording import RecordingError
 
@@ -21,8 +22,11 @@ class RecordFile(StreamFeature):
 
     def open(self) -> None:
         from .mcap_recording import open_recorder
-        self.recorder = open_recorder(self.path, self.overwrite, pipeline=self.stream.pipeline,
-                                      source=self.stream.source.describe())  # RecordingError if not
+        try:
+            self.recorder = open_recorder(self.path, self.overwrite, pipeline=self.stream.pipeline,
+                                          source=self.stream.source.describe())
+        except RecordingError as exc:
+            raise RuntimeFailure(f"cannot record: {exc}") from None
         self.stream.recorder = self.recorder
 
     def close(self) -> None:
@@ -51,7 +55,7 @@ class RawCapture(StreamFeature):
         try:
             self.file = open(self.path, "wb" if self.overwrite else "xb")
         except OSError as exc:
-            raise RecordingError(f"{self.path}: {exc.strerror or exc}") from None
+            raise RuntimeFailure(f"cannot record: {self.path}: {exc.strerror or exc}") from None
         self.source = self.stream.source
         self.source.raw_capture = self.file
 

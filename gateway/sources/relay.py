@@ -32,6 +32,7 @@ from ..small_files import read_small_text
 from ..quaternion import normalize
 from ..sample import MAX_SEQ, QUAT_NORM_MAX, QUAT_NORM_MIN, ImuSample, sample_problem
 from .base import Source, SourceError, SourceEvent, SourceStatus
+from ..errors import ImuscopeError
 
 BACKOFF_START_S = 0.25
 BACKOFF_MAX_S = 5.0
@@ -47,7 +48,7 @@ def without_query(url: str) -> str:
     return urlunsplit((parts.scheme, parts.netloc, parts.path, "", ""))
 
 
-class BadSample(ValueError):
+class BadSample(ImuscopeError, ValueError):
     """An upstream sample that is not one (missing or ill-typed field, value out of range)."""
 
 

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+from ...errors import ImuscopeError
 
-class ProtocolError(Exception):
+
+class ProtocolError(ImuscopeError):
     """Base of everything this module raises on purpose (besides ValueError for bad arguments)."""
 
 
