@@ -242,7 +242,7 @@ def _parse_row(raw: bytes, width: int, where: str, last_t: float) -> tuple[ImuSa
 
 
 NEWLINE = b"\n"
-BLOCK_BYTES = 4 << 20  # read_blocks: bytes of lines parsed at a time
+BLOCK_BYTES = 1 << 20  # read_blocks: bytes of lines parsed at a time (bounds the peak of export)
 
 
 def read_blocks(path: str | os.PathLike, block_bytes: int = BLOCK_BYTES) -> Iterator["np.ndarray"]:
