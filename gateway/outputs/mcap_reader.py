@@ -90,7 +90,17 @@ def split_topic(spec: str) -> tuple[str, str | None]:
 
 
 def imu_topics(path: str | os.PathLike) -> list[str]:
-    """The topics of sensor_msgs/msg/Imu channels (for a list to pick from); [] if unreadable."""
+    """The topics of sensor_msgs/msg/Imu channels (for a list to pick from), from the summary when
+    the file has one, else by reading it; [] if unreadable."""
+    try:
+        from mcap.reader import make_reader
+        with open(path, "rb") as f:
+            summary = make_reader(f).get_summary()
+        if summary is not None:
+            return [c.topic for _, c in sorted(summary.channels.items())
+                    if getattr(summary.schemas.get(c.schema_id), "name", None) in IMU_TYPES]
+    except Exception:  # noqa: BLE001 - no summary (cut off) or a damaged one: read the file
+        pass
     try:
         return _Walker(Path(path), want=None, max_rows=0).topics_only()
     except RecordingError:
