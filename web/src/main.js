@@ -4,6 +4,7 @@
 import { CHART_WINDOW_S, DashboardState } from './state.js';
 import { Connection } from './connection.js';
 import { Scene3D } from './scene.js';
+import { viewOptionsFromUrl } from './render-worker-start.js';
 import { Charts } from './charts.js';
 import { Readouts } from './readouts.js';
 import { Controls } from './controls.js';
@@ -23,13 +24,14 @@ const params = new URLSearchParams(window.location.search);
 // 3D render resolution relative to CSS pixels (never above 1: hi-dpi screens don't multiply the cost).
 // ?scale=0.25..1 forces it; by default it is 1, or 0.5 when WebGL runs in software (SwiftShader, e.g.
 // headless Chromium), where every frame's pixels are also read back for software compositing.
-const scaleParam = Number(params.get('scale'));
-const renderScale = Number.isFinite(scaleParam) && scaleParam > 0 ? Math.min(1, Math.max(0.25, scaleParam)) : 'auto';
 // The 3D view draws in a worker where the browser can (scene.js); ?render=page draws it in the page.
-const render = params.get('render') === 'page' ? 'page' : 'worker';
+const { renderScale, render } = viewOptionsFromUrl();
 
 const state = new DashboardState();
+// "connecting…" over the view until its first picture is on screen (the worker's default view)
+const viewStarting = document.querySelector('[data-testid="view3d-starting"]');
 const view = new Scene3D(document.getElementById('view3d'), { renderScale, render,
+  onFirstPicture: () => { viewStarting.hidden = true; },
   label: '3D view: the board in its orientation, its sensor axes x y z, '
     + 'the ground grid and the world axes East North Up; drag to turn the view, scroll to zoom' });
 const board = view.content.board;
@@ -107,6 +109,10 @@ function frame(nowMs) {
     }
   }
   state.updateRate(nowMs);
+  if (!viewStarting.hidden) { // connected before the view's first picture: say what it still waits for
+    const text = state.link.connection === 'connected' ? 'drawing the 3D view…' : 'connecting…';
+    if (viewStarting.textContent !== text) viewStarting.textContent = text;
+  }
   ghost.update();
   if (ghost.visible || state.uiVersion !== drawnUiVersion || state.config.version !== drawnConfigVersion
       || nowMs - lastDrawMs > SAFETY_REDRAW_MS) view.invalidate();
@@ -147,6 +153,7 @@ function resetFrameBudget() {
   framesDrawn3dAtReset = framesDrawn3d;
   for (const [part, total] of Object.entries(chartDrawTotals())) profile.baseline(part, total);
   drawnAtReset = view.drawnReport();
+  view.resetDragStats();
 }
 /** The page's frame budget since the reset, and the 3D view's drawing where it ran (view_3d: in the
  * render worker its frames and JavaScript are not part of the page's). */
@@ -156,7 +163,8 @@ function frameBudget() {
   const frames = now.frames - drawnAtReset.frames;
   budget.view_3d = { mode: now.mode, software: now.software, render_scale: now.render_scale, frames,
     fps: budget.seconds > 0 ? frames / budget.seconds : 0,
-    ms_per_drawn_frame: frames > 0 ? (now.draw_ms - drawnAtReset.draw_ms) / frames : 0 };
+    ms_per_drawn_frame: frames > 0 ? (now.draw_ms - drawnAtReset.draw_ms) / frames : 0,
+    first_picture_ms: now.first_picture_ms, worker_started_ms: now.worker_started_ms ?? null, ...view.dragStats() };
   return budget;
 }
 function loop(nowMs) {
@@ -177,8 +185,11 @@ if (Number.isFinite(benchmarkS) && benchmarkS > 0 && benchmarkS <= 3600) { // (a
   (async () => {
     while (!state.hasSample) await sleep(100);
     const firstT = state.t;
-    while (!(state.t - firstT >= CHART_WINDOW_S)) await sleep(100);
+    // &warmup=S: seconds of sensor time before measuring (default: a whole chart window)
+    const warmup = params.has('warmup') ? Math.max(0, Number(params.get('warmup')) || 0) : CHART_WINDOW_S;
+    while (!(state.t - firstT >= warmup) || view.firstPictureMs === null) await sleep(100);
     resetFrameBudget();
+    console.log('imuscope-benchmark-measuring');
     const fromT = state.t;
     await sleep(benchmarkS * 1000);
     const budget = frameBudget();

@@ -6,12 +6,15 @@
 // compositor the read-back of every drawn frame, leave the page's main thread, where the charts,
 // readouts and message handling run; and a picture shows in the page's next frame, in step with it.
 //
+// The worker draws its first picture by itself as soon as it is ready (the default camera, the board
+// flat, no labels), so the view shows something before the page has loaded or any data has come.
+//
 // Messages in: {type: 'init', width, height, devicePixelRatio, renderScale}, {type: 'size', width,
 // height}, {type: 'draw', id, pose, labels?}. Out: {type: 'ready', software, renderScale}, {type:
-// 'picture', id (of the pose), bitmap, shows (view-content.js shownContent), frames, draw_ms}, {type:
+// 'picture', id (of the pose; 0: the first picture, of the default view, drawn before any pose came), bitmap, shows (view-content.js shownContent), frames, draw_ms}, {type:
 // 'failed', why}.
 
-import { createViewCamera, createViewRenderer, createWorld, drawWorld, isSoftwareRenderer, SOFTWARE_RENDER_SCALE } from './view-world.js';
+import { createViewCamera, createViewRenderer, createWorld, drawWorld, isSoftwareRenderer, placeDefaultCamera, SOFTWARE_RENDER_SCALE } from './view-world.js';
 import { applyPose, buildViewContent, setLabelTexts, shownContent } from './view-content.js';
 import { Vector3 } from './three.js';
 
@@ -30,6 +33,20 @@ function init({ width, height, devicePixelRatio, renderScale }) {
   const content = buildViewContent(world.enu, { anisotropy: software ? 1 : 4 });
   view = { canvas, renderer, world, content, camera: createViewCamera(), target: new Vector3(), frames: 0, drawMs: 0, software, scale };
   self.postMessage({ type: 'ready', software, renderScale: scale });
+  if (!pending) { // the first picture: the default view (a pose from the page replaces it)
+    view.camera.aspect = width / height;
+    view.camera.updateProjectionMatrix();
+    placeDefaultCamera(view.camera, view.target);
+    pending = { id: 0, pose: null, labels: null };
+    schedule();
+  }
+}
+
+function schedule() {
+  if (!scheduled) {
+    scheduled = true;
+    setTimeout(draw, 0);
+  }
 }
 
 /** Draws the newest pose and posts the picture (an ImageBitmap, moved, not copied) with the pose's id. */
@@ -38,7 +55,7 @@ function draw() {
   if (!view || !pending) return;
   const t0 = performance.now();
   const { id } = pending;
-  applyPose(view.content, view.camera, view.target, pending.pose);
+  if (pending.pose) applyPose(view.content, view.camera, view.target, pending.pose);
   if (pending.labels) setLabelTexts(view.content, pending.labels);
   pending = null;
   drawWorld(view.renderer, view.world, view.camera, view.target);
@@ -57,10 +74,7 @@ self.onmessage = ({ data: m }) => {
       // Poses that arrive while a picture is being drawn queue up behind it: only the newest is drawn
       // (the labels are sent only when they change: kept across the poses skipped).
       pending = { id: m.id, pose: m.pose, labels: m.labels ?? pending?.labels ?? null };
-      if (!scheduled) {
-        scheduled = true;
-        setTimeout(draw, 0);
-      }
+      schedule();
     }
   } catch (err) {
     self.postMessage({ type: 'failed', why: `${err && err.message ? err.message : err}` });

@@ -4,20 +4,23 @@
 // OffscreenCanvas of its own and sends each picture back as an ImageBitmap, so WebGL's work and the
 // software compositor's read-back of each frame stay off the page's main thread; the page itself
 // (PageOutput) where a browser has no WebGL in workers, where the worker fails, or with ?render=page.
+// The worker is usually started before this module loads (render-worker-start.js) and has drawn the
+// default view by then. While the user drags or zooms the view draws every frame, data or not; the time
+// from each input event to the picture that shows it is kept (dragStats(), the benchmark's figure).
 // Units: millimetres.
 
 import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
 import { Vector3 } from './three.js';
 import { enuToThree } from './frames.js';
-import { createViewCamera, createViewRenderer, createWorld, drawWorld, isSoftwareRenderer, SOFTWARE_RENDER_SCALE } from './view-world.js';
+import { createViewCamera, createViewRenderer, createWorld, DEFAULT_CAMERA_ENU, DEFAULT_TARGET_ENU, drawWorld, isSoftwareRenderer,
+  SOFTWARE_RENDER_SCALE } from './view-world.js';
+import { canRenderInWorker, startRenderWorker, takeEarlyRenderWorker } from './render-worker-start.js';
 import { buildViewContent, labelTexts, POSE_LENGTH, shownContent, writePose } from './view-content.js';
 
-// Default camera: south-east of the board, above it, looking at the sensor (ENU coordinates).
-const DEFAULT_CAMERA_ENU = [95, -150, 105];
-const DEFAULT_TARGET_ENU = [0, 0, -10];
 const PAIR_DOLLY = 1.35; // camera distance factor while the ghost board is shown
 
 const NO_LABELS = Object.freeze({ main: null, ghost: null });
+const MAX_LATENCIES = 8192; // input-to-picture times kept (dragStats)
 
 /** Draws in the page's own WebGL context (the model content is what it draws). */
 class PageOutput {
@@ -39,11 +42,13 @@ class PageOutput {
     this.renderer.setSize(w, h, false);
   }
 
-  draw() {
+  draw(inputMs) {
     const t0 = performance.now();
     drawWorld(this.renderer, this.view.world, this.view.camera, this.view.controls.target);
     this.frames++;
     this.drawMs += performance.now() - t0;
+    // shown once the next frame has begun (this one, holding the picture, is done)
+    requestAnimationFrame((t) => this.view._pictureShown(t, inputMs === null ? [] : [inputMs]));
   }
 
   report() {
@@ -57,6 +62,7 @@ class PageOutput {
 class WorkerOutput {
   constructor(view, renderScale, onFailure) {
     this.view = view;
+    this.inputs = new Map(); // pose id -> the earliest input event's time it answers (ms)
     this.anisotropy = 1; // the page's copy is never drawn: the cheapest textures
     this.pose = new Float64Array(POSE_LENGTH);
     this.sentLabels = { main: undefined, ghost: undefined };
@@ -66,7 +72,9 @@ class WorkerOutput {
     this.shown = null; // the picture in the canvas, its frame done: {id, size, board_q, ghost_q, labels}
     this.failed = false;
     this.bitmaps = view.canvas.getContext('bitmaprenderer');
-    this.worker = new Worker(new URL('./render-worker.js', import.meta.url), { type: 'module' });
+    const early = takeEarlyRenderWorker(renderScale); // started by index.html before the page loaded
+    this.worker = early ? early.worker : startRenderWorker(view.container, renderScale);
+    this.startedMs = early ? early.startedMs : performance.now();
     const fail = (why) => {
       if (this.failed) return;
       this.failed = true;
@@ -79,17 +87,28 @@ class WorkerOutput {
       else if (m.type === 'ready') this.ready = { software: m.software, renderScale: m.renderScale };
       else if (m.type === 'failed') fail(m.why);
     };
-    const { w, h } = view.size();
-    this.worker.postMessage({ type: 'init', width: w, height: h, devicePixelRatio: window.devicePixelRatio || 1, renderScale });
+    if (early) { // what it said before the page took it over, once the view is built (a failure replaces this output)
+      queueMicrotask(() => {
+        for (const e of early.errors) this.worker.onerror(e);
+        for (const e of early.messages) if (!this.failed) this.worker.onmessage(e);
+      });
+    }
   }
 
   _show({ id, bitmap, shows, frames, draw_ms: drawMs }) {
     const picture = { id, size: [bitmap.width, bitmap.height], ...shows };
     this.latest = { frames, drawMs };
     this.bitmaps.transferFromImageBitmap(bitmap); // committed with the page's next frame
+    const answered = [];
+    for (const [poseId, ms] of this.inputs) {
+      if (poseId > id) break; // (ids grow: the map is in their order)
+      answered.push(ms);
+      this.inputs.delete(poseId);
+    }
     // shown once the frame after that one has begun (the picture's frame is done)
-    requestAnimationFrame(() => requestAnimationFrame(() => {
+    requestAnimationFrame(() => requestAnimationFrame((t) => {
       if (!this.shown || this.shown.id < id) this.shown = picture;
+      this.view._pictureShown(t, answered);
     }));
   }
 
@@ -97,11 +116,12 @@ class WorkerOutput {
     this.worker.postMessage({ type: 'size', width: w, height: h });
   }
 
-  draw() {
+  draw(inputMs) {
     const v = this.view;
     writePose(v.content, v.camera, v.controls.target, this.pose);
     const texts = labelTexts(v.content);
     const id = this.nextId++;
+    if (inputMs !== null) this.inputs.set(id, inputMs);
     const changed = texts.main !== this.sentLabels.main || texts.ghost !== this.sentLabels.ghost;
     this.worker.postMessage(changed ? { type: 'draw', id, pose: this.pose, labels: texts } : { type: 'draw', id, pose: this.pose });
     if (changed) this.sentLabels = texts;
@@ -111,16 +131,9 @@ class WorkerOutput {
     const p = this.shown;
     return { mode: 'worker', ready: this.ready !== null && !this.failed, software: this.ready?.software ?? null,
       render_scale: this.ready?.renderScale ?? null, frames: this.latest?.frames ?? 0, draw_ms: this.latest?.drawMs ?? 0,
-      sent_id: this.nextId - 1, shown_id: p ? p.id : 0, picture_size: p ? p.size : null,
+      sent_id: this.nextId - 1, shown_id: p ? p.id : 0, worker_started_ms: this.startedMs, picture_size: p ? p.size : null,
       board_q: p ? p.board_q : null, ghost_q: p ? p.ghost_q : null, labels: p ? p.labels : NO_LABELS };
   }
-}
-
-/** Whether this browser can draw WebGL in a worker and hand the pictures to a canvas. */
-function canRenderInWorker() {
-  return typeof Worker === 'function' && typeof OffscreenCanvas === 'function'
-    && typeof OffscreenCanvas.prototype.transferToImageBitmap === 'function'
-    && typeof ImageBitmapRenderingContext === 'function';
 }
 
 export class Scene3D {
@@ -128,11 +141,18 @@ export class Scene3D {
    * @param {HTMLElement} container  element the canvas fills
    * @param {{renderScale?: number | 'auto', render?: 'worker' | 'page', label?: string}} opts  renderScale
    *   1 = one render pixel per CSS pixel ('auto': 1, or SOFTWARE_RENDER_SCALE with software WebGL);
-   *   render: where it draws (default: a worker where the browser can); label: the canvas's accessible name
+   *   render: where it draws (default: a worker where the browser can); label: the canvas's accessible name;
+   *   onFirstPicture: called once the first picture is on screen
    */
-  constructor(container, { renderScale = 'auto', render = 'worker', label = '3D view' } = {}) {
+  constructor(container, { renderScale = 'auto', render = 'worker', label = '3D view', onFirstPicture = () => {} } = {}) {
     this.container = container;
     this.renderScale = renderScale;
+    this.onFirstPicture = onFirstPicture;
+    this.firstPictureMs = null; // page time (ms since the page began to load) the first picture was on screen
+    this._inputMs = null; // the earliest drag or wheel event not yet in a drawn frame (its timeStamp)
+    this.dragging = false; // a pointer is down on the view (or a wheel turn is being handled)
+    this._dragSinceMs = 0;
+    this.resetDragStats();
     this.canvas = this._makeCanvas(label);
     container.appendChild(this.canvas);
 
@@ -148,6 +168,16 @@ export class Scene3D {
     this.controls.dampingFactor = 0.12;
     this.controls.minDistance = 60;
     this.controls.maxDistance = 1500;
+    // a drag: every frame is drawn until it ends (render()), data or not
+    this.controls.addEventListener('start', () => {
+      if (!this.dragging) this._dragSinceMs = performance.now();
+      this.dragging = true;
+    });
+    this.controls.addEventListener('end', () => {
+      if (this.dragging) this._dragMs += performance.now() - this._dragSinceMs;
+      this.dragging = false;
+      this._needsRender = true; // (damping may still turn it a little: controls.update() says so)
+    });
 
     this.output = render === 'worker' && canRenderInWorker()
       ? new WorkerOutput(this, renderScale, (why) => this._fallBackToPage(why))
@@ -172,6 +202,11 @@ export class Scene3D {
     canvas.setAttribute('data-testid', 'view3d');
     canvas.setAttribute('role', 'img');
     canvas.setAttribute('aria-label', label);
+    const input = (e) => {
+      if (this._inputMs === null && (e.type === 'wheel' || e.buttons !== 0)) this._inputMs = e.timeStamp;
+    };
+    canvas.addEventListener('pointermove', input, { passive: true });
+    canvas.addEventListener('wheel', input, { passive: true });
     return canvas;
   }
 
@@ -250,15 +285,41 @@ export class Scene3D {
    */
   render() {
     const moved = this.controls.update();
-    if (this.renderOnChange && !moved && !this._needsRender) return false;
+    if (this.renderOnChange && !moved && !this._needsRender && !this.dragging) return false;
     this._needsRender = false;
-    this.output.draw();
+    const inputMs = this._inputMs;
+    this._inputMs = null;
+    this.output.draw(inputMs);
     return true;
+  }
+
+  /** A picture is on screen (`nowMs`: the frame after it began), answering the input events at `inputsMs`. */
+  _pictureShown(nowMs, inputsMs) {
+    if (this.firstPictureMs === null) {
+      this.firstPictureMs = nowMs;
+      this.onFirstPicture();
+    }
+    for (const ms of inputsMs) if (this._latencies.length < MAX_LATENCIES) this._latencies.push(nowMs - ms);
+    if (this.dragging) this._dragPictures++;
+  }
+
+  /** Since resetDragStats(): {input_to_picture_ms: [...] (each drag or wheel event's wait for the
+   * picture that showed it), pictures (shown while dragging), drag_s (time spent dragging)}. */
+  dragStats() {
+    const dragMs = this._dragMs + (this.dragging ? performance.now() - this._dragSinceMs : 0);
+    return { input_to_picture_ms: [...this._latencies], pictures: this._dragPictures, drag_s: dragMs / 1000 };
+  }
+
+  resetDragStats() {
+    this._latencies = [];
+    this._dragPictures = 0;
+    this._dragMs = 0;
+    if (this.dragging) this._dragSinceMs = performance.now();
   }
 
   /** What the output drew last (a Promise): {mode, ready, software, render_scale, frames, draw_ms,
    * board_q, ghost_q, labels}, the quaternions in wire order. */
   drawnReport() {
-    return this.output.report();
+    return { ...this.output.report(), first_picture_ms: this.firstPictureMs };
   }
 }

@@ -105,6 +105,19 @@ export function drawWorld(renderer, world, camera, target) {
   renderer.setViewport(0, 0, full.x, full.y);
 }
 
+// The default camera: south-east of the board, above it, looking at the sensor (ENU, mm).
+export const DEFAULT_CAMERA_ENU = [95, -150, 105];
+export const DEFAULT_TARGET_ENU = [0, 0, -10];
+
+/** Puts `camera` at the default place looking at the default target (written into `target`), as the
+ * orbit controls would: the render worker's first picture, before the page has sent a pose. */
+export function placeDefaultCamera(camera, target) {
+  enuToThree(...DEFAULT_TARGET_ENU, target);
+  enuToThree(...DEFAULT_CAMERA_ENU, camera.position);
+  camera.up.set(0, 1, 0);
+  camera.lookAt(target);
+}
+
 /** The view's camera (its position, turn and aspect are set by the orbit controls and the view's size). */
 export function createViewCamera() {
   return new THREE.PerspectiveCamera(40, 1, 5, 5000);
