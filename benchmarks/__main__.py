@@ -1,6 +1,6 @@
 """`make bench` / `python -m benchmarks`: prints every benchmark's figures.
 
-    python -m benchmarks [gateway|decoder|serial|simulator|offline|export|seek|replay-switch|fanout|mqtt|dashboard|firmware|noise|gain|accuracy] ...
+    python -m benchmarks [gateway|decoder|serial|simulator|offline|export|seek|replay-switch|fanout|mqtt|dashboard|view-drag|firmware|noise|gain|accuracy] ...
                                                     (default: all but gain and accuracy)
 The gain sweep (`gain`) runs the complementary filter over BROAD and the simulator for several
 gains; it takes several minutes.
@@ -56,6 +56,9 @@ def main(names: list[str]) -> None:
         elif name == "dashboard":
             from benchmarks import bench_dashboard
             _print_table("dashboard fps in headless Chromium", bench_dashboard.run())
+        elif name == "view-drag":
+            from benchmarks import bench_view_drag
+            _print_table("3D view under a drag in headless Chromium (sim@100)", bench_view_drag.run())
         elif name == "offline":
             from benchmarks import bench_offline
             _print_table("gateway filter on 1 h at 400 Hz (CSV and MCAP; anchor: the batch update on the arrays)",
