@@ -293,3 +293,80 @@ def test_the_consoles_operator_link_opens_as_the_operator_who_can_replace_the_vi
     viewer.goto(local(new_url))
     expect(viewer.get_by_test_id("connection")).to_have_text("connected", timeout=timeout_s(15) * MS)
     assert viewer.evaluate("window.imuscope.hello().role") == "viewer"
+
+
+# --- finding 9 of the issue: outages and stalls in plain view -----------------------------------------
+
+def test_a_board_that_stops_sending_is_told_within_a_second_and_its_return_confirmed(page: Page, gateway_process,
+                                                                                      fresh_config, pty_port,
+                                                                                      tmp_path):
+    import os
+    import threading
+    master, path = pty_port
+    g = gateway_process("--source", f"serial:{path}")
+    sending = threading.Event()
+    sending.set()
+    done = threading.Event()
+
+    def board():  # fused quaternion lines at 50 Hz while `sending` is set
+        import time
+        while not done.is_set():
+            if sending.is_set():
+                os.write(master, b"0.71 0.00 0.00 0.71\r\n")
+            time.sleep(0.02)
+
+    writer = threading.Thread(target=board, daemon=True)
+    writer.start()
+    try:
+        page.set_viewport_size({"width": 1280, "height": 800})
+        page.goto(g.http_url + "/")
+        expect(page.get_by_test_id("connection")).to_have_text("connected", timeout=timeout_s(15) * MS)
+        page.wait_for_function("window.imuscope.samplesReceived() > 50", timeout=timeout_s(15) * MS)
+        page.evaluate("""() => { const o = document.querySelector('[data-testid="link-overlay"]');
+          new MutationObserver(() => { if (!o.hidden && !window.__stallAt) window.__stallAt = performance.now(); })
+            .observe(o, { attributes: true, childList: true, subtree: true });
+          let n = -1; const tick = () => { const c = window.imuscope.samplesReceived();
+            if (c !== n) { n = c; window.__lastSampleAt = performance.now(); } requestAnimationFrame(tick); };
+          tick(); }""")
+        sending.clear()
+        overlay = page.get_by_test_id("link-overlay")
+        expect(overlay).to_have_text(re.compile(r"^no data since \d\d:\d\d:\d\d"), timeout=timeout_s(5) * MS)
+        delay_ms = page.evaluate("window.__stallAt - window.__lastSampleAt")
+        assert 0 < delay_ms <= 1000 * timeout_s(1.3), delay_ms  # 0.8 s, plus a frame or two
+        print(f"stall shown {delay_ms:.0f} ms after the last sample arrived")
+        expect(page.get_by_test_id("connection")).to_have_text("stalled")  # not a green "connected"
+        expect(page.get_by_test_id("quaternion")).to_have_text("—")
+        page.screenshot(path=str(tmp_path / "stalled-1280x800.png"))
+        sending.set()
+        expect(overlay).to_be_hidden(timeout=timeout_s(5) * MS)
+        expect(page.get_by_test_id("connection")).to_have_text("connected")
+        expect(page.get_by_test_id("messages")).to_contain_text("reconnected", timeout=timeout_s(5) * MS)
+    finally:
+        done.set()
+        writer.join(timeout_s(2))
+
+
+def test_a_stop_is_announced_a_crash_is_not_and_retry_now_brings_it_back(page: Page, gateway_process, fresh_config,
+                                                                          tmp_path):
+    from conftest import free_port
+    port = free_port()
+    g = gateway_process("--source", "sim:rest@100", port=port)
+    page.goto(g.http_url + "/")
+    expect(page.get_by_test_id("connection")).to_have_text("connected", timeout=timeout_s(15) * MS)
+    overlay = page.get_by_test_id("link-overlay")
+    g.stop()  # SIGTERM: a clean stop
+    expect(overlay).to_contain_text(re.compile(r"^the gateway was stopped at \d\d:\d\d:\d\d; retrying in \d+ s"),
+                                    timeout=timeout_s(10) * MS)
+    retry = page.get_by_test_id("link-retry")
+    expect(retry).to_be_visible()
+    # the controls that need the gateway do nothing while it is away
+    assert page.evaluate("document.querySelector('.bar-controls').inert") is True
+    page.screenshot(path=str(tmp_path / "stopped-1280x800.png"))
+    g2 = gateway_process("--source", "sim:rest@100", port=port)
+    retry.click()
+    expect(page.get_by_test_id("connection")).to_have_text("connected", timeout=timeout_s(10) * MS)
+    expect(page.get_by_test_id("messages")).to_contain_text("reconnected", timeout=timeout_s(5) * MS)
+    assert page.evaluate("document.querySelector('.bar-controls').inert") is False
+    g2.proc.kill()  # a crash: no close frame
+    expect(overlay).to_contain_text(re.compile(r"^gateway unreachable since \d\d:\d\d:\d\d, retrying"),
+                                    timeout=timeout_s(10) * MS)

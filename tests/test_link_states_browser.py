@@ -43,7 +43,8 @@ def test_a_gone_gateway_dims_the_view_clears_stale_readouts_and_says_since_when(
     expect(overlay).to_be_hidden()
     g.stop()
     expect(overlay).to_be_visible(timeout=timeout_s(10) * MS)
-    expect(overlay).to_have_text(re.compile(r"^gateway unreachable since \d\d:\d\d:\d\d, retrying"))
+    # (a stop on purpose: the gateway closed the socket with 1001, so the page says so; a crash is "unreachable")
+    expect(overlay).to_contain_text(re.compile(r"^the gateway was stopped at \d\d:\d\d:\d\d; retrying"))
     connection = page.get_by_test_id("connection")
     expect(connection).to_have_attribute("data-state", "unreachable")
     expect(connection).not_to_have_text("connected")
@@ -94,7 +95,7 @@ def test_a_rotated_viewer_token_expires_the_viewers_link(page: Page, gateway_pro
             if '"ack"' in msg and "rotate_viewer_token" in msg:
                 break
     expect(page.get_by_test_id("link-overlay")).to_have_text(
-        re.compile("this link is invalid or has expired"), timeout=timeout_s(15) * MS)
+        re.compile("the operator made a new viewer link: this one no longer works"), timeout=timeout_s(15) * MS)
     expect(page.get_by_test_id("connection")).to_have_attribute("data-state", "invalid")
 
 

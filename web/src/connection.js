@@ -137,6 +137,8 @@ export class Connection {
       // the operator replaced the viewer link (policy close, server.rotate_viewer_token): /healthz then
       // refuses this page's token, and the overlay says why
       if (ev && ev.code === 1008 && /rotated/.test(ev.reason || '')) st.link.rotated = true;
+      // a gateway stopped on purpose closes with 1001 "going away"; a crash or a cut cable sends no close
+      st.link.stoppedCleanly = !!ev && ev.code === 1001;
       st.link.wsOpen = false;
       if (this.stopped) {
         st.setConnection('disconnected');
@@ -171,7 +173,17 @@ export class Connection {
     const delay = this.backoffMs * (1 - BACKOFF_JITTER + 2 * BACKOFF_JITTER * Math.random());
     this.backoffMs = Math.min(BACKOFF_MAX_MS, this.backoffMs * 2);
     clearTimeout(this._timer);
+    this.nextRetryAtMs = Date.now() + delay; // the banner counts down to it
     this._timer = setTimeout(() => this._open(), delay);
+  }
+
+  /** The banner's "retry now": the next attempt at once, the back-off from its start. */
+  retryNow() {
+    if (this.stopped || this.ws !== null) return;
+    clearTimeout(this._timer);
+    this.backoffMs = BACKOFF_MIN_MS;
+    this.nextRetryAtMs = Date.now();
+    this._open();
   }
 
   _onMessage(data) {

@@ -45,7 +45,7 @@ const ghost = new Ghost(view.content, state, (shown) => view.frameOffset(shown ?
 const controls = new Controls(document.body, state, connection, view);
 const health = new Health(document.querySelector('[data-testid="health"]'), state);
 const toasts = new Toasts(document.querySelector('[data-testid="messages"]'), state);
-const linkStatus = new LinkStatus(document.querySelector('[data-testid="link-overlay"]'), state);
+const linkStatus = new LinkStatus(document.querySelector('[data-testid="link-overlay"]'), state, connection);
 const calibration = new CalibrationPanel(document.body, state, (msg) => connection.send(msg));
 const timeline = new Timeline(document.querySelector('[data-testid="timeline"]'), state, connection);
 const recordings = new RecordingsPanel(document.body, state, (msg) => connection.send(msg));
