@@ -142,7 +142,12 @@ def make_fused_recording(path: Path, seconds: float) -> int:
 def run(seconds: float = 3600.0, repeats: int = 1) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         csv_in, mcap, csv_back = Path(tmp) / "in.csv", Path(tmp) / "out.mcap", Path(tmp) / "back.csv"
-        rows = make_fused_recording(csv_in, seconds)
+        # made in a child: a child's peak RSS starts from its parent's size at the fork, so this
+        # process stays small while the exports run
+        rows = int(subprocess.run([sys.executable, "-c", "import sys; from benchmarks.bench_export import "
+                                   "make_fused_recording as m; print(m(__import__('pathlib').Path(sys.argv[1]), "
+                                   "float(sys.argv[2])))", str(csv_in), str(seconds)], cwd=ROOT, check=True,
+                                  capture_output=True, text=True).stdout.split()[-1])
         load_before = os.getloadavg()[0]
         ours, anchors, backs = [], [], []
         for _ in range(repeats):
