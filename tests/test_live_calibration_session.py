@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from gateway.calibration import store
-from gateway.cli.main import default_device
+from gateway.cli.streams import default_device
 from gateway.calibration.apply import Calibration
 from gateway.calibration.live import LiveCalibration, steps_unavailable
 from gateway.sources.simulator import Simulator

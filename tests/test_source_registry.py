@@ -8,7 +8,8 @@ from types import SimpleNamespace
 
 import pytest
 
-from gateway.cli.main import _stream_names, default_device
+from gateway.cli.options import stream_names as _stream_names
+from gateway.cli.streams import default_device
 from gateway.errors import UsageError
 from gateway.sources import REGISTRY, Source, SourceError, kind_of, open_source
 from gateway.sources.firmware_sim import FirmwareSimSource

@@ -7,15 +7,14 @@ from __future__ import annotations
 import argparse
 import asyncio
 import gc
-import re
 import sys
 from pathlib import Path
 
 from .stop_signals import cancel_on_stop_signals
 from .. import __version__
-from ..filters import DEFAULT_FILTER, FILTERS, make_filter
+from ..filters import DEFAULT_FILTER, FILTERS
 from .errors import PORT_NUMBER, Parser, fail
-from ..errors import ImuscopeError, RuntimeFailure
+from ..errors import ImuscopeError, RuntimeFailure, UsageError
 
 GATEWAY_PROG = "imuscope"  # the runtime failures' prefix, like the console's lines
 
@@ -138,189 +137,34 @@ def _dispatch(argv: list[str]) -> int:
 
 
 def run_gateway(argv: list[str]) -> int:
-    from ..serve.access import AccessPolicy, is_loopback
-    from ..serve.admission import VIEWER_CONNECTS_PER_S, Admission, Limits, parse_networks
-    from ..calibration.errors import CalibrationError
-    from ..assemble import assemble_stream
-    from ..serve.hub import Hub
-    from ..calibration.live import LiveCalibration
+    """The phases: options checked into one value, the TLS context, the streams opened (one
+    clean-up path), then served until Ctrl-C; every line for the console from `console`."""
     from ..serve.server import WEB_ROOT, serve_streams
-    from ..sources import SourceError, open_source
-
-    from ..outputs import foxglove_live, mqtt as mqtt_publisher
-    from ..outputs.record_files import RawCapture, RecordFile
-    from ..outputs.recordings_dir import default_recordings_dir
+    from . import console
+    from .options import gateway_options
+    from .streams import open_streams, start_lab_outputs
 
     parser = gateway_parser()
-    args = parser.parse_args(argv)
-    mqtt_settings = mqtt_publisher.settings_from_args(args, parser)
-    from ..outputs import lsl, osc
-    lsl.check_arguments(args, parser)
-    osc.check_arguments(args, parser)
-    lab_outputs: list = []  # LSL outlets and OSC senders, one per stream
-    if args.host is None:
-        args.host = "0.0.0.0" if args.share else "127.0.0.1"
-    refusal = foxglove_live.check_share(args.foxglove, args.share)
-    if refusal is not None:
-        parser.error(refusal)
-    if args.max_viewers < 1:
-        parser.error("--max-viewers must be at least 1")
-    if args.max_per_client is not None and args.max_per_client < 1:
-        parser.error("--max-per-client must be at least 1")
+    options = gateway_options(parser, argv)
+    ssl_context = _tls_context(options, parser)
     try:
-        trusted_proxies = parse_networks(args.trusted_proxy)
-    except ValueError as exc:
-        parser.error(f"--trusted-proxy: {exc}")
-    for name in args.allow_host:
-        if name != "*" and not re.fullmatch(r"[A-Za-z0-9._-]{1,253}", name):
-            parser.error(f"--allow-host {name!r}: give a host name such as imu.example.org (no scheme, no port)")
-    ssl_context = None
-    if (args.tls_cert is None) != (args.tls_key is None):
-        parser.error("--tls-cert and --tls-key go together")
-    if args.tls_cert is not None:
-        import ssl
-        ssl_context = ssl.SSLContext(ssl.PROTOCOL_TLS_SERVER)
-        try:
-            ssl_context.load_cert_chain(args.tls_cert, args.tls_key)
-        except (OSError, ssl.SSLError) as exc:
-            parser.error(f"--tls-cert/--tls-key: cannot load {args.tls_cert} / {args.tls_key}: {exc}")
-    for origin in args.allow_origin:
-        if not origin.startswith(("http://", "https://")) or origin.count("/") != 2:
-            parser.error(f"--allow-origin {origin!r}: give scheme://host[:port], e.g. https://imu.example.org")
-    specs = args.source or ["auto"]
-    if len(specs) > 1:
-        for option, value in (("--record", args.record), ("--record-raw", args.record_raw),
-                              ("--calibration", args.calibration), ("--device", args.device)):
-            if value is not None:
-                parser.error(f"{option} works with one --source; several were given")
-    named = _stream_names(specs, parser)
-    # the files are only checked here; they are opened once the port is bound (a gateway that fails on
-    # a busy port leaves no file behind to block the retry)
-    for option, path in (("--record", args.record), ("--record-raw", args.record_raw)):
-        if path is not None and path.exists() and not args.force:
-            parser.error(f"{option}: {path}: already exists; not overwriting it (pass --force)")
-        if path is not None and not path.parent.is_dir():
-            parser.error(f"{option}: {path}: no such directory: {path.parent}")
-    recordings_dir = args.recordings_dir or default_recordings_dir()
-    if recordings_dir.exists() and not recordings_dir.is_dir():
-        parser.error(f"--recordings-dir: {recordings_dir}: not a directory")
-    sources = []
-    for name, spec in named:
-        try:
-            source, choice = open_source(spec)
-        except SourceError as exc:
-            for opened, _ in sources:
-                opened.close()
-            parser.error(str(exc))
-        sources.append((source, choice))
-        source.set_euler_order(args.euler_order)  # the sources that decode a sketch's lines
-    from ..device.settings import apply_to_sources, wanted_from_args
-    wanted = wanted_from_args(args)
-    refusal = apply_to_sources(wanted, [s for s, _ in sources]) if wanted is not None else None
-    if refusal is not None:
-        for opened, _ in sources:
-            opened.close()
-        parser.error(refusal)
-    if args.record_raw is not None and not sources[0][0].byte_stream:
-        for opened, _ in sources:
-            opened.close()
-        parser.error(f"--record-raw needs a byte-stream source (serial, firmware-sim); "
-                     f"{specs[0]!r} gave {sources[0][0].kind!r}")
-    if not (WEB_ROOT / "node_modules" / "three").is_dir():
-        print(f"imuscope: warning: the dashboard's packages are missing: run `npm ci --prefix {WEB_ROOT}` "
-              "(make run does it)", flush=True)
-    access = AccessPolicy(share=args.share, allowed_origins=tuple(args.allow_origin),
-                          allowed_hosts=tuple(args.allow_host))
-    exposed = args.share or not (is_loopback(args.host) or args.host == "localhost")
-    per_client = args.max_per_client if args.max_per_client is not None else (16 if exposed else None)
-    admission = Admission(Limits(max_viewers=args.max_viewers, per_client=per_client,
-                                 per_peer=4 * per_client if per_client else None, trusted_proxies=trusted_proxies,
-                                 viewer_connects_per_s=VIEWER_CONNECTS_PER_S if exposed else None))
-    gateways = []
-    own_names = [source.device_name() for source, _ in sources]  # two streams of one kind: named by stream
-    for (name, _), (source, choice) in zip(named, sources):
-        print(f"imuscope: {choice}" if len(named) == 1 else f"imuscope: stream {name!r}: {choice}", flush=True)
-        hub = Hub()
-        try:
-            device = args.device or default_device(source, name if own_names.count(source.device_name()) > 1 else None)
-            calibration = LiveCalibration.load(device, args.calibration, hub.publish, source=source)
-        except CalibrationError as exc:
-            for opened, _ in sources:
-                opened.close()
-            parser.error(f"calibration: {exc}")
-        print(f"imuscope: {calibration.describe()}", flush=True)
-        gateways.append(assemble_stream(source, name=name, filter_name=args.filter, hub=hub,
-                                        calibration=calibration, recordings_dir=recordings_dir,
-                                        noise_settings=_noise_settings(calibration.device)))
-    # the files, the Foxglove server and the broker connections start once the port is bound
-    recording = gateways[0].add_feature(RecordFile(gateways[0], args.record, args.force)) if args.record else None
-    if args.record_raw is not None:
-        gateways[0].add_feature(RawCapture(gateways[0], args.record_raw, args.force))
-    foxglove = (gateways[0].add_feature(foxglove_live.FoxgloveOutput(gateways[0], *args.foxglove))
-                if args.foxglove is not None else None)
-    if mqtt_settings is not None:
-        mqtt_publisher.add_publishers(mqtt_settings, gateways)
-    if not args.share and not is_loopback(args.host) and args.host != "localhost":
-        print(f"imuscope: warning: listening on {args.host} without --share: anyone who reaches this port "
-              "controls the gateway", flush=True)
-
-    scheme = "https" if ssl_context else "http"
+        streams = open_streams(options, WEB_ROOT)
+    except UsageError as exc:  # every source opened so far is closed
+        parser.error(str(exc))
+    access, admission = _access(options), _admission(options)
+    if not options.share and options.exposed:
+        console.say(console.exposed_without_share(options.host))
+    lab_outputs: list = []  # LSL outlets and OSC senders, one per stream
 
     def ready(port: int) -> None:
-        host = f"[{args.host}]" if ":" in args.host else args.host
-        if not args.share:
-            print(f"imuscope: dashboard at {scheme}://{host}:{port}/  (WebSocket /ws, health /healthz)", flush=True)
-        else:
-            from ..serve.host_addresses import link_hosts
-            # the bare address opens as "invalid link": said so, the two links that work follow, labelled
-            print(f"imuscope: dashboard at {scheme}://{host}:{port}/ needs a token: open the operator one below "
-                  "(WebSocket /ws, health /healthz)", flush=True)
-            # one link per address of this machine (IP addresses first: other machines may not resolve its name)
-            for what, token in (("viewer link (read-only)", access.viewer_token),
-                                ("operator link (yours, full control; keep it private; open this one yourself)",
-                                 access.operator_token)):
-                first, *others = [f"{scheme}://{h}:{port}/?token={token}" for h in link_hosts(args.host)]
-                print(f"imuscope: {what}: {first}", flush=True)
-                for url in others:
-                    print(f"imuscope:   or {url}", flush=True)
-        if len(gateways) > 1:
-            names = ",".join(g.name for g in gateways)
-            page = f"{scheme}://{host}:{port}/side-by-side.html?streams={names}"
-            if args.share:  # a link others can open: this machine's address and the viewer token
-                from ..serve.host_addresses import link_hosts
-                page = (f"{scheme}://{link_hosts(args.host)[0]}:{port}/side-by-side.html?streams={names}"
-                        f"&token={access.viewer_token}")
-            print(f"imuscope: streams: {names.replace(',', ', ')} (/?stream=NAME); side by side: {page}", flush=True)
-        if recording is not None:
-            print(f"imuscope: recording to {recording.path}", flush=True)
-        if foxglove is not None:
-            print(f"imuscope: Foxglove WebSocket at ws://{args.foxglove[0]}:{foxglove.port} (stream "
-                  f"{gateways[0].name!r}; no token: this machine only)"
-                  + (f", and at {scheme.replace('http', 'ws')}://HOST:{port}/foxglove?token=... with the links' tokens"
-                     if args.share else ""), flush=True)
-        if mqtt_settings is not None:
-            print(f"imuscope: publishing to {mqtt_settings.url} ({', '.join(g.name for g in gateways)})", flush=True)
-        if args.lsl:
-            outlets = lsl.start_outlets(gateways, args.lsl_orientation_only)  # none (one line) without liblsl
-            lab_outputs.extend(outlets)
-            if outlets:
-                print(f"imuscope: LSL outlets {', '.join(o.outlet_name for o in outlets)}", flush=True)
-        if args.osc is not None:
-            try:
-                lab_outputs.extend(osc.start_outputs(args.osc, args.osc_rate, args.osc_tcp, gateways))
-                print(f"imuscope: OSC to {'tcp' if args.osc_tcp else 'udp'}://{args.osc[0]}:{args.osc[1]} at "
-                      f"{args.osc_rate:g} Hz (/imuscope/STREAM/...)", flush=True)
-            except OSError as exc:
-                print(f"imuscope: warning: OSC to {args.osc[0]}:{args.osc[1]}: {exc.strerror or exc}; "
-                      "going on without OSC", flush=True)
-        print("imuscope: running; Ctrl-C to stop", flush=True)
+        console.say(*console.ready_lines(options, port, access, streams))
+        lab_outputs.extend(start_lab_outputs(options, streams))
+        console.say(console.RUNNING)
 
     async def run() -> None:
-        task = asyncio.current_task()
-        loop = asyncio.get_running_loop()
-        cancel_on_stop_signals(task, loop)  # (Windows' loop has no add_signal_handler)
+        cancel_on_stop_signals(asyncio.current_task(), asyncio.get_running_loop())  # (Windows: no add_signal_handler)
         try:
-            await serve_streams(gateways, args.host, args.port, on_ready=ready, ssl_context=ssl_context,
+            await serve_streams(streams, options.host, options.port, on_ready=ready, ssl_context=ssl_context,
                                 access=access, admission=admission)
         finally:
             for output in lab_outputs:
@@ -338,54 +182,39 @@ def run_gateway(argv: list[str]) -> int:
     except ImuscopeError as exc:  # a feature that could not open once the port was bound (a file, a server)
         return fail(GATEWAY_PROG, exc)
     except OSError as exc:
-        return fail(GATEWAY_PROG, RuntimeFailure(f"cannot listen on {args.host}:{args.port}: {exc.strerror or exc}"))
+        return fail(GATEWAY_PROG, RuntimeFailure(f"cannot listen on {options.host}:{options.port}: "
+                                                 f"{exc.strerror or exc}"))
     finally:
-        for source, _ in sources:
-            source.close()
-    print(f"imuscope: stopped after {sum(g.pipeline.samples for g in gateways)} samples", flush=True)
+        for stream in streams:
+            stream.source.close()
+    console.say(console.stopped(streams))
     return 0
 
 
-def _noise_settings(device: str) -> dict | None:
-    """The device's `noise --apply` settings, said in one line (a broken file: a warning, none)."""
-    from ..calibration import noise_settings
-    from ..calibration.errors import CalibrationError
-    try:
-        settings = noise_settings.load(device)
-    except CalibrationError as exc:
-        print(f"imuscope: warning: noise settings: {exc}", flush=True)
+def _tls_context(options, parser):
+    """The server's TLS context of --tls-cert/--tls-key (None without); one line if they cannot be loaded."""
+    if options.tls is None:
         return None
-    if settings is not None:
-        values = ", ".join(f"{k} {v:g}" for k, v in settings["parameters"].items() if isinstance(v, (int, float)))
-        print(f"imuscope: noise settings of device {device!r} (noise --apply, from {settings['recording']!r}): "
-              f"{values}; the filters keep their own parameters", flush=True)
-    return settings
+    import ssl
+    cert, key = options.tls
+    context = ssl.SSLContext(ssl.PROTOCOL_TLS_SERVER)
+    try:
+        context.load_cert_chain(cert, key)
+    except (OSError, ssl.SSLError) as exc:
+        parser.error(f"--tls-cert/--tls-key: cannot load {cert} / {key}: {exc}")
+    return context
 
 
-def _stream_names(specs: list[str], parser) -> list[tuple[str, str]]:
-    """[(name, spec)]: `NAME=SPEC` names a stream; otherwise one source is "main" and several are
-    named after their kinds (sim, serial, sim-2...)."""
-    import re
-
-    from ..sources import kind_of
-    named, seen = [], set()
-    for spec in specs:
-        m = re.fullmatch(r"([A-Za-z][A-Za-z0-9_-]{0,31})=(.+)", spec)
-        name, spec = (m.group(1), m.group(2)) if m else (None, spec)
-        if name is None:
-            base = "main" if len(specs) == 1 else kind_of(spec) or "stream"
-            name, n = base, 2
-            while name in seen:
-                name, n = f"{base}-{n}", n + 1
-        elif name in seen:
-            parser.error(f"--source {name}=...: the name {name!r} is used twice")
-        seen.add(name)
-        named.append((name, spec))
-    return named
+def _access(options):
+    from ..serve.access import AccessPolicy
+    return AccessPolicy(share=options.share, allowed_origins=options.allowed_origins,
+                        allowed_hosts=options.allowed_hosts)
 
 
-def default_device(source, stream: str | None = None) -> str:
-    """The calibration device name a source implies: the one the source names (`Source.device_name`:
-    `sim-rest`, `firmware-sim-motion`, a port's name), or the stream's name when given (several streams
-    whose sources name the same device must not share one file)."""
-    return stream if stream is not None else source.device_name()
+def _admission(options):
+    from ..serve.admission import VIEWER_CONNECTS_PER_S, Admission, Limits
+    per_client = options.per_client
+    return Admission(Limits(max_viewers=options.max_viewers, per_client=per_client,
+                            per_peer=4 * per_client if per_client else None,
+                            trusted_proxies=options.trusted_proxies,
+                            viewer_connects_per_s=VIEWER_CONNECTS_PER_S if options.exposed else None))
