@@ -187,8 +187,22 @@ def test_a_starved_flusher_keeps_the_newest_samples():
         hub.publish_sample(sample(i))
     assert hub.stats.pending_dropped == 5 and hub.pending_from_seq() == 5
     hub._flush()
-    (batch,) = viewer.messages()
-    assert batch["samples"][0]["seq"] == 5 and batch["samples"][-1]["seq"] == PENDING_LIMIT + 4
+    seqs = [s["seq"] for batch in viewer.messages() for s in batch["samples"]]
+    assert seqs == list(range(5, PENDING_LIMIT + 5))
+
+
+def test_a_backlog_goes_out_in_messages_a_client_accepts():
+    """websockets clients (and the relay source) refuse messages over 1 MiB by default: a starved flusher's
+    backlog is several messages of at most MAX_SAMPLES_PER_MESSAGE samples, in order."""
+    hub, viewer = Hub(), Connection()
+    hub.add(viewer)
+    for i in range(PENDING_LIMIT):
+        hub.publish_sample(sample(i))
+    hub._flush()
+    messages = viewer.messages()
+    assert len(messages) == -(-PENDING_LIMIT // hub_module.MAX_SAMPLES_PER_MESSAGE) > 1
+    assert all(len(payload(frame)) < 256 * 1024 for frame in viewer.transport.written)
+    assert [s["seq"] for m in messages for s in m["samples"]] == list(range(PENDING_LIMIT))
 
 
 def test_removing_a_viewer_forgets_its_subscription():

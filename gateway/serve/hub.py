@@ -37,6 +37,9 @@ BATCH_INTERVAL_S = 0.01
 BUFFER_CAP_BYTES = 64 * 1024
 STALL_TIMEOUT_S = 2.0
 PENDING_LIMIT = 4096
+# the most samples in one `samples` message: a starved flusher's backlog (up to PENDING_LIMIT) goes out as
+# several messages of ~100 KB, not one of ~1.7 MB that a client's 1 MiB message limit would refuse
+MAX_SAMPLES_PER_MESSAGE = 256
 MANY_VIEWERS = 200  # above this the batch interval doubles
 
 
@@ -206,8 +209,10 @@ class Hub:
             if not samples:
                 continue
             shaped = [subscription.shape(s) for s in samples]
-            message = shaped[0] if len(shaped) == 1 else wire.samples(shaped)
-            self.send_text(wire.dumps(message), subscription if len(subscriptions) > 1 else None)
+            for start in range(0, len(shaped), MAX_SAMPLES_PER_MESSAGE):
+                part = shaped[start:start + MAX_SAMPLES_PER_MESSAGE]
+                message = part[0] if len(part) == 1 else wire.samples(part)
+                self.send_text(wire.dumps(message), subscription if len(subscriptions) > 1 else None)
 
     def send_text(self, text: str, subscription: Subscription | None = None, role: str | None = None) -> None:
         """Writes one message to every viewer (of `subscription` / `role`, if given) that keeps up;
