@@ -52,3 +52,13 @@ def test_a_reference_that_leads_nowhere_stops_the_build(tmp_path):
     write(tmp_path, {"src/main.js": "import 'left-pad';\n"})
     with pytest.raises(bundle.BundleError, match="which the import map does not name"):
         bundle.loaded_files(tmp_path, ("/index.html",))
+
+
+def test_the_dashboards_model_loaders_and_their_imports_are_carried():
+    """Your own object's loaders (web/src/model-file.js) and what they import go into the wheel."""
+    files = bundle.loaded_files()
+    for url in ("/vendor/three/examples/jsm/loaders/GLTFLoader.js", "/vendor/three/examples/jsm/loaders/STLLoader.js",
+                "/vendor/three/examples/jsm/loaders/OBJLoader.js", "/vendor/three/examples/jsm/utils/BufferGeometryUtils.js",
+                "/vendor/three/examples/jsm/utils/SkeletonUtils.js", "/src/custom-object.js", "/src/render-worker-start.js"):
+        assert url in files, url
+        assert files[url].is_file()

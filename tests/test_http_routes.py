@@ -105,8 +105,11 @@ async def test_only_the_allowlisted_files_are_served(gateway, path):
 
 
 def imports_of(js: str) -> list[str]:
-    """Every module specifier in `import ... from 'x'`, `import 'x'`, `export ... from 'x'`, `import('x')`."""
-    return re.findall(r"""(?:\bfrom\s*|\bimport\s*\(?\s*)['"]([^'"\n]+)['"]""", js)
+    """Every module specifier in `import ... from 'x'`, `import 'x'`, `export ... from 'x'` (statements that
+    begin a line: not the words "from '...'" in a comment, as three.js's loaders have) and `import('x')`."""
+    statements = re.findall(r"""^[ \t]*(?:import|export)\b[^;'"]*?\bfrom\s*['"]([^'"\n]+)['"]""", js, re.M)
+    statements += re.findall(r"""^[ \t]*import\s*['"]([^'"\n]+)['"]""", js, re.M)
+    return statements + re.findall(r"""\bimport\(\s*['"]([^'"\n]+)['"]\s*\)""", js)
 
 
 def resolve(specifier: str, importer: str, import_map: dict[str, str]) -> str:

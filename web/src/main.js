@@ -14,6 +14,7 @@ import { CalibrationPanel } from './calibration-panel.js';
 import { Timeline } from './timeline.js';
 import { RecordingsPanel } from './recordings-panel.js';
 import { DevicePanel } from './device-panel.js';
+import { ObjectPanel } from './object-panel.js';
 import { setThreeQuaternionFromWire } from './frames.js';
 import { FrameProfile } from './frame-profile.js';
 import { Toasts } from './toasts.js';
@@ -50,6 +51,7 @@ const calibration = new CalibrationPanel(document.body, state, (msg) => connecti
 const timeline = new Timeline(document.querySelector('[data-testid="timeline"]'), state, connection);
 const recordings = new RecordingsPanel(document.body, state, (msg) => connection.send(msg));
 new DevicePanel(document.body, state, connection); // draws itself on the next animation frame
+const objectPanel = new ObjectPanel(document.getElementById('view3d'), view);
 
 // fps over the last second: timestamps of recent frames in a small ring.
 const FRAME_SLOTS = 256;
@@ -202,7 +204,7 @@ if (Number.isFinite(benchmarkS) && benchmarkS > 0 && benchmarkS <= 3600) { // (a
 }
 
 installTestHooks({
-  state, view, board, charts, readouts, connection, ghost, controls, health, calibration, recordings, timeline, profile,
+  state, view, board, charts, readouts, connection, ghost, controls, health, calibration, recordings, timeline, profile, objectPanel,
   fps: () => measuredFps(),
   frameBudget: () => frameBudget(),
   resetFrameBudget: () => resetFrameBudget(),

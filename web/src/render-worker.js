@@ -10,13 +10,14 @@
 // flat, no labels), so the view shows something before the page has loaded or any data has come.
 //
 // Messages in: {type: 'init', width, height, devicePixelRatio, renderScale}, {type: 'size', width,
-// height}, {type: 'draw', id, pose, labels?}. Out: {type: 'ready', software, renderScale}, {type:
+// height}, {type: 'draw', id, pose, labels?}, {type: 'object', parts, orientation} (custom-object.js; parts null: the board). Out: {type: 'ready', software, renderScale}, {type:
 // 'picture', id (of the pose; 0: the first picture, of the default view, drawn before any pose came), bitmap, shows (view-content.js shownContent), frames, draw_ms}, {type:
 // 'failed', why}.
 
 import { createViewCamera, createViewRenderer, createWorld, drawWorld, isSoftwareRenderer, placeDefaultCamera, SOFTWARE_RENDER_SCALE } from './view-world.js';
 import { applyPose, buildViewContent, setLabelTexts, shownContent } from './view-content.js';
 import { Vector3 } from './three.js';
+import { buildCustomObject, setCustomObject } from './custom-object.js';
 
 let view = null;
 let pending = null; // the newest pose not drawn yet
@@ -70,6 +71,10 @@ self.onmessage = ({ data: m }) => {
   try {
     if (m.type === 'init') init(m);
     else if (m.type === 'size') view?.renderer.setSize(m.width, m.height, false);
+    else if (m.type === 'object') { // your own object in place of the board (null: the board)
+      setCustomObject(view.content, m.parts ? buildCustomObject(m.parts, m.orientation) : null);
+      view.content.customName = m.parts ? m.parts.name : null;
+    }
     else if (m.type === 'draw') {
       // Poses that arrive while a picture is being drawn queue up behind it: only the newest is drawn
       // (the labels are sent only when they change: kept across the poses skipped).

@@ -14,6 +14,7 @@ import { Vector3 } from './three.js';
 import { enuToThree } from './frames.js';
 import { createViewCamera, createViewRenderer, createWorld, DEFAULT_CAMERA_ENU, DEFAULT_TARGET_ENU, drawWorld, isSoftwareRenderer,
   SOFTWARE_RENDER_SCALE } from './view-world.js';
+import { buildCustomObject, setCustomObject } from './custom-object.js';
 import { canRenderInWorker, startRenderWorker, takeEarlyRenderWorker } from './render-worker-start.js';
 import { buildViewContent, labelTexts, POSE_LENGTH, shownContent, writePose } from './view-content.js';
 
@@ -41,6 +42,8 @@ class PageOutput {
   resize(w, h) {
     this.renderer.setSize(w, h, false);
   }
+
+  setObject() {} // (the page draws the view's own content)
 
   draw(inputMs) {
     const t0 = performance.now();
@@ -116,6 +119,10 @@ class WorkerOutput {
     this.worker.postMessage({ type: 'size', width: w, height: h });
   }
 
+  setObject(parts, orientation) {
+    this.worker.postMessage({ type: 'object', parts, orientation });
+  }
+
   draw(inputMs) {
     const v = this.view;
     writePose(v.content, v.camera, v.controls.target, this.pose);
@@ -132,7 +139,7 @@ class WorkerOutput {
     return { mode: 'worker', ready: this.ready !== null && !this.failed, software: this.ready?.software ?? null,
       render_scale: this.ready?.renderScale ?? null, frames: this.latest?.frames ?? 0, draw_ms: this.latest?.drawMs ?? 0,
       sent_id: this.nextId - 1, shown_id: p ? p.id : 0, worker_started_ms: this.startedMs, picture_size: p ? p.size : null,
-      board_q: p ? p.board_q : null, ghost_q: p ? p.ghost_q : null, labels: p ? p.labels : NO_LABELS };
+      board_q: p ? p.board_q : null, ghost_q: p ? p.ghost_q : null, labels: p ? p.labels : NO_LABELS, object: p ? p.object : null };
   }
 }
 
@@ -225,6 +232,7 @@ export class Scene3D {
     this.controls.connect(this.canvas);
     this.output = new PageOutput(this, this.renderScale);
     this._resize();
+    this._needsRender = true;
   }
 
   /** The container's size in CSS pixels (at least 1 x 1). */
@@ -269,6 +277,16 @@ export class Scene3D {
     this.output.resize(w, h);
     this.camera.aspect = w / h;
     this.camera.updateProjectionMatrix();
+    this._needsRender = true;
+  }
+
+  /** Your own object (custom-object.js parts, turned by orientation {forward, up}) in place of the
+   * board, or the board again (null), in the page's model and where it draws. */
+  setObject(parts, orientation) {
+    setCustomObject(this.content, parts ? buildCustomObject(parts, orientation) : null);
+    this.content.customName = parts ? parts.name : null;
+    this.output.setObject(parts, orientation);
+    this._object = parts ? { parts, orientation } : null;
     this._needsRender = true;
   }
 

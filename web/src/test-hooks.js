@@ -42,6 +42,12 @@ export function installTestHooks(parts) {
     tare: () => connection.send({ type: 'tare' }),
     untare: () => connection.send({ type: 'untare' }),
     resetView: () => view.resetView(),
+    /** Your own object shown in place of the board: {name, format, triangles, forward, up}, or null. */
+    object: () => parts.objectPanel.describe(),
+    /** Resolves once the object kept in this browser (if any) is shown. */
+    objectRestored: () => parts.objectPanel.restored.then(() => parts.objectPanel.describe()),
+    /** Turns your object: which of the file's axes is forward (sensor x) and up (sensor z). */
+    turnObject: (forward, up) => parts.objectPanel.turn(forward, up),
     /** [w, x, y, z] of the ghost board (compare filter), or null when it is hidden. */
     ghostQuaternion: () => ghost.quaternion(),
     /** Angle between the two filters from the newest sample (deg), null when not comparing. */

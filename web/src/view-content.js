@@ -102,6 +102,7 @@ export function shownContent(content) {
     board_q: wireArrayFromThreeQuaternion(content.board.quaternion),
     ghost_q: ghostShown ? wireArrayFromThreeQuaternion(content.ghostBoard.quaternion) : null,
     labels: { main: content.mainLabel.text, ghost: ghostShown ? content.ghostLabel.text : null },
+    object: content.customName ?? null, // your own object's name (custom-object.js), null: the board
   };
 }
 
