@@ -132,7 +132,8 @@ def test_calibration_is_saved_and_loaded(tmp_path):
     path = tmp_path / "config" / "calibration" / "win.json"
     assert json.loads(path.read_text())["device"] == "win"
     g = GatewayProcess("--source", "sim:rest@100", "--calibration", str(path), command=GATEWAY, env=env)
-    assert any("calibration of device 'sim': gyro" in line for line in g.lines), g.lines
+    # (a calibration given by path applies to this run's device, sim-rest, and says when it was saved)
+    assert any("calibration of device 'sim-rest'" in line and line.endswith("): gyro") for line in g.lines), g.lines
     ctrl_c(g)
 
 
