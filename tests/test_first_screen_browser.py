@@ -370,3 +370,50 @@ def test_a_stop_is_announced_a_crash_is_not_and_retry_now_brings_it_back(page: P
     g2.proc.kill()  # a crash: no close frame
     expect(overlay).to_contain_text(re.compile(r"^gateway unreachable since \d\d:\d\d:\d\d, retrying"),
                                     timeout=timeout_s(10) * MS)
+
+
+# --- finding 7 of the issue: touch and phone ------------------------------------------------------------
+
+TARGETS_JS = """() => [...document.querySelectorAll('button, select, input, a[data-testid]')]
+  .filter((e) => e.offsetParent && getComputedStyle(e).visibility !== 'hidden' && !e.closest('[hidden]'))
+  .map((e) => { const b = e.getBoundingClientRect();
+    return { id: e.dataset.testid || e.textContent.trim().slice(0, 20), w: b.width, h: b.height }; })"""
+
+
+def test_tap_targets_fit_a_finger_and_the_phone_page_never_scrolls_sideways(browser, gateway_process, fresh_config,
+                                                                           tmp_path):
+    g = gateway_process("--source", "sim:rest@100")
+    touch = browser.new_context(viewport={"width": 390, "height": 844}, has_touch=True, is_mobile=True,
+                                device_scale_factor=3)
+    page = touch.new_page()
+    page.goto(g.http_url + "/")
+    expect(page.get_by_test_id("connection")).to_have_text("connected", timeout=timeout_s(15) * MS)
+    assert page.evaluate("matchMedia('(pointer: coarse)').matches") is True
+    small = [t for t in page.evaluate(TARGETS_JS) if t["w"] < 44 or t["h"] < 44]
+    assert small == [], small
+    # one finger scrolls the page over the 3D view; two turn it
+    assert page.evaluate("getComputedStyle(document.querySelector('[data-testid=\"view3d\"]')).touchAction") == "pan-y"
+    assert page.evaluate("window.imuscope._internals.view.controls.touches.ONE") == -1
+    # the longest health text: every chip of both filters (the live samples' own put back the page stops reading)
+    flags = {"mode": "9D", "heading": "disturbed", "accel_rejected": True, "mag_disturbed": True, "at_rest": True,
+             "warming_up": False, "pushed": True}
+    page.evaluate("""(f) => { const c = window.imuscope._internals.connection; c.ws.onmessage = null;
+        c.handleMessage({type: 'config', filter: {name: 'vqf', params: {}}, compare: {name: 'complementary', params: {}},
+                         calibration: null, device: null});
+        c.handleMessage({type: 'sample', seq: window.imuscope.lastSeq() + 1, t: window.imuscope.latest().t + 0.01,
+                         rx: Date.now() / 1000, q: {w: 1, x: 0, y: 0, z: 0}, euler_deg: {roll: 0, pitch: 0, yaw: 0},
+                         accel_mps2: [0, 0, 9.8], gyro_radps: [0, 0, 0], mag_uT: [20, 0, -40], health: f, health2: f,
+                         q2: {w: 1, x: 0, y: 0, z: 0}, angle_deg: 0}); }""", flags)
+    expect(page.get_by_test_id("health")).to_contain_text("vs complementary", timeout=timeout_s(5) * MS)
+    page.screenshot(path=str(tmp_path / "phone-longest-health-390x844.png"), full_page=True)
+    assert page.evaluate("document.documentElement.scrollWidth") <= 390
+    touch.close()
+    # with a mouse: at least 32 px high
+    desk = browser.new_context(viewport={"width": 1280, "height": 800})
+    page = desk.new_page()
+    page.goto(g.http_url + "/")
+    expect(page.get_by_test_id("connection")).to_have_text("connected", timeout=timeout_s(15) * MS)
+    low = [t for t in page.evaluate(TARGETS_JS) if t["h"] < 32]
+    assert low == [], low
+    page.screenshot(path=str(tmp_path / "mouse-1280x800.png"))
+    desk.close()

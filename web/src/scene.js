@@ -10,7 +10,7 @@
 // Units: millimetres.
 
 import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
-import { Vector3 } from './three.js';
+import { TOUCH, Vector3 } from './three.js';
 import { enuToThree } from './frames.js';
 import { createViewCamera, createViewRenderer, createWorld, DEFAULT_CAMERA_ENU, DEFAULT_TARGET_ENU, drawWorld, isSoftwareRenderer,
   SOFTWARE_RENDER_SCALE } from './view-world.js';
@@ -175,6 +175,10 @@ export class Scene3D {
     this.controls.dampingFactor = 0.12;
     this.controls.minDistance = 60;
     this.controls.maxDistance = 1500;
+    // touch: one finger scrolls the page over the view (the browser keeps vertical pans), two turn and
+    // zoom it; a mouse drags as before
+    this.controls.touches = { ONE: -1, TWO: TOUCH.DOLLY_ROTATE };
+    this.canvas.style.touchAction = 'pan-y';
     // a drag: every frame is drawn until it ends (render()), data or not
     this.controls.addEventListener('start', () => {
       if (!this.dragging) this._dragSinceMs = performance.now();
