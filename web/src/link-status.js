@@ -64,9 +64,10 @@ export class LinkStatus {
       }
       return;
     }
-    const tl = st.replay && st.replay.timeline;
+    // (a replay pauses, seeks and ends by itself: its timeline says so; only a live source stalls)
+    const replay = st.replay && st.replay.timeline;
     const expecting = st.link.wsOpen && st.link.reach.state === 'ok' && st.link.connection === 'connected'
-      && Number.isFinite(this.lastSampleMs) && !(tl && tl.state !== 'playing');
+      && Number.isFinite(this.lastSampleMs) && !replay;
     if (expecting && now - this.lastSampleMs > STALL_MS) st.setReach('stalled', 'gateway', this.lastSampleWallMs);
   }
 
