@@ -5,6 +5,8 @@ from __future__ import annotations
 import json
 import math
 import os
+import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -384,6 +386,33 @@ def test_corrupt_or_foreign_files_give_a_clear_error(tmp_path, content, match):
     path.write_text(content)
     with pytest.raises(CalibrationError, match=match) as info:
         store.load(path)
+    assert str(path) in str(info.value) and "\n" not in str(info.value)
+
+
+_IDENTITY = [[1, 0, 0], [0, 1, 0], [0, 0, 1]]
+
+
+@pytest.mark.parametrize("changes, match", [
+    # a date no calendar shows: the dashboard's toISOString threw on 1e300 and froze every page
+    ({"created_unix_s": 1e300}, "created_unix_s: 1e\\+300 is not a time"),
+    ({"created_unix_s": -1.0}, "created_unix_s: -1 is not a time"),
+    ({"created_unix_s": 4102444801}, "before 2100"),
+    # a huge soft-iron matrix: numpy warned (overflow in det) before the error
+    ({"mag": {"hard_iron_uT": [1, 2, 3], "soft_iron": [[1e300, 0, 0], [0, 1e300, 0], [0, 0, 1e300]]}},
+     r"mag.soft_iron\[0\]\[0\]: 1e\+300 is not a number"),
+    # a quality figure is served to every viewer (hello, config, stats)
+    ({"mag": {"hard_iron_uT": [1, 2, 3], "soft_iron": _IDENTITY, "quality": {"gaps_pct": 1e300}}},
+     "mag.quality.gaps_pct: 1e\\+300"),
+    ({"accel": {"offset_mps2": [0, 0, 0], "scale": [1, 1, 1], "quality": {"poses": -1e7}}}, "accel.quality.poses"),
+    ({"mounting": {"alignment": "+x+y+z", "heading_offset_deg": 1e300}}, "mounting.heading_offset_deg"),
+])
+def test_every_number_of_a_file_is_bounded_and_refused_in_one_line(tmp_path, changes, match):
+    path = tmp_path / "x.json"
+    path.write_text(json.dumps({"version": 1, "device": "x", **changes}))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # numpy's warnings are no answer: one line only
+        with pytest.raises(CalibrationError, match=match) as info:
+            store.load(path)
     assert str(path) in str(info.value) and "\n" not in str(info.value)
 
 

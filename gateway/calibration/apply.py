@@ -43,6 +43,31 @@ FORMAT_VERSION = 1
 # calibration of these chips (the six-position fit itself refuses scales outside 0.5..1.5).
 GAIN_MIN, GAIN_MAX = 0.5, 2.0
 FIELD_MAX_UT = MAG_FULL_SCALE_UT
+# Every number in a file is finite and within +-NUMBER_MAX (no figure of a calibration comes near it:
+# offsets are within the full scales, gains near 1, qualities percentages, counts or degrees), so what
+# the gateway serves from one (hello, config, stats) keeps the protocol's rules; created_unix_s is a time
+# before 2100 (the schema's CalibrationSummary.created_unix_s says the same).
+NUMBER_MAX = 1e6
+CREATED_MAX_UNIX_S = 4102444800.0  # 2100-01-01T00:00:00Z
+
+
+def _numbers_bounded(value, where: str = "") -> None:
+    """CalibrationError naming the first number in a parsed file that is not finite or beyond NUMBER_MAX."""
+    if isinstance(value, bool) or value is None or isinstance(value, str):
+        return
+    if isinstance(value, (int, float)):
+        if not math.isfinite(value) or abs(value) > NUMBER_MAX:
+            raise CalibrationError(f"{where or 'a value'}: {value!r:.40} is not a number a calibration holds "
+                                   f"(finite, within +-{NUMBER_MAX:g})")
+        return
+    if isinstance(value, dict):
+        for key, v in value.items():
+            if key == "created_unix_s" and not where:
+                continue  # (its own range: CREATED_MAX_UNIX_S)
+            _numbers_bounded(v, f"{where}.{key}" if where else str(key)[:40])
+    elif isinstance(value, list):
+        for i, v in enumerate(value):
+            _numbers_bounded(v, f"{where}[{i}]")
 
 
 def _offset(value, what: str, full_scale: float, unit: str) -> tuple[float, float, float]:
@@ -59,9 +84,14 @@ def _gains_plausible(gains, what: str) -> None:
                                f"{GAIN_MIN}..{GAIN_MAX}: not a calibration of this board")
 
 
-def _singular_values(m) -> list[float]:
+def _singular_values(m, what: str = "matrix") -> list[float]:
+    """The matrix's singular values; a matrix numpy cannot take (it would only warn) is one line."""
     import numpy as np
-    return [float(v) for v in np.linalg.svd(np.asarray(m, dtype=float), compute_uv=False)]
+    try:
+        with np.errstate(all="raise"):
+            return [float(v) for v in np.linalg.svd(np.asarray(m, dtype=float), compute_uv=False)]
+    except (FloatingPointError, np.linalg.LinAlgError, ValueError) as exc:
+        raise CalibrationError(f"{what}: not a usable matrix ({exc})") from None
 
 
 def _vec(value, what: str) -> tuple[float, float, float]:
@@ -237,10 +267,14 @@ class Calibration:
                                    f"(this gateway reads version {FORMAT_VERSION})")
         if not isinstance(d["device"], str) or not d["device"]:
             raise CalibrationError("device must be a non-empty string")
+        _numbers_bounded(d)
         kw: dict = {"device": d["device"]}
         created = d.get("created_unix_s", 0.0)
         if not isinstance(created, (int, float)) or isinstance(created, bool) or not math.isfinite(created):
             raise CalibrationError(f"created_unix_s must be a number, got {created!r:.40}")
+        if not 0.0 <= created <= CREATED_MAX_UNIX_S:
+            raise CalibrationError(f"created_unix_s: {created:.6g} is not a time this calibration can have been made "
+                                   f"(0..{CREATED_MAX_UNIX_S:.0f}, before 2100)")
         kw["created_unix_s"] = float(created)
         if d.get("gyro_offset_radps") is not None:
             kw["gyro_offset_radps"] = _offset(d["gyro_offset_radps"], "gyro_offset_radps", GYRO_FULL_SCALE_RADPS, "rad/s")
@@ -253,7 +287,7 @@ class Calibration:
                 kw["accel_matrix"] = _mat(accel["matrix"], "accel.matrix")
                 if abs(_m.determinant(kw["accel_matrix"])) < 1e-6:
                     raise CalibrationError("accel.matrix is singular")
-                _gains_plausible(_singular_values(kw["accel_matrix"]), "accel.matrix")
+                _gains_plausible(_singular_values(kw["accel_matrix"], "accel.matrix"), "accel.matrix")
             elif "scale" in accel:
                 kw["accel_scale"] = _vec(accel["scale"], "accel.scale")
                 if min(abs(v) for v in kw["accel_scale"]) < 1e-6:
@@ -270,7 +304,7 @@ class Calibration:
             kw["mag_soft_iron"] = _mat(mag["soft_iron"], "mag.soft_iron")
             if abs(_m.determinant(kw["mag_soft_iron"])) < 1e-6:
                 raise CalibrationError("mag.soft_iron is singular")
-            _gains_plausible(_singular_values(kw["mag_soft_iron"]), "mag.soft_iron")
+            _gains_plausible(_singular_values(kw["mag_soft_iron"], "mag.soft_iron"), "mag.soft_iron")
             b = mag.get("field_uT")
             if b is not None and (not isinstance(b, (int, float)) or isinstance(b, bool) or not math.isfinite(b)):
                 raise CalibrationError(f"mag.field_uT must be a number, got {str(b)[:40]!r}")
