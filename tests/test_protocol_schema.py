@@ -336,6 +336,11 @@ def test_the_checked_in_examples_are_the_generators_and_match_the_schema():
             assert not errors, (name, example["case"], errors[0].message)
 
 
+def test_the_dashboards_copy_of_the_rules_is_the_generators():
+    on_disk = generate_examples.WEB_SCHEMA_PATH.read_text(encoding="utf-8")
+    assert on_disk == generate_examples.web_schema_module(SCHEMA), "web/src/wire-schema.js is stale: run python protocol/generate_examples.py"
+
+
 def test_a_message_off_the_schema_is_caught():
     """The checker itself: an unknown field, a missing one, a wrong unit, an unknown type all fail."""
     sample = json.loads((generate_examples.EXAMPLES_DIR / "sample.json").read_text())[0]["message"]

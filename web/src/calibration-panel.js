@@ -13,6 +13,7 @@ import { PointCloudView } from './point-cloud.js';
 const STEPS = ['gyro', 'accel', 'mag'];
 const STEP_WORDS = { gyro: 'gyro', accel: 'accelerometer', mag: 'magnetometer' };
 const FACES = ['+z', '-z', '+x', '-x', '+y', '-y']; // the order the gateway asks for them
+const MAX_DATE_S = 8.64e12; // the latest time a Date holds (beyond it toISOString throws)
 
 function fmt(v, d) {
   return Number.isFinite(v) ? v.toFixed(d) : '?';
@@ -32,7 +33,9 @@ function detailsText(c) {
   if (!c) return 'raw sensor values are used (no calibration applied)';
   const out = [];
   if (c.device) out.push(`device ${c.device}`);
-  if (Number.isFinite(c.created_unix_s)) out.push(`created ${new Date(c.created_unix_s * 1000).toISOString().slice(0, 16).replace('T', ' ')} UTC`);
+  if (Number.isFinite(c.created_unix_s) && Math.abs(c.created_unix_s) < MAX_DATE_S) {
+    out.push(`created ${new Date(c.created_unix_s * 1000).toISOString().slice(0, 16).replace('T', ' ')} UTC`);
+  }
   if (c.mounting) out.push(`mounting ${c.mounting}`);
   if (Number.isFinite(c.heading_offset_deg)) out.push(`heading offset ${c.heading_offset_deg.toFixed(1)}°`);
   const q = c.mag_quality;
@@ -43,7 +46,7 @@ function detailsText(c) {
   return out.join(' · ');
 }
 
-const when = (c) => (Number.isFinite(c.created_unix_s)
+const when = (c) => (Number.isFinite(c.created_unix_s) && Math.abs(c.created_unix_s) < MAX_DATE_S
   ? new Date(c.created_unix_s * 1000).toISOString().slice(0, 16).replace('T', ' ') + ' UTC' : 'an unknown date');
 const covers = (c) => STEPS.filter((s) => c[s]).map((s) => STEP_WORDS[s]).join(', ') || 'nothing';
 

@@ -1,4 +1,5 @@
-// WebSocket client for the wire protocol (v1): connects, hands each parsed message to the dispatcher (dispatch.js)
+// WebSocket client for the wire protocol (v1): connects, checks each message against the protocol's rules
+// (wire-check.js: one that breaks them is dropped and said) and hands it to the dispatcher (dispatch.js)
 // that writes DashboardState, reconnects with back-off. It never renders. `onMessageTimed(ms)`, when
 // set, hears how long each message took (parse + state), for the frame budget.
 // Why a socket closed: a browser sees a refused handshake (401: a wrong or expired token) as a bare
@@ -6,6 +7,7 @@
 // out of reach (retrying), `"token": "refused"` a link that will never work (no retrying).
 
 import { dispatch } from './dispatch.js';
+import { checkMessage } from './wire-check.js';
 import { LINK_WORDS } from './wording.js';
 
 const BACKOFF_MIN_MS = 500;
@@ -187,17 +189,32 @@ export class Connection {
   }
 
   _onMessage(data) {
-    const st = this.state;
     if (typeof data !== 'string') return; // v1 is JSON text only
     let msg;
     try {
       msg = JSON.parse(data);
     } catch {
-      st.note('error', LINK_WORDS.notJson);
+      this.state.note('error', LINK_WORDS.notJson);
       return;
     }
-    if (!msg || typeof msg !== 'object') return;
-    this.handleMessage(msg);
+    this.receive(msg);
+  }
+
+  /** A parsed message from the wire (this socket or a broker): checked against the protocol's rules,
+   * then into the state. One that breaks them, or that a part of the page fails on, is said and dropped;
+   * nothing else stops. */
+  receive(msg) {
+    const why = checkMessage(msg);
+    const type = msg && typeof msg.type === 'string' ? msg.type.slice(0, 40) : 'untyped';
+    if (why) {
+      this.state.noteUnshown(`${type} refused`, why);
+      return;
+    }
+    try {
+      this.handleMessage(msg);
+    } catch (err) {
+      this.state.noteUnshown(`${type} handling`, `${type}: ${err && err.message}`, err);
+    }
   }
 
   /** Run one message's handling, timed when the hook is set. */
@@ -211,7 +228,7 @@ export class Connection {
     this.onMessageTimed(performance.now() - t);
   }
 
-  /** One parsed wire protocol message into the state (also used by MqttConnection). */
+  /** One checked wire protocol message into the state (the device panel hears each one here first). */
   handleMessage(msg) {
     dispatch(this.state, msg);
   }

@@ -1,7 +1,8 @@
 // The one dispatcher: every wire protocol message from the gateway (over /ws or through a broker) goes to
 // the reducers of the concerns it touches, in a fixed order, each writing its own part of DashboardState.
 // A `samples` batch is its samples one by one; a `history` is its samples between the counters' mark and
-// their restoring (reducers/latest.js).
+// their restoring (reducers/latest.js). A reducer that throws is isolated: the message is noted as not
+// shown (DashboardState.noteUnshown) and the other reducers and messages go on.
 
 import { linkReducer } from './reducers/link.js';
 import { sourceReducer } from './reducers/source.js';
@@ -18,25 +19,32 @@ import { notesReducer } from './reducers/notes.js';
 // The order matters where one concern reads another's: health reads the sample's time (latest);
 // compared and health see the config before the config reducer changes it (a comparison that starts or
 // stops); the chart row is the sample as latest, compared and health left it.
-const REDUCERS = [
-  linkReducer, sourceReducer, replayReducer, latestReducer, comparedReducer, healthReducer, configReducer,
-  calibrationReducer, recordingReducer, chartReducer, notesReducer,
-];
+const REDUCERS = {
+  link: linkReducer, source: sourceReducer, replay: replayReducer, latest: latestReducer, compared: comparedReducer,
+  health: healthReducer, config: configReducer, calibration: calibrationReducer, recording: recordingReducer,
+  chart: chartReducer, notes: notesReducer,
+};
 
-/** message type -> the reducers' handlers for it, in REDUCERS order. Unknown types have none (a newer
- * gateway may add some). */
+/** message type -> the reducers' handlers for it ([concern, handler]), in REDUCERS order. Unknown types
+ * have none. */
 const ROUTES = new Map();
-for (const reducer of REDUCERS) {
+for (const [concern, reducer] of Object.entries(REDUCERS)) {
   for (const [type, handler] of Object.entries(reducer)) {
     if (!ROUTES.has(type)) ROUTES.set(type, []);
-    ROUTES.get(type).push(handler);
+    ROUTES.get(type).push([concern, handler]);
   }
 }
 
 function route(st, type, body) {
   const handlers = ROUTES.get(type);
   if (!handlers || !body || typeof body !== 'object') return;
-  for (let i = 0; i < handlers.length; i++) handlers[i](st, body);
+  for (let i = 0; i < handlers.length; i++) {
+    try {
+      handlers[i][1](st, body);
+    } catch (err) {
+      st.noteUnshown(`${type} in the ${handlers[i][0]} state`, `${type}: ${err && err.message}`, err);
+    }
+  }
 }
 
 /** One parsed message into the state. */

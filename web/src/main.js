@@ -94,11 +94,8 @@ let lastReadoutsMs = -Infinity;
 const wireQ = { w: 1, x: 0, y: 0, z: 0 };
 let shownSampleVersion = -1;
 let shownSeq = null;
-function frame(nowMs) {
-  frameTimes[frameHead] = nowMs;
-  frameHead = (frameHead + 1) % FRAME_SLOTS;
-  frameCount++;
-
+/** The newest sample onto the board; the rate; the ghost. */
+function showSample(nowMs) {
   if (state.sampleVersion !== shownSampleVersion && state.hasSample) {
     const q = state.q;
     wireQ.w = q[0]; wireQ.x = q[1]; wireQ.y = q[2]; wireQ.z = q[3];
@@ -116,29 +113,51 @@ function frame(nowMs) {
     if (viewStarting.textContent !== text) viewStarting.textContent = text;
   }
   ghost.update();
+}
+function draw3d(nowMs) {
   if (ghost.visible || state.uiVersion !== drawnUiVersion || state.config.version !== drawnConfigVersion
       || nowMs - lastDrawMs > SAFETY_REDRAW_MS) view.invalidate();
-  const t0 = performance.now();
   if (view.render()) {
     lastDrawMs = nowMs;
     drawnUiVersion = state.uiVersion;
     drawnConfigVersion = state.config.version;
     framesDrawn3d++;
   }
-  const t1 = performance.now();
-  charts.update(); // the charts' own drawing runs after this callback, timed by their draw hooks
-  const t2 = performance.now();
+}
+function updateReadouts(nowMs) {
   if (nowMs - lastReadoutsMs >= READOUTS_EVERY_MS) {
     lastReadoutsMs = nowMs;
     readouts.update(nowMs);
   }
-  controls.update();
-  health.update();
-  toasts.update(nowMs);
-  linkStatus.update();
-  calibration.update();
-  timeline.update();
-  recordings.update();
+}
+// The parts of the page the frame updates after the 3D view and the charts, each on its own: one that
+// throws (a value it cannot show) is noted and the others, and the next frames, go on.
+const PANELS = [
+  ['the readouts', updateReadouts], ['the controls', () => controls.update()], ['the health chips', () => health.update()],
+  ['the messages', (nowMs) => toasts.update(nowMs)], ['the link status', () => linkStatus.update()],
+  ['the calibration panel', () => calibration.update()], ['the timeline', () => timeline.update()],
+  ['the recordings panel', () => recordings.update()],
+];
+/** One part of the frame, isolated: a failure is noted (once in the console) and the frame goes on. */
+function run(part, update, nowMs) {
+  try {
+    update(nowMs);
+  } catch (err) {
+    state.noteUnshown(part, `${part} failed on it: ${err && err.message}`, err);
+  }
+}
+function frame(nowMs) {
+  frameTimes[frameHead] = nowMs;
+  frameHead = (frameHead + 1) % FRAME_SLOTS;
+  frameCount++;
+
+  run('the board', showSample, nowMs);
+  const t0 = performance.now();
+  run('the 3D view', draw3d, nowMs);
+  const t1 = performance.now();
+  run('the charts', () => charts.update(), nowMs); // the charts' own drawing runs after this callback, timed by their draw hooks
+  const t2 = performance.now();
+  for (let i = 0; i < PANELS.length; i++) run(PANELS[i][0], PANELS[i][1], nowMs);
   const t3 = performance.now();
   profile.add('3d render', t1 - t0);
   profile.add('charts update', t2 - t1);
@@ -170,8 +189,8 @@ function frameBudget() {
   return budget;
 }
 function loop(nowMs) {
+  requestAnimationFrame(loop); // first: nothing in this frame can stop the next one
   frame(nowMs);
-  requestAnimationFrame(loop);
 }
 requestAnimationFrame(loop);
 

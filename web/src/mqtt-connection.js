@@ -6,7 +6,8 @@
 //   PREFIX/STREAM/samples  full samples, batched ({"type":"samples","samples":[...]}) — the default
 //   PREFIX/STREAM/q        compact orientation at a lower rate (&fields=q: orientation only)
 //   PREFIX/STREAM/stats    the once-a-second stats
-// It never publishes: the broker's ACL gives viewers read access only.
+// It never publishes: the broker's ACL gives viewers read access only. What comes through a broker is
+// checked like what comes over /ws (Connection.receive), and each topic carries only its own message type.
 
 import mqtt from 'mqtt';
 import { Connection } from './connection.js';
@@ -14,6 +15,9 @@ import { setSourceState } from './reducers/source.js';
 import { LINK_WORDS } from './wording.js';
 
 const RECONNECT_MS = 1000;
+/** the message types each topic may carry */
+const TOPIC_TYPES = { hello: ['hello'], samples: ['samples', 'sample'], stats: ['stats'], q: ['sample'] };
+const SOURCE_STATES = ['connecting', 'connected', 'lost', 'reconnected', 'ended', 'error'];
 const DEFAULT_PREFIX = 'imuscope';
 const TOPIC_LEVEL = /^[^+#/\u0000]+$/;
 
@@ -103,28 +107,37 @@ export class MqttConnection extends Connection {
   }
 
   _onBrokerMessage(topic, payload) {
+    const st = this.state;
     let msg;
     try {
       msg = JSON.parse(this.decoder.decode(payload));
     } catch {
-      this.state.note('error', LINK_WORDS.brokerNotJson(topic));
+      st.note('error', LINK_WORDS.brokerNotJson(topic));
       return;
     }
-    if (!msg || typeof msg !== 'object') return;
     const kind = topic.slice(topic.lastIndexOf('/') + 1);
-    if (kind === 'status') this._onGatewayStatus(msg);
-    else if (kind === 'q') this.handleMessage({ type: 'sample', ...msg });
-    else if (kind === 'hello' || kind === 'samples' || kind === 'stats') this.handleMessage(msg);
+    if (kind === 'status') {
+      this._onGatewayStatus(msg);
+      return;
+    }
+    if (!Object.hasOwn(TOPIC_TYPES, kind)) return;
+    if (kind === 'q' && msg && typeof msg === 'object' && !Array.isArray(msg)) msg = { type: 'sample', ...msg };
+    if (!msg || !TOPIC_TYPES[kind].includes(msg.type)) {
+      st.noteUnshown(`${kind} topic`, `the ${kind} topic carried ${msg && typeof msg.type === 'string' ? `a ${msg.type.slice(0, 40)}` : 'no protocol message'}`);
+      return;
+    }
+    this.receive(msg);
   }
 
   /** The gateway's own link to the broker: "offline" (a clean stop or its last will) shows as lost. */
   _onGatewayStatus(msg) {
     const st = this.state;
+    if (!msg || typeof msg !== 'object') return;
     if (msg.state === 'offline') {
-      setSourceState(st, 'lost', LINK_WORDS.gatewayOfflineDetail(msg.reason));
+      setSourceState(st, 'lost', LINK_WORDS.gatewayOfflineDetail(typeof msg.reason === 'string' ? msg.reason.slice(0, 200) : ''));
       st.note('info', LINK_WORDS.gatewayOffline, 'source');
     } else if (msg.state === 'online' && st.source.state === 'lost' && st.link.hello) {
-      setSourceState(st, msg.source_state || st.link.hello.state || 'connected', '');
+      setSourceState(st, SOURCE_STATES.includes(msg.source_state) ? msg.source_state : st.link.hello.state || 'connected', '');
     }
   }
 }

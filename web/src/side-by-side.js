@@ -87,23 +87,31 @@ if (!names.length) {
 }
 
 const wireQ = { w: 1, x: 0, y: 0, z: 0 };
+function updateView(v, nowMs) {
+  const st = v.state;
+  if (st.hasSample && st.sampleVersion !== v.shownVersion) {
+    wireQ.w = st.q[0]; wireQ.x = st.q[1]; wireQ.y = st.q[2]; wireQ.z = st.q[3];
+    setThreeQuaternionFromWire(v.board.quaternion, wireQ);
+    v.shownVersion = st.sampleVersion;
+  }
+  st.updateRate(nowMs);
+  v.scene.render();
+  v.readouts.update(nowMs);
+  v.health.update();
+}
+/** Every view, each on its own: one that throws on what it was sent is noted and the others go on. */
 function frame(nowMs) {
   for (const v of views) {
-    const st = v.state;
-    if (st.hasSample && st.sampleVersion !== v.shownVersion) {
-      wireQ.w = st.q[0]; wireQ.x = st.q[1]; wireQ.y = st.q[2]; wireQ.z = st.q[3];
-      setThreeQuaternionFromWire(v.board.quaternion, wireQ);
-      v.shownVersion = st.sampleVersion;
+    try {
+      updateView(v, nowMs);
+    } catch (err) {
+      v.state.noteUnshown(`stream ${v.name}`, `stream ${v.name}: ${err && err.message}`, err);
     }
-    st.updateRate(nowMs);
-    v.scene.render();
-    v.readouts.update(nowMs);
-    v.health.update();
   }
 }
 function loop(nowMs) {
+  requestAnimationFrame(loop); // first: nothing in this frame can stop the next one
   frame(nowMs);
-  requestAnimationFrame(loop);
 }
 if (views.length) requestAnimationFrame(loop);
 for (const v of views) v.connection.start();

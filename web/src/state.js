@@ -15,6 +15,7 @@ import { initialRecording } from './reducers/recording.js';
 import { initialReplay } from './reducers/replay.js';
 import { initialLatest } from './reducers/latest.js';
 import { initialChart } from './reducers/chart.js';
+import { unshownText } from './wording.js';
 
 export { CHART_COLUMNS, CHART_WINDOW_S, CHART_MAX_POINTS_PER_S } from './reducers/chart.js';
 export { MAX_CAL_POINTS, MAX_CAL_MISSING } from './reducers/calibration.js';
@@ -28,6 +29,7 @@ const RATE_SLOTS = 16;
 const RATE_MIN_SPAN_S = 0.3;
 const RATE_MIN_WALL_S = 0.5;
 const MAX_MESSAGES = 20; // toasts kept (toasts.js shows the newest few)
+const UNSHOWN_NOTE_EVERY_MS = 1000; // a flood of bad messages renews its toast at most this often
 
 export class DashboardState {
   constructor() {
@@ -44,6 +46,8 @@ export class DashboardState {
 
     this.messages = []; // {kind: 'error'|'info', text, topic, atMs}: the toasts (toasts.js); one per topic
     this.uiVersion = 0; // bumps when connection/source/tare text may have changed
+    // Messages not shown (refused by the protocol's rules, or a part of the page failed on them).
+    this.unshown = { count: 0, last: '', logged: new Set(), notedAtMs: -Infinity };
 
     // Rate: snapshots of (arrival ms, samplesReceived, sensor t) every RATE_SNAPSHOT_MS.
     this._rateNow = new Float64Array(RATE_SLOTS);
@@ -77,6 +81,26 @@ export class DashboardState {
     this.messages.push({ kind, text, topic, atMs: performance.now() });
     if (this.messages.length > MAX_MESSAGES) this.messages.shift();
     this.uiVersion++;
+  }
+
+  /**
+   * A message the page could not show: the wire check refused it, or a reducer or a view threw on it.
+   * The page goes on; the console hears of each kind once, the toast says it in plain words.
+   * @param {string} kind  what failed (`hello refused`, `the calibration panel`, ...): logged once each
+   * @param {string} detail  what was wrong
+   */
+  noteUnshown(kind, detail, err = undefined) {
+    const u = this.unshown;
+    u.count++;
+    u.last = detail;
+    if (!u.logged.has(kind)) {
+      u.logged.add(kind);
+      console.warn(`imuscope: a message could not be shown (${kind}): ${detail}`, ...(err ? [err] : []));
+    }
+    const now = performance.now();
+    if (now - u.notedAtMs < UNSHOWN_NOTE_EVERY_MS) return;
+    u.notedAtMs = now;
+    this.note('error', unshownText(detail), 'unshown');
   }
 
   /** The link to the gateway: 'ok' | 'unreachable' | 'invalid' (sinceMs: when it stopped being ok). */

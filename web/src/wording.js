@@ -62,3 +62,8 @@ export const LINK_WORDS = {
   gatewayOffline: 'the gateway is offline: waiting for it to come back',
   gatewayOfflineDetail: (reason) => `the gateway is offline${reason ? ` (${reason})` : ''}`,
 };
+
+/** A message the page could not show: the protocol's rules refused it, or a part of the page failed on it. */
+export function unshownText(where) {
+  return `a message could not be shown${where ? ` (${where})` : ''}`;
+}
