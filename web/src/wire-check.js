@@ -1,11 +1,13 @@
 // Every message from the wire (the gateway's /ws, a broker's topics) is checked against the protocol's
 // rules before anything reads it: types, ranges, closed shapes, array lengths (wire-schema.js, generated
-// from protocol/v1/messages.schema.json). JSON has no NaN, but 1e400 parses to Infinity: a `number` is a
-// finite one. checkMessage says what is wrong in plain words, or null.
+// from protocol/v1/messages.schema.json). JSON has no NaN, but 1e400 parses to Infinity: every number,
+// also inside what the schema leaves open (link counters, qualities), is a finite one. checkMessage
+// says what is wrong in plain words, or null.
 
 import { WIRE_DEFS } from './wire-schema.js';
 
 const REF = '#/$defs/';
+const OPEN = {}; // the rule of what the schema leaves open: any JSON value, its numbers finite
 
 function typeOk(type, v) {
   switch (type) {
@@ -41,6 +43,7 @@ const within = (p, part) => { p.at.push(part); return p; };
 /** null when `v` keeps the rules of `node`, else the problem. */
 function check(node, v) {
   while (node.$ref) node = WIRE_DEFS[node.$ref.slice(REF.length)];
+  if (typeof v === 'number' && !Number.isFinite(v)) return problem(`is ${v}, not a finite number`); // (anywhere, open objects too)
   const type = node.type;
   if (type !== undefined) {
     const ok = typeof type === 'string' ? typeOk(type, v) : type.some((t) => typeOk(t, v));
@@ -61,11 +64,10 @@ function check(node, v) {
   } else if (Array.isArray(v)) {
     if (node.maxItems !== undefined && v.length > node.maxItems) return problem(`has ${v.length} items, more than ${node.maxItems}`);
     if (node.minItems !== undefined && v.length < node.minItems) return problem(`has ${v.length} items, fewer than ${node.minItems}`);
-    if (node.items) {
-      for (let i = 0; i < v.length; i++) {
-        const p = check(node.items, v[i]);
-        if (p) return within(p, `[${i}]`);
-      }
+    const items = node.items || OPEN;
+    for (let i = 0; i < v.length; i++) {
+      const p = check(items, v[i]);
+      if (p) return within(p, `[${i}]`);
     }
   } else if (v !== null && typeof v === 'object') {
     const p = checkObject(node, v);
@@ -101,10 +103,8 @@ function checkObject(node, v) {
     }
     const rule = Object.hasOwn(props, key) ? props[key] : node.additionalProperties;
     if (rule === false) return within(problem('is not part of the protocol'), `.${key.slice(0, 40)}`);
-    if (rule && rule !== true) {
-      const p = check(rule, v[key]);
-      if (p) return within(p, `.${key}`);
-    }
+    const p = check(rule && rule !== true ? rule : OPEN, v[key]); // (an open object's values: finite numbers)
+    if (p) return within(p, `.${key}`);
   }
   return null;
 }
