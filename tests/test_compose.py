@@ -80,6 +80,9 @@ def test_the_broker_profile_runs_mosquitto_with_our_acl_and_a_gateway_publishing
     assert mounts["/mosquitto/config/acl"] == str(ROOT / "deploy/mosquitto/acl")
     conf = (ROOT / "deploy/mosquitto/mosquitto.conf").read_text().splitlines()
     assert "protocol websockets" in conf and "acl_file /mosquitto/config/acl" in conf
+    # a broker's packet size is bounded (a 6.9 MB samples message stalled ?mqtt= pages), and the README says it
+    assert "max_packet_size 262144" in conf
+    assert "`max_packet_size 262144`" in (ROOT / "README.md").read_text()
     assert {(p["host_ip"], p["target"]) for p in broker["ports"]} == {("127.0.0.1", 1883), ("127.0.0.1", 9001)}
     command = gateway["command"]
     assert command[command.index("--mqtt") + 1] == "mqtt://broker:1883/imuscope"

@@ -1,7 +1,8 @@
 // The page's link to the gateway, made visible (data-testid="link-overlay" over the 3D view, and
 // body[data-link] that dims the view and greys the readouts in style.css): "gateway unreachable since
 // HH:MM:SS, retrying" while the socket is down, "this link is invalid or has expired" once a token was
-// refused (no retrying, no operator controls). The state is DashboardState.reach (connection.js).
+// refused (no retrying, no operator controls); "no data from the broker since HH:MM:SS" when a broker's
+// subscription stalled (mqtt-connection.js). The state is DashboardState.reach (connection.js).
 
 function clockText(ms) {
   const d = new Date(ms);
@@ -17,6 +18,7 @@ export function reachText(reach, rotated = false, retryInS = NaN, stopped = fals
   const retry = Number.isFinite(retryInS) ? `retrying in ${Math.max(0, Math.ceil(retryInS))} s` : 'retrying';
   if (reach.state === 'unreachable' && stopped) return `the gateway was stopped at ${clockText(reach.sinceMs)}; ${retry}`;
   if (reach.state === 'unreachable') return `${reach.what} unreachable since ${clockText(reach.sinceMs)}, ${retry}`;
+  if (reach.state === 'stalled' && reach.what === 'broker') return `no data from the broker since ${clockText(reach.sinceMs)}`;
   if (reach.state === 'stalled') return `no data since ${clockText(reach.sinceMs)}: the board sends nothing (the link is up)`;
   if (reach.state === 'invalid' && rotated) return 'the operator made a new viewer link: this one no longer works, ask them for the new one';
   if (reach.state === 'invalid') return 'this link is invalid or has expired: ask whoever shared it for a new one';
@@ -68,7 +70,7 @@ export class LinkStatus {
     const replay = st.replay && st.replay.timeline;
     const expecting = st.link.wsOpen && st.link.reach.state === 'ok' && st.link.connection === 'connected'
       && Number.isFinite(this.lastSampleMs) && !replay;
-    if (expecting && now - this.lastSampleMs > STALL_MS) st.setReach('stalled', 'gateway', this.lastSampleWallMs);
+    if (expecting && now - this.lastSampleMs > STALL_MS) st.setReach('stalled', st.link.via, this.lastSampleWallMs);
   }
 
   update() {

@@ -7,7 +7,10 @@
 //   PREFIX/STREAM/q        compact orientation at a lower rate (&fields=q: orientation only)
 //   PREFIX/STREAM/stats    the once-a-second stats
 // It never publishes: the broker's ACL gives viewers read access only. What comes through a broker is
-// checked like what comes over /ws (Connection.receive), and each topic carries only its own message type.
+// checked like what comes over /ws (Connection.receive), each topic carries only its own message type,
+// and a broker's hello never makes the page an operator's. A subscription that stops delivering (a
+// broker that dropped us silently, a message over its size limit) shows "no data from the broker
+// since HH:MM:SS" and the page connects afresh.
 
 import mqtt from 'mqtt';
 import { Connection } from './connection.js';
@@ -15,6 +18,9 @@ import { setSourceState } from './reducers/source.js';
 import { LINK_WORDS } from './wording.js';
 
 const RECONNECT_MS = 1000;
+// stats come once a second: this long with nothing at all from a connected broker is a stalled subscription
+const STALL_AFTER_MS = 5000;
+const STALL_CHECK_MS = 1000;
 /** the message types each topic may carry */
 const TOPIC_TYPES = { hello: ['hello'], samples: ['samples', 'sample'], stats: ['stats'], q: ['sample'] };
 const SOURCE_STATES = ['connecting', 'connected', 'lost', 'reconnected', 'ended', 'error'];
@@ -48,6 +54,11 @@ export class MqttConnection extends Connection {
     this.options = options;
     this.client = null;
     this.decoder = new TextDecoder();
+    this.lastDataMs = -Infinity; // wall clock of the last message from the broker
+    this.connectedAtMs = NaN; // of the last connect
+    this._stallTimer = null;
+    state.link.via = 'broker';
+    state.link.role = 'viewer';
   }
 
   start() {
@@ -73,7 +84,8 @@ export class MqttConnection extends Connection {
     client.on('connect', () => {
       this.everOpened = true;
       st.link.wsOpen = true; // "connected" once the retained hello says the source is up
-      st.setReach('ok', 'broker');
+      this.connectedAtMs = Date.now(); // (the stall clock starts at the subscription)
+      if (st.link.reach.state !== 'stalled') st.setReach('ok', 'broker'); // (a stall ends with data only)
       client.subscribe(topicsFor(this.options), { qos: 0 }, (err) => {
         if (err) st.note('error', LINK_WORDS.brokerRefusedSubscription(err.message));
       });
@@ -86,13 +98,29 @@ export class MqttConnection extends Connection {
     client.on('close', () => {
       st.link.wsOpen = false;
       // the broker went away (or never answered): what the page shows is stale until it is back
-      if (!this.stopped) st.setReach('unreachable', 'broker');
+      if (!this.stopped && st.link.reach.state !== 'stalled') st.setReach('unreachable', 'broker');
     });
     client.on('error', (err) => st.note('error', LINK_WORDS.broker(err.message), 'link'));
+    clearInterval(this._stallTimer);
+    this._stallTimer = setInterval(() => this._checkStall(), STALL_CHECK_MS);
+  }
+
+  /** Nothing from a connected broker for STALL_AFTER_MS since the last message (or the connect): say since
+   * when, and connect afresh (the socket is dropped; the client's own reconnecting takes over). */
+  _checkStall(nowMs = Date.now()) {
+    const st = this.state;
+    const client = this.client;
+    if (this.stopped || !client || !client.connected) return;
+    const since = Math.max(this.lastDataMs, this.connectedAtMs);
+    if (!(nowMs - since > STALL_AFTER_MS)) return;
+    st.setReach('stalled', 'broker', Number.isFinite(this.lastDataMs) ? this.lastDataMs : this.connectedAtMs);
+    if (client.stream && typeof client.stream.destroy === 'function') client.stream.destroy();
   }
 
   stop() {
     this.stopped = true;
+    clearInterval(this._stallTimer);
+    this._stallTimer = null;
     if (this.client) this.client.end(true);
     this.client = null;
     this.state.link.wsOpen = false;
@@ -108,6 +136,12 @@ export class MqttConnection extends Connection {
 
   _onBrokerMessage(topic, payload) {
     const st = this.state;
+    this.lastDataMs = Date.now();
+    const kind = topic.slice(topic.lastIndexOf('/') + 1);
+    if (st.link.reach.state === 'stalled' && (kind === 'samples' || kind === 'q')) { // (samples end a stall)
+      st.setReach('ok', 'broker');
+      if (st.source.state) setSourceState(st, st.source.state, st.source.detail);
+    }
     let msg;
     try {
       msg = JSON.parse(this.decoder.decode(payload));
@@ -115,7 +149,6 @@ export class MqttConnection extends Connection {
       st.note('error', LINK_WORDS.brokerNotJson(topic));
       return;
     }
-    const kind = topic.slice(topic.lastIndexOf('/') + 1);
     if (kind === 'status') {
       this._onGatewayStatus(msg);
       return;
@@ -127,6 +160,11 @@ export class MqttConnection extends Connection {
       return;
     }
     this.receive(msg);
+  }
+
+  /** Through a broker the page is a viewer, whatever a hello there says (its device panel too). */
+  receive(msg) {
+    super.receive(msg && msg.type === 'hello' && msg.role !== 'viewer' ? { ...msg, role: 'viewer' } : msg);
   }
 
   /** The gateway's own link to the broker: "offline" (a clean stop or its last will) shows as lost. */

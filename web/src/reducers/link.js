@@ -9,6 +9,7 @@ export function initialLink() {
   return {
     connection: 'connecting', wsOpen: false, reach: { state: 'ok', sinceMs: NaN, what: 'gateway' },
     hello: null, role: 'operator', shared: false,
+    via: 'gateway', // 'broker': a view through a broker (mqtt-connection.js): read-only whatever its hello says
     viewers: NaN, // connections to the stream (stats.viewers), this page included
     rotated: false, // the operator replaced the viewer link this page held (its socket closed so)
   };
@@ -17,7 +18,9 @@ export function initialLink() {
 export const linkReducer = {
   hello(st, h) {
     st.link.hello = h;
-    st.link.role = h.role === 'viewer' ? 'viewer' : 'operator';
+    // the role comes only from the gateway's own /ws hello; a broker's (anyone may publish one) never makes
+    // an operator
+    st.link.role = st.link.via === 'gateway' && h.role === 'operator' ? 'operator' : 'viewer';
     st.link.shared = h.shared === true;
     st.uiVersion++;
   },
