@@ -416,6 +416,14 @@ def test_every_number_of_a_file_is_bounded_and_refused_in_one_line(tmp_path, cha
     assert str(path) in str(info.value) and "\n" not in str(info.value)
 
 
+def test_a_file_loaded_keeps_the_protocols_rules_for_what_is_served():
+    """The gateway's bound on created_unix_s is the schema's (the dashboard checks the same rule)."""
+    from gateway.calibration.apply import CREATED_MAX_UNIX_S
+    schema = json.loads((Path(__file__).resolve().parents[1] / "protocol" / "v1" / "messages.schema.json").read_text())
+    created = schema["$defs"]["CalibrationSummary"]["properties"]["created_unix_s"]
+    assert (created["minimum"], created["maximum"]) == (0, CREATED_MAX_UNIX_S)
+
+
 def test_a_file_of_another_device_is_refused(session_run, tmp_path):
     path = store.save(_cal(session_run, device="a/b"), directory=tmp_path)
     assert path.name == "a_b.json"
