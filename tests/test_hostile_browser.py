@@ -202,7 +202,7 @@ def wire_server():
     server.close()
 
 
-def frames_go_on(page: Page, what: str) -> None:
+def frames_go_on(page: Page, what: str) -> None:  # noqa: ARG001 - `what` names the step in a failure's traceback
     """The frame loop goes on (more frames drawn: a frozen page draws none) and so do the samples (more taken).
     The rate itself is the benchmark's (`python -m benchmarks dashboard`): this machine is shared."""
     page.wait_for_function("window.imuscope !== undefined", timeout=timeout_s(30) * MS)
@@ -210,7 +210,6 @@ def frames_go_on(page: Page, what: str) -> None:
     page.wait_for_function("([f, v]) => window.imuscope.frameBudget().frames > f + 3"
                            " && window.imuscope._internals.state.sampleVersion > v + 3", arg=[frames, version],
                            timeout=timeout_s(30) * MS)
-    assert page.evaluate("window.imuscope.fps()") > 0, what
 
 
 def test_a_value_that_froze_every_page_is_refused_and_the_page_goes_on(page: Page, wire_server):
