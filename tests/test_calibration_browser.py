@@ -9,6 +9,7 @@ from __future__ import annotations
 import base64
 import json
 import math
+import re
 
 import numpy as np
 import pytest
@@ -205,3 +206,32 @@ def test_two_simulated_streams_save_to_a_device_file_each(page: Page, gateway_pr
     assert json.loads(target.read_text())["device"] == "sim-2"
     assert not (tmp_path / "calibration" / "sim.json").exists()  # the other stream's file is untouched
     expect(page.get_by_test_id("calibration-details")).to_contain_text("device sim-2", timeout=timeout_s(10) * 1000)
+
+
+def test_a_step_closed_with_escape_shows_in_the_top_bar_and_finished_means_save(page: Page, gateway_process, tmp_path):
+    """A running step stays in sight with the panel closed; finished, the header says 'not saved yet'
+    and save is the primary button; saved, the header is the saved calibration's."""
+    path = tmp_path / "cal.json"
+    g = gateway_process("--source", "sim:calibrate@100", "--calibration", str(path))
+    open_panel(page, g.http_url)
+    toggle = page.get_by_test_id("calibration-toggle")
+    page.get_by_test_id("calibrate-gyro").click()
+    page.wait_for_function(f"{RUN}.state === 'running'", timeout=timeout_s(10) * 1000)
+    page.keyboard.press("Escape")
+    expect(page.get_by_test_id("calibration-panel")).to_be_hidden()
+    expect(toggle).to_have_attribute("data-calibration", "running")
+    expect(toggle).to_have_attribute("aria-label", re.compile(r"^calibration: gyro step running, \d+ %$"))
+    expect(toggle).to_have_text("calibration")  # (its text stays: the top bar does not move)
+    page.screenshot(path=str(tmp_path / "calibration-running-closed.png"))
+    expect(toggle).to_have_attribute("data-calibration", "unsaved", timeout=timeout_s(60) * 1000)
+    expect(toggle).to_have_attribute("aria-label", "calibration: finished, not saved: gyro")
+    toggle.click()
+    expect(page.get_by_test_id("calibration-state")).to_have_text(re.compile(r"^not saved yet: gyro ✓ \(now: .+\)$"))
+    expect(page.get_by_test_id("calibrate-save")).to_have_class(re.compile(r"\bprimary\b"))
+    page.screenshot(path=str(tmp_path / "calibration-finished.png"))
+    page.get_by_test_id("calibrate-save").click()
+    expect(page.get_by_test_id("calibration-saved")).to_have_text(f"saved to {path}", timeout=timeout_s(10) * 1000)
+    expect(page.get_by_test_id("calibration-state")).to_contain_text("gyro ✓", timeout=timeout_s(10) * 1000)
+    expect(page.get_by_test_id("calibration-state")).to_have_attribute("data-unsaved", "false")
+    expect(page.get_by_test_id("calibrate-save")).not_to_have_class(re.compile(r"\bprimary\b"))
+    expect(toggle).to_have_attribute("data-calibration", "idle")

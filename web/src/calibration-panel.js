@@ -232,6 +232,29 @@ export class CalibrationPanel {
     dl.setAttribute('aria-label', 'finished steps, not saved yet');
   }
 
+  /**
+   * The top bar's calibration button says what runs even with the panel closed (Escape): while a step
+   * runs it fills with the step's progress and its name and share are its title and accessible name;
+   * finished with results not saved, it says so the same way. The header reads "not saved yet: ..."
+   * over the saved calibration's line until save or discard. (Its text stays: the bar does not move.)
+   */
+  _renderBar(st) {
+    this.barCalVersion = st.calVersion;
+    const c = st.cal;
+    const running = c.state === 'running';
+    const unsaved = STEPS.filter((s) => c.results[s]);
+    const t = this.toggle;
+    t.dataset.calibration = running ? 'running' : unsaved.length ? 'unsaved' : 'idle';
+    t.style.setProperty('--cal-progress', `${Math.round(100 * (running ? c.progress : 0))}%`);
+    const what = running ? `${STEP_WORDS[c.step] || c.step || ''} step running, ${Math.round(100 * c.progress)} %`
+      : unsaved.length ? `finished, not saved: ${unsaved.join(', ')}` : null;
+    t.setAttribute('aria-label', what ? `calibration: ${what}` : 'calibration');
+    const saved = calibrationStateText(st.config.calibration);
+    t.title = what ? `calibration: ${what}` : `calibration: ${saved}. ${appliedText(st.config.calibration, undefined)}`;
+    this.el.state.textContent = unsaved.length ? `not saved yet: ${unsaved.map((s) => `${s} ✓`).join(' ')} (now: ${saved})` : saved;
+    this.el.state.dataset.unsaved = String(unsaved.length > 0);
+  }
+
   update() {
     const st = this.state;
     if (st.config.version !== this.configVersion) {
@@ -243,6 +266,7 @@ export class CalibrationPanel {
       this.toggle.title = `calibration: ${text}. ${appliedText(st.config.calibration, undefined)}`;
       this.el.details.textContent = detailsText(st.config.calibration);
       this.appliedDirty = true;
+      this.barCalVersion = -1; // (the header may say "not saved yet" over it)
     }
     if (st.calVersion !== this.appliedCalVersion || this.appliedDirty) {
       this.appliedCalVersion = st.calVersion;
@@ -257,6 +281,7 @@ export class CalibrationPanel {
       use.title = applied ? 'run uncalibrated until the gateway restarts (the saved file is kept)'
         : 'apply the saved calibration again';
     }
+    if (st.calVersion !== this.barCalVersion) this._renderBar(st);
     if (!this.open) return;
 
     const c = st.cal;
@@ -278,6 +303,7 @@ export class CalibrationPanel {
       this.el.finish.hidden = !(running && c.step === 'mag');
       const anyResult = STEPS.some((s) => c.results[s]);
       this.el.save.disabled = !anyResult;
+      this.el.save.classList.toggle('primary', anyResult); // finished: saving is what is left to do
       this.el.discard.disabled = !anyResult;
       this._renderUnavailable(c);
       this._renderFaces(c);
