@@ -417,3 +417,32 @@ def test_tap_targets_fit_a_finger_and_the_phone_page_never_scrolls_sideways(brow
     assert low == [], low
     page.screenshot(path=str(tmp_path / "mouse-1280x800.png"))
     desk.close()
+
+
+# --- finding 10 of the issue: the keyboard ----------------------------------------------------------------
+
+@pytest.mark.parametrize("size", SIZES, ids=[f"{w}x{h}" for w, h in SIZES])
+def test_tab_reaches_the_3d_view_and_the_arrow_keys_turn_it(page: Page, gateway_process, fresh_config, tmp_path,
+                                                             size):
+    page.set_viewport_size({"width": size[0], "height": size[1]})
+    g = gateway_process("--source", "sim:rest@100")
+    page.goto(g.http_url + "/")
+    expect(page.get_by_test_id("connection")).to_have_text("connected", timeout=timeout_s(15) * MS)
+    for _ in range(40):  # Tab from the top of the page until the view has the focus
+        page.keyboard.press("Tab")
+        if page.evaluate("document.activeElement && document.activeElement.dataset.testid") == "view3d":
+            break
+    else:
+        raise AssertionError("Tab never reached the 3D view")
+    cam = "window.imuscope._internals.view.camera.position.toArray()"
+    start = page.evaluate(cam)
+    page.keyboard.press("ArrowLeft")
+    page.keyboard.press("ArrowLeft")
+    page.keyboard.press("ArrowUp")
+    turned = page.evaluate(cam)
+    assert max(abs(a - b) for a, b in zip(start, turned)) > 10, (start, turned)  # mm: it moved
+    page.screenshot(path=str(tmp_path / f"keyboard-turned-{size[0]}x{size[1]}.png"))
+    page.keyboard.press("r")
+    back = page.evaluate(cam)
+    assert max(abs(a - b) for a, b in zip(start, back)) < 1e-6, (start, back)
+    assert page.evaluate("window.scrollY") == 0 or size[0] <= 760  # the arrows turned the view, not the page

@@ -10,7 +10,7 @@
 // Units: millimetres.
 
 import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
-import { TOUCH, Vector3 } from './three.js';
+import { Spherical, TOUCH, Vector3 } from './three.js';
 import { enuToThree } from './frames.js';
 import { createViewCamera, createViewRenderer, createWorld, DEFAULT_CAMERA_ENU, DEFAULT_TARGET_ENU, drawWorld, isSoftwareRenderer,
   SOFTWARE_RENDER_SCALE } from './view-world.js';
@@ -218,7 +218,32 @@ export class Scene3D {
     };
     canvas.addEventListener('pointermove', input, { passive: true });
     canvas.addEventListener('wheel', input, { passive: true });
+    // the keyboard reaches the view (Tab) and turns it: arrows by 10°, R or Home back to the default
+    canvas.tabIndex = 0;
+    canvas.setAttribute('aria-keyshortcuts', 'ArrowLeft ArrowRight ArrowUp ArrowDown R Home');
+    canvas.title = 'drag (or arrow keys) to turn, wheel to zoom; R resets the view';
+    canvas.addEventListener('keydown', (e) => {
+      const step = (10 * Math.PI) / 180;
+      const turns = { ArrowLeft: [-step, 0], ArrowRight: [step, 0], ArrowUp: [0, -step], ArrowDown: [0, step] };
+      if (turns[e.key]) this.turnBy(...turns[e.key]);
+      else if (e.key === 'r' || e.key === 'R' || e.key === 'Home') this.resetView();
+      else return;
+      e.preventDefault(); // (no page scroll while the view has the keys)
+    });
     return canvas;
+  }
+
+  /** Turn the camera about the target: azimuth about the vertical, polar towards / from the top (rad). */
+  turnBy(dAzimuth, dPolar) {
+    const target = this.controls.target;
+    const off = this._tmp.copy(this.camera.position).sub(target);
+    const s = (this._spherical ??= new Spherical()).setFromVector3(off);
+    s.theta += dAzimuth;
+    s.phi = Math.min(Math.PI - 0.05, Math.max(0.05, s.phi + dPolar));
+    off.setFromSpherical(s);
+    this.camera.position.copy(target).add(off);
+    this.controls.update();
+    this._needsRender = true;
   }
 
   /** Where the view draws now: 'worker' or 'page'. */
@@ -234,6 +259,7 @@ export class Scene3D {
     old.replaceWith(this.canvas);
     this.controls.disconnect();
     this.controls.connect(this.canvas);
+    this.canvas.style.touchAction = 'pan-y'; // (connect sets none)
     this.output = new PageOutput(this, this.renderScale);
     this._resize();
     this._needsRender = true;
