@@ -286,7 +286,7 @@ def test_the_consoles_operator_link_opens_as_the_operator_who_can_replace_the_vi
     assert new_url != viewer_url and "token=" in new_url
     page.screenshot(path=str(tmp_path / "operator-rotated-1280x800.png"))
     # the old viewer is told, not left with a bare "invalid link"
-    expect(viewer.get_by_test_id("link-overlay")).to_have_text(
+    expect(viewer.get_by_test_id("link-line")).to_have_text(
         "the operator made a new viewer link: this one no longer works, ask them for the new one",
         timeout=timeout_s(10) * MS)
     viewer.screenshot(path=str(tmp_path / "old-viewer-390x844.png"))
