@@ -12,6 +12,16 @@ import numpy as np
 _CONJ = np.array([1.0, -1.0, -1.0, -1.0])
 
 
+def to_xyzw(q) -> np.ndarray:
+    """N x 4 (w, x, y, z) -> (x, y, z, w), ROS's and scipy's order: the batch twin of quaternion.to_xyzw."""
+    return np.asarray(q)[..., [1, 2, 3, 0]]
+
+
+def from_xyzw(q_xyzw) -> np.ndarray:
+    """N x 4 (x, y, z, w) -> (w, x, y, z): the batch twin of quaternion.from_xyzw."""
+    return np.asarray(q_xyzw)[..., [3, 0, 1, 2]]
+
+
 def multiply(p, q) -> np.ndarray:
     """Hamilton product p (x) q (apply q first, then p)."""
     pw, px, py, pz = np.moveaxis(np.asarray(p, dtype=float), -1, 0)

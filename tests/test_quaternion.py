@@ -122,3 +122,12 @@ def test_broad_metric_splits_the_error_into_heading_and_inclination():
     assert Q.inclination_error_deg(tuple(tilted[0]), tuple(truth[0])) == pytest.approx(err[0, 2], abs=1e-12)
     assert Q.heading_error_deg(tuple(turned[0]), RANDOM[0]) == pytest.approx(30, abs=1e-6)
 
+
+
+def test_the_batch_reorder_matches_the_one_quaternion_reorder():
+    from gateway import quaternion_np as QN
+    wxyz = np.array(RANDOM[:20])
+    xyzw = QN.to_xyzw(wxyz)
+    assert np.array_equal(xyzw, [Q.to_xyzw(q) for q in RANDOM[:20]])
+    assert np.array_equal(QN.from_xyzw(xyzw), wxyz)
+    assert close(xyzw, Rotation.from_quat(xyzw).as_quat(canonical=False))  # scipy reads it as x, y, z, w

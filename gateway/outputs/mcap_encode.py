@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..quaternion_np import to_xyzw
+
 FRAME_ID = b"board\x00"
 _CDR_LE = 0x00000100  # bytes 00 01 00 00 read as a little-endian uint32
 
@@ -46,8 +48,7 @@ def imu_cdr(ns: np.ndarray, accel: np.ndarray, gyro: np.ndarray, quat: np.ndarra
     _header(out, ns)
     v = out["v"]
     no_q = np.isnan(quat[:, 0])
-    v[:, 0:3] = np.where(no_q[:, None], 0.0, quat[:, 1:4])
-    v[:, 3] = np.where(no_q, 1.0, quat[:, 0])
+    v[:, 0:4] = np.where(no_q[:, None], (0.0, 0.0, 0.0, 1.0), to_xyzw(quat))
     v[:, 4] = np.where(no_q, -1.0, 0.0)
     for col, values in ((13, gyro), (25, accel)):
         absent = np.isnan(values[:, 0])
@@ -81,7 +82,7 @@ def frame_transforms(ns: np.ndarray, quat: np.ndarray) -> list[bytes]:
     fields left out)."""
     sec = (ns // 1_000_000_000).tolist()
     nsec = (ns % 1_000_000_000).tolist()
-    q = np.ascontiguousarray(quat[:, [1, 2, 3, 0]], dtype="<f8")  # x, y, z, w
+    q = np.ascontiguousarray(to_xyzw(quat), dtype="<f8")
     raw = q.tobytes()
     nonzero = (q != 0).tolist()
     out = []

@@ -31,6 +31,7 @@ import numpy as np
 
 from .csv_recording import RecordingError
 from ..sample import ACCEL_LIMIT_MPS2, GYRO_LIMIT_RADPS, MAG_LIMIT_UT, QUAT_NORM_MAX, QUAT_NORM_MIN
+from ..quaternion_np import from_xyzw
 
 MAGIC = b"\x89MCAP0\r\n"
 MAX_CHUNK_MIB = 64  # a chunk declaring more than this uncompressed is refused (ours are 1 MiB)
@@ -397,8 +398,7 @@ class _Walker:
             rows[:, 4:7] = values[:, 13:16]
             rows[:, 4:7][values[:, 16] == -1] = np.nan
             rows[:, 7:10] = np.nan
-            rows[:, 10] = values[:, 3]
-            rows[:, 11:14] = values[:, 0:3]
+            rows[:, 10:14] = from_xyzw(values[:, 0:4])
             rows[:, 10:14][values[:, 4] == -1] = np.nan
         else:
             rows = np.empty((k, 4))

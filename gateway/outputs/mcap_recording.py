@@ -39,6 +39,7 @@ from foxglove.messages import FrameTransform, Quaternion as FgQuaternion, Timest
 from .. import __version__
 from .csv_recording import CsvRecorder, RecordingError, RecordingExists
 from ..sample import ImuSample, Quaternion, Vector3
+from ..quaternion import to_xyzw
 
 TOPIC_IMU, TOPIC_MAG, TOPIC_TF, TOPIC_INFO = "/imu", "/mag", "/tf", "/imuscope"
 FRAME_WORLD, FRAME_BOARD = "world", "board"
@@ -165,7 +166,7 @@ def imu_message(t_s: float, accel: Vector3 | None, gyro: Vector3 | None, q: Quat
     return {
         "header": {"stamp": stamp(t_s), "frame_id": FRAME_BOARD},
         "orientation": ({"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0} if q is None
-                        else {"x": q[1], "y": q[2], "z": q[3], "w": q[0]}),
+                        else dict(zip("xyzw", to_xyzw(q)))),
         "orientation_covariance": NOT_PROVIDED if q is None else UNKNOWN,
         "angular_velocity": _vector(gyro),
         "angular_velocity_covariance": NOT_PROVIDED if gyro is None else UNKNOWN,
@@ -194,7 +195,7 @@ def frame_transform(t_s: float, q: Quaternion):
     s = stamp(t_s)
     return FrameTransform(timestamp=Timestamp(s["sec"], s["nanosec"]), parent_frame_id=FRAME_WORLD,
                           child_frame_id=FRAME_BOARD, translation=FgVector3(x=0.0, y=0.0, z=0.0),
-                          rotation=FgQuaternion(x=q[1], y=q[2], z=q[3], w=q[0]))
+                          rotation=FgQuaternion(**dict(zip("xyzw", to_xyzw(q)))))
 
 
 def info_sample(seq: int, t_s: float, rx: float | None, health: dict | None) -> dict[str, Any]:
