@@ -169,6 +169,26 @@ def _read_short_lines(path: Path, chunk_bytes: int = 1 << 20) -> bytes:
     return b"".join(chunks)
 
 
+def _open_past_header(path: Path):
+    """The recording opened and read past its header (a UTF-8 byte order mark before it skipped), and the
+    header's width: 10 columns, or 14 with the quaternion. RecordingError if it cannot be opened or its
+    header is not CSV v1's."""
+    try:
+        f = open(path, "rb")
+    except OSError as exc:
+        raise RecordingError(f"{path}: cannot open: {exc.strerror}") from None
+    try:
+        header = _short_line(f, path, 1).removeprefix(BOM).decode("ascii", "replace").strip().split(",")
+        if tuple(header[:len(SENSOR_COLUMNS)]) != SENSOR_COLUMNS or len(header) not in (10, 14) or (
+                len(header) == 14 and tuple(header[10:]) != QUAT_COLUMNS):
+            raise RecordingError(f"{path}:1: not an imuscope recording (CSV v1): the header must be "
+                                 f"{','.join(SENSOR_COLUMNS)}[,{','.join(QUAT_COLUMNS)}]")
+    except BaseException:
+        f.close()
+        raise
+    return f, len(header)
+
+
 def read_recording(path: str | os.PathLike, on_bad_row: Callable[[RecordingError], None] | None = None
                    ) -> Iterator[tuple[ImuSample, Quaternion | None]]:
     """Yields (sample, recorded quaternion or None) per row.
@@ -180,17 +200,8 @@ def read_recording(path: str | os.PathLike, on_bad_row: Callable[[RecordingError
     raises. A UTF-8 byte order mark before the header is skipped.
     """
     path = Path(path)
-    try:
-        f = open(path, "rb")
-    except OSError as exc:
-        raise RecordingError(f"{path}: cannot open: {exc.strerror}") from None
+    f, width = _open_past_header(path)
     with f:
-        header = _short_line(f, path, 1).removeprefix(BOM).decode("ascii", "replace").strip().split(",")
-        if tuple(header[:len(SENSOR_COLUMNS)]) != SENSOR_COLUMNS or len(header) not in (10, 14) or (
-                len(header) == 14 and tuple(header[10:]) != QUAT_COLUMNS):
-            raise RecordingError(f"{path}:1: not an imuscope recording (CSV v1): the header must be "
-                                 f"{','.join(SENSOR_COLUMNS)}[,{','.join(QUAT_COLUMNS)}]")
-        width = len(header)
         last_t = -math.inf
         number = 1
         while raw := _short_line(f, path, number + 1):
@@ -253,16 +264,8 @@ def read_blocks(path: str | os.PathLike, block_bytes: int = BLOCK_BYTES) -> Iter
     import numpy as np
 
     path = Path(path)
-    try:
-        f = open(path, "rb")
-    except OSError as exc:
-        raise RecordingError(f"{path}: cannot open: {exc.strerror}") from None
+    f, width = _open_past_header(path)
     with f:
-        header = _short_line(f, path, 1).removeprefix(BOM).decode("ascii", "replace").strip().split(",")
-        width = len(header)
-        if tuple(header[:10]) != SENSOR_COLUMNS or width not in (10, 14) or (
-                width == 14 and tuple(header[10:]) != QUAT_COLUMNS):
-            next(read_recording(path), None)  # raises with the checking reader's message
         line, last_t, carry = 2, -math.inf, b""
         while True:
             chunk = f.read(block_bytes)
