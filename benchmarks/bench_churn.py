@@ -23,13 +23,13 @@ import socket
 import struct
 import subprocess
 import sys
-import threading
 import time
 import urllib.request
 from pathlib import Path
 
 from websockets.asyncio.client import connect
 
+from benchmarks import gateway_process
 from benchmarks.machine import proc_rss_kib
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -39,18 +39,7 @@ TARGET_MB = 10.0
 
 
 def start_gateway(tree: Path) -> tuple[subprocess.Popen, str]:
-    proc = subprocess.Popen([sys.executable, "-m", "gateway", "--source", "sim:motion@100", "--port", "0",
-                             "--max-viewers", "500"],
-                            cwd=tree, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                            env={**os.environ, "PYTHONPATH": str(tree)})
-    for line in proc.stdout:
-        if "dashboard at " in line:
-            url = line.split("dashboard at ", 1)[1].split()[0].rstrip("/")
-            break
-    else:
-        raise RuntimeError("the gateway did not start")
-    threading.Thread(target=lambda: [None for _ in proc.stdout], daemon=True).start()
-    return proc, url
+    return gateway_process.start_gateway(["--source", "sim:motion@100", "--max-viewers", "500"], tree)
 
 
 def collections_of(http_url: str) -> int | None:

@@ -23,12 +23,12 @@ import os
 import subprocess
 import sys
 import tempfile
-import threading
 import time
 from pathlib import Path
 
 from websockets.asyncio.client import connect
 
+from benchmarks import gateway_process
 from benchmarks.bench_offline import make_recording
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -38,16 +38,7 @@ TARGET_MS = 100.0
 
 
 def start_gateway(tree: Path, recording: Path) -> tuple[subprocess.Popen, str]:
-    proc = subprocess.Popen([sys.executable, "-m", "gateway", "--source", f"replay:{recording}", "--port", "0"],
-                            cwd=tree, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                            env={**os.environ, "PYTHONPATH": str(tree)})
-    for line in proc.stdout:
-        if "dashboard at " in line:
-            url = line.split("dashboard at ", 1)[1].split()[0].rstrip("/")
-            break
-    else:
-        raise RuntimeError("the gateway did not start")
-    threading.Thread(target=lambda: [None for _ in proc.stdout], daemon=True).start()  # keep its pipe drained
+    proc, url = gateway_process.start_gateway(["--source", f"replay:{recording}"], tree)
     return proc, url.replace("http://", "ws://") + "/ws"
 
 
