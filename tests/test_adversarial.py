@@ -533,13 +533,13 @@ async def test_finished_connections_are_collected_whatever_the_gc_settings(gatew
             for _ in range(count):
                 clients.append(ws := await connect(gw.url))
                 await ws.recv()
-            await wait_until(lambda: gw.admission.ws_by_role["viewer"] >= count, what="every connection admitted")
+            await wait_until(lambda: gw.server.admission.ws_by_role["viewer"] >= count, what="every connection admitted")
             gc.collect(1)  # what a long life does: the connections are in the oldest generation now
             served = [weakref.ref(o) for o in gc.get_objects(generation=2) if type(o) is GuardedConnection]
             assert len(served) >= count
         finally:
             await asyncio.gather(*(ws.close() for ws in clients))
-        await wait_until(lambda: gw.admission.tcp_open == 0, what="every connection closed")
+        await wait_until(lambda: gw.server.admission.tcp_open == 0, what="every connection closed")
         await wait_until(lambda: sum(r() is not None for r in served) <= count - COLLECT_EVERY_CLOSED,
                          what="the finished connections collected", timeout=10)
 
