@@ -5,7 +5,7 @@ import math
 
 import pytest
 
-from gateway.cli.errors import PORT_NUMBER, number_in
+from gateway.option_types import PORT_NUMBER, number_in
 
 
 @pytest.mark.parametrize("parse, text, says", [

@@ -36,7 +36,8 @@ from ..calibration import Calibration, CalibrationError, CalibrationSession, sto
 from ..calibration.mounting import ALIGNMENTS
 from ..calibration.sketch_formats import FORMATS as SKETCH_FORMATS
 from ..calibration.session import STEPS
-from .errors import EXIT_RUNTIME, Parser, number_in
+from ..option_types import number_in
+from .errors import EXIT_RUNTIME, Parser
 from ..sample import ImuSample
 from ..units import mps2_to_g
 

@@ -4,7 +4,6 @@ and exit status 2, a runtime failure one line and status 1 (README: Command line
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 
 from ..errors import ImuscopeError, UsageError
@@ -38,30 +37,3 @@ class Parser(argparse.ArgumentParser):
 
     def error(self, message: str):
         self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see --help)\n")
-
-
-def number_in(low: float, high: float, what: str, kind=float, unit: str = "", low_excluded: bool = False):
-    """An argparse type: a finite `kind` number from `low` to `high` (inclusive; above `low` with
-    `low_excluded`; `math.inf` for no bound), named `what` in errors (`unit` after the range)."""
-    if math.isinf(low) and math.isinf(high):
-        span = "finite"
-    elif math.isinf(high):
-        span = f"{'>' if low_excluded else '>='} {low:g}{unit}"
-    else:
-        span = f"{low:g}..{high:g}{unit}" + (f" (not {low:g})" if low_excluded else "")
-
-    def parse(text: str):
-        try:
-            value = kind(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"not {what}: {text!r}") from None
-        if not math.isfinite(value):
-            raise argparse.ArgumentTypeError(f"{what} must be finite, got {text}")
-        if not ((value > low if low_excluded else value >= low) and value <= high):
-            raise argparse.ArgumentTypeError(f"{what} must be {span}, got {text}")
-        return value
-
-    return parse
-
-
-PORT_NUMBER = number_in(0, 65535, "a port number", int)  # 0: the system picks a free one

@@ -13,7 +13,8 @@ from pathlib import Path
 from .stop_signals import cancel_on_stop_signals
 from .. import __version__
 from ..filters import DEFAULT_FILTER, FILTERS
-from .errors import PORT_NUMBER, Parser, fail
+from ..option_types import PORT_NUMBER
+from .errors import Parser, fail
 from ..errors import ImuscopeError, RuntimeFailure, UsageError
 
 GATEWAY_PROG = "imuscope"  # the runtime failures' prefix, like the console's lines
@@ -131,7 +132,7 @@ def _dispatch(argv: list[str]) -> int:
         from .noise import run_noise
         return run_noise(argv[1:])
     if argv and argv[0] == "flash":
-        from ..device.flash import run_flash
+        from .flash import run_flash
         return run_flash(argv[1:])
     return run_gateway(argv)
 

@@ -1,4 +1,5 @@
-"""`python -m gateway flash`: build the firmware, upload it through the UNO's bootloader, check it runs.
+"""Flashing the UNO: build the firmware, upload it through the bootloader, check it runs (the command,
+`python -m gateway flash`, is gateway/cli/flash.py).
 
     python -m gateway flash [--port PATH] [--legacy] [--baud N] [--timeout S]
 
@@ -25,9 +26,7 @@ missing or failing, no answer after flashing): one line on stderr, exit 1.
 
 from __future__ import annotations
 
-import argparse
 import glob
-import math
 import os
 import re
 import shlex
@@ -43,10 +42,8 @@ from ..decoders.detect import PROTOCOL_V1, THESIS_LINES, AutoDecoder
 from ..decoders.serial_protocol import InfoFrame, SerialProtocolDecoder
 from ..sources.autodetect import find_boards
 from ..sources.port_errors import BUSY, DENIED, IN_USE, MISSING, NOT_SERIAL, open_problem, permission_advice
-from ..cli.errors import EXIT_RUNTIME, Parser, number_in
 from ..errors import RuntimeFailure
 
-PROG = "python -m gateway flash"
 FIRMWARE = Path(__file__).resolve().parents[2] / "firmware"  # in a checkout
 PACKAGED_FIRMWARE = Path(__file__).resolve().parents[1] / "package_data" / "firmware"  # in the wheel
 SKETCH = "firmware/imuscope/imuscope.ino"
@@ -71,50 +68,6 @@ READ_TIMEOUT_S = 0.1
 
 class FlashError(RuntimeFailure):
     """A failure the user can act on; its text is the one line printed."""
-
-
-def _firmware_baud(text: str) -> int:
-    try:
-        baud = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a baud rate: {text!r}") from None
-    if baud not in FIRMWARE_BAUDS:
-        raise argparse.ArgumentTypeError(f"the firmware runs at {', '.join(map(str, FIRMWARE_BAUDS))} baud, not {baud}")
-    return baud
-
-
-_seconds = number_in(0, math.inf, "a number of seconds", low_excluded=True)
-
-
-def flash_parser() -> Parser:
-    p = Parser(prog=PROG, description="Builds the imuscope firmware, uploads it to an Arduino UNO through its "
-                                      "bootloader with avrdude, then reads the board's INFO frame to check it runs.")
-    p.add_argument("--port", metavar="PATH", help="the board's serial port (default: the first board found, as the "
-                                                  "`auto` source finds it)")
-    p.add_argument("--legacy", action="store_true", help="flash the legacy build (on-board fusion, `w x y z` lines)")
-    p.add_argument("--baud", type=_firmware_baud, default=115200,
-                   help="the firmware's serial rate, compiled in (default: 115200; the bootloader always uses 115200)")
-    p.add_argument("--timeout", type=_seconds, default=DEFAULT_TIMEOUT_S, metavar="S",
-                   help=f"how long to wait for the flashed firmware to answer (default: {DEFAULT_TIMEOUT_S:g} s)")
-    return p
-
-
-def run_flash(argv: list[str]) -> int:
-    args = flash_parser().parse_args(argv)
-    try:
-        avrdude = find_avrdude()
-        port = args.port or find_board_port()
-        check_port_free(port)
-        image = build_image(args.legacy, args.baud)
-        upload(avrdude, port, image)
-        print(verify_running(port, args.baud, args.legacy, args.timeout), flush=True)
-    except FlashError as exc:
-        print(f"{PROG}: {exc}", file=sys.stderr, flush=True)
-        return EXIT_RUNTIME
-    except KeyboardInterrupt:
-        print(f"{PROG}: interrupted; the board may hold a partial image: flash it again", file=sys.stderr)
-        return EXIT_RUNTIME
-    return 0
 
 
 # ---------------------------------------------------------------------------------------------

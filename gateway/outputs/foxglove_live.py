@@ -22,7 +22,7 @@ import argparse
 import ipaddress
 from typing import Any
 
-from ..cli.errors import PORT_NUMBER
+from ..option_types import PORT_NUMBER
 from ..stream_feature import StreamFeature
 
 from .mcap_recording import (IMU_MSGDEF, IMU_TYPE, INFO_SCHEMA, INFO_SCHEMA_NAME, MAG_MSGDEF,

@@ -37,7 +37,7 @@ from urllib.parse import urlsplit
 import paho.mqtt.client as paho
 
 from .. import __version__
-from ..cli.errors import number_in
+from ..option_types import number_in
 from ..serve import wire
 from ..small_files import read_small_text
 from ..serve.hub import Decimator
