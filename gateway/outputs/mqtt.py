@@ -440,13 +440,3 @@ def stop_publishers(publishers: list[StreamPublisher]) -> None:
     for publisher in publishers:
         publisher.stop()
         publisher.gateway.remove_feature(publisher)
-
-
-async def run_publishers(settings: MqttSettings | None, gateways) -> None:
-    """Publishes every stream until cancelled, then says "offline" and disconnects. Without settings
-    (no --mqtt) it just waits, so it can sit in a TaskGroup either way."""
-    publishers = start_publishers(settings, gateways) if settings is not None else []
-    try:
-        await asyncio.Event().wait()
-    finally:
-        stop_publishers(publishers)
