@@ -157,6 +157,12 @@ class GatewayProcess:
                 return line
         raise AssertionError(f"no line with {text!r} in:\n" + "\n".join(self.lines))
 
+    def __enter__(self) -> GatewayProcess:
+        return self
+
+    def __exit__(self, *exc_info) -> None:
+        self.stop()  # a test that fails before its own stop still ends the process
+
     def stop(self) -> str:
         stop_process(self.proc)
         self._reader.join(timeout_s(10))

@@ -74,20 +74,20 @@ def test_the_simulator_records_csv_and_mcap_and_ctrl_c_finishes_the_mcap(tmp_pat
     csv_path, mcap_path = tmp_path / "rec.csv", tmp_path / "rec.mcap"
     recorded = []
     for path in (csv_path, mcap_path):
-        g = GatewayProcess("--source", "sim:motion@100", "--record", str(path), command=GATEWAY)
-        hello, samples, _ = asyncio.run(collect_samples(g.ws_url, 50))
-        assert hello["type"] == "hello" and len(samples) >= 50
-        recorded.append(ctrl_c(g))
+        with GatewayProcess("--source", "sim:motion@100", "--record", str(path), command=GATEWAY) as g:
+            hello, samples, _ = asyncio.run(collect_samples(g.ws_url, 50))
+            assert hello["type"] == "hello" and len(samples) >= 50
+            recorded.append(ctrl_c(g))
     assert csv_path.read_text().startswith("t,ax,ay,az,gx,gy,gz,mx,my,mz,qw,qx,qy,qz\n")
     with mcap_path.open("rb") as f:
         summary = make_reader(f).get_summary()  # written on the way out: the stop was clean
     assert summary is not None and summary.statistics.message_count > 50
 
     # replay the CSV just made, and export both ways
-    g = GatewayProcess("--source", f"replay:{csv_path}@4", command=GATEWAY)
-    _, samples, _ = asyncio.run(collect_samples(g.ws_url, 20))
-    assert len(samples) >= 20 and samples[0]["t"] >= 0
-    ctrl_c(g)
+    with GatewayProcess("--source", f"replay:{csv_path}@4", command=GATEWAY) as g:
+        _, samples, _ = asyncio.run(collect_samples(g.ws_url, 20))
+        assert len(samples) >= 20 and samples[0]["t"] >= 0
+        ctrl_c(g)
     exported = run("export", str(mcap_path), "-o", str(tmp_path / "back.csv"))
     assert exported.returncode == 0, exported.stderr
     assert (tmp_path / "back.csv").read_text().startswith("t,ax,ay,az")
@@ -113,10 +113,10 @@ def test_a_pyserial_url_source(tmp_path):
     thread.start()
     try:
         port = server.getsockname()[1]
-        g = GatewayProcess("--source", f"serial:socket://127.0.0.1:{port}@115200", command=GATEWAY)
-        _, samples, _ = asyncio.run(collect_samples(g.ws_url, 10))
-        assert abs(samples[-1]["q"]["w"] - 0.94) < 0.01 if "q" in samples[-1] else samples[-1]
-        ctrl_c(g)
+        with GatewayProcess("--source", f"serial:socket://127.0.0.1:{port}@115200", command=GATEWAY) as g:
+            _, samples, _ = asyncio.run(collect_samples(g.ws_url, 10))
+            assert abs(samples[-1]["q"]["w"] - 0.94) < 0.01 if "q" in samples[-1] else samples[-1]
+            ctrl_c(g)
     finally:
         stop.set()
         server.close()
@@ -131,16 +131,17 @@ def test_calibration_is_saved_and_loaded(tmp_path):
     assert saved.returncode == 0, saved.stderr
     path = tmp_path / "config" / "calibration" / "win.json"
     assert json.loads(path.read_text())["device"] == "win"
-    g = GatewayProcess("--source", "sim:rest@100", "--calibration", str(path), command=GATEWAY, env=env)
-    # (a calibration given by path applies to this run's device, sim-rest, and says when it was saved)
-    assert any("calibration of device 'sim-rest'" in line and line.endswith("): gyro") for line in g.lines), g.lines
-    ctrl_c(g)
+    with GatewayProcess("--source", "sim:rest@100", "--calibration", str(path), command=GATEWAY, env=env) as g:
+        # (a calibration given by path applies to this run's device, sim-rest, and says when it was saved)
+        assert any("calibration of device 'sim-rest'" in line and line.endswith("): gyro")
+                   for line in g.lines), g.lines
+        ctrl_c(g)
 
 
 def test_share_gives_links_and_serves_the_dashboard():
-    g = GatewayProcess("--source", "sim", "--share", "--host", "127.0.0.1", command=GATEWAY)
-    link = g.wait_for_line("token=")
-    assert "token=" in link
-    with urllib.request.urlopen(g.http_url + "/", timeout=timeout_s(5)) as r:
-        assert r.status == 200 and b'<script type="importmap">' in r.read()
-    ctrl_c(g)
+    with GatewayProcess("--source", "sim", "--share", "--host", "127.0.0.1", command=GATEWAY) as g:
+        link = g.wait_for_line("token=")
+        assert "token=" in link
+        with urllib.request.urlopen(g.http_url + "/", timeout=timeout_s(5)) as r:
+            assert r.status == 200 and b'<script type="importmap">' in r.read()
+        ctrl_c(g)
