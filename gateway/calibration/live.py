@@ -93,6 +93,7 @@ class LiveCalibration:
         self.device = device
         self.path = path  # where `save` writes; None: the device's file in the store directory
         self.calibration = calibration  # the stored one (or the last saved)
+        self.adopted = ""  # how a file saved under the port's name became this board's (store.adopt)
         self.applied = True  # False: "none for this run" (the stored one stays on disk, unused)
         self.publish = publish
         self.unavailable = dict(unavailable or {})
@@ -111,7 +112,16 @@ class LiveCalibration:
         """The device's calibration from its file (an explicit path must exist and be valid)."""
         cal = store.load(path, device=None) if path is not None and path.exists() else (
             None if path is not None else store.load_device(device))
-        return cls(device, path, cal, publish, steps_unavailable(source))
+        adopted = ""
+        if cal is None and path is None and source is not None and device == source.device_name():
+            for former in source.former_device_names():  # a file from before boards had their USB id
+                found = store.adopt(former, device)
+                if found is not None:
+                    cal, adopted = found
+                    break
+        live = cls(device, path, cal, publish, steps_unavailable(source))
+        live.adopted = adopted
+        return live
 
     def applied_calibration(self) -> Calibration | None:
         """What the pipeline applies: the stored calibration, unless the user chose none for this run."""
@@ -124,7 +134,7 @@ class LiveCalibration:
             return f"calibration of device {self.device!r}: none (uncalibrated)"
         when = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime(cal.created_unix_s))
         return (f"calibration of device {self.device!r} (saved {when}): "
-                f"{', '.join(cal.parts) if cal.parts else 'nothing'}")
+                f"{', '.join(cal.parts) if cal.parts else 'nothing'}" + (f"; {self.adopted}" if self.adopted else ""))
 
     # -- the pipeline side: every raw sample ----------------------------------------------------
     def observe(self, raw: ImuSample) -> None:

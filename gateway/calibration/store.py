@@ -15,6 +15,12 @@ fsync'ed, then `os.replace`d over the target. A calibration already there is nev
 first copied to ``<name>.json.1`` (one backup; an older backup is replaced), and the target stays
 in place until the new file takes its name.
 
+A board on a serial port is known by its USB identity (`usb-VVVV-PPPP-SERIAL`,
+gateway/sources/usb_identity.py) when the port has a serial number, else by the port's name. A file
+saved under the port's name before (``ttyACM0.json``, ``COM3.json``) is adopted by the first board
+with a USB identity that opens that port (`adopt`): written under the board's id, the old one renamed
+``<name>.json.migrated``, so it is never applied to another board on that port.
+
 Device id (`device_id_from_info`): for the serial protocol the INFO chip ids (accelerometer
 id, gyro WHO_AM_I, magnetometer id) plus the USB serial number when the port reports one, e.g.
 ``imu-a33-gd7-m3c-sn95530343834351A0B1``. The chip ids alone are the same for every such
@@ -125,6 +131,26 @@ def load(path: str | os.PathLike, device: str | None = None) -> Calibration:
     if device is not None and cal.device != device:
         raise CalibrationError(f"{path}: belongs to device {cal.device!r}, not {device!r}")
     return cal
+
+
+MIGRATED_SUFFIX = ".migrated"
+
+
+def adopt(former: str, device: str, directory: str | os.PathLike | None = None) -> tuple[Calibration, str] | None:
+    """The calibration saved under `former` (a port's name), now `device`'s: written to `device`'s file
+    and the old file renamed `<name>.json.migrated` (None if `former` has no file). Returns it and a
+    note for the console line; a folder that cannot be written keeps the old file and says so."""
+    old = device_path(former, directory)
+    if not old.exists():
+        return None
+    cal = load(old, device=former)
+    cal.device = device
+    try:
+        new = save(cal, directory=directory)
+        os.replace(old, old.with_name(old.name + MIGRATED_SUFFIX))
+    except (CalibrationError, OSError) as exc:
+        return cal, f"from the file saved under the port name {former!r} (not moved: {exc})"
+    return cal, f"moved from the file saved under the port name {former!r} to {new.name}"
 
 
 def load_device(device_id: str, directory: str | os.PathLike | None = None) -> Calibration | None:

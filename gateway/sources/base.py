@@ -83,6 +83,10 @@ class Source(abc.ABC):
         """The calibration device this source implies when none is named (`--device`)."""
         return self.kind
 
+    def former_device_names(self) -> list[str]:
+        """Names this source's calibration may have been saved under before (oldest rule last)."""
+        return []
+
     @property
     def detected_format(self) -> str | None:
         """The format a decoder learnt from the bytes (protocol v1, sketch or thesis lines); None: none

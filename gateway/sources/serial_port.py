@@ -37,6 +37,7 @@ import serial
 from ..decoders.detect import AutoDecoder
 from ..decoders.serial_protocol import InfoFrame, SerialProtocolDecoder
 from ..device.link import DeviceLink
+from .usb_identity import PortLookup, lookup_device_id
 from .port_errors import BUSY, DENIED, IN_USE, open_problem, permission_advice
 from .base import Source, SourceError, SourceEvent, SourceFormat, SourceStatus, split_at
 
@@ -141,7 +142,7 @@ class SerialSource(Source):
     byte_stream = True
 
     def __init__(self, url: str, baud: int = 115200, spec: str = "", description: str = "",
-                 raw_capture: BinaryIO | None = None) -> None:
+                 raw_capture: BinaryIO | None = None, port_lookup: PortLookup | None = None) -> None:
         if isinstance(baud, bool) or not isinstance(baud, int) or not 1 <= baud <= MAX_BAUD:
             raise SourceError(f"serial: the baud rate must be a whole number from 1 to {MAX_BAUD}, got {baud!r}")
         self.url = url
@@ -158,6 +159,8 @@ class SerialSource(Source):
             self._port: serial.SerialBase | None = open_port(url, baud)
         except (serial.SerialException, OSError, ValueError, OverflowError) as exc:
             raise SourceError(f"serial: cannot open {url}: {why_not_opened(url, exc)}") from None
+        # the board's USB identity, read once the port is open (port_lookup: injectable, as for tests' ptys)
+        self.usb_device_id = lookup_device_id(url, port_lookup)
         self._reader_stop: threading.Event | None = None  # set while a reader thread runs
 
     @classmethod
@@ -169,7 +172,17 @@ class SerialSource(Source):
         return cls(path, baud_of_spec(baud, spec), spec=spec)
 
     def device_name(self) -> str:
-        """The port's name (`ttyACM0`, `COM3`, `cu.usbmodem1101`; a by-id link's name survives a replug)."""
+        """The board's USB identity when the port has a serial number (`usb-2341-0043-SERIAL`: the same
+        board on another port keeps its calibration, another board on this port gets none of it), else
+        the port's name (`ttyACM0`, `COM3`, `cu.usbmodem1101`, a by-id link's name; a pty has no USB)."""
+        return self.usb_device_id or self.port_name()
+
+    def former_device_names(self) -> list[str]:
+        """The port's name, under which this board's calibration was saved before boards were known
+        by their USB identity (gateway/calibration/store.py `adopt` moves such a file to the board)."""
+        return [self.port_name()] if self.usb_device_id else []
+
+    def port_name(self) -> str:
         if "://" in self.url:
             return Path(self.url).name or self.kind
         return re.split(r"[\\/]", self.url)[-1] or self.kind  # (also `\\.\COM12`, `C:\dir\port`)

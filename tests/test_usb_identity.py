@@ -1,0 +1,142 @@
+"""A board's calibration follows the board (gateway/sources/usb_identity.py): its USB identity as
+pyserial's list_ports gives it, on every OS's port names; ptys (no USB) stand in for the ports, the
+identity lookup injected; a file saved under the port's name is adopted by the first board that opens
+that port, and never applied to another board there."""
+
+import json
+from dataclasses import dataclass
+
+from gateway.calibration import store
+from gateway.calibration.apply import Calibration
+from gateway.calibration.live import LiveCalibration
+from gateway.sources import usb_identity
+from gateway.sources.serial_port import SerialSource
+from gateway.sources.usb_identity import port_info, usb_device_id
+
+from conftest import PtyPort
+
+
+@dataclass
+class Port:  # the fields of serial.tools.list_ports_common.ListPortInfo read here
+    device: str
+    vid: int | None = 0x2341
+    pid: int | None = 0x0043
+    serial_number: str | None = "95530343834351A0B1"
+
+
+def test_the_id_is_vendor_product_and_serial_number():
+    assert usb_device_id(Port("/dev/ttyACM0")) == "usb-2341-0043-95530343834351A0B1"
+    assert usb_device_id(Port("COM3", 0x1A86, 0x7523, "A9 0x:/..\\1")) == "usb-1a86-7523-A90x1"
+    # no serial number (a pty, many CH340 clones), or no USB at all: no identity
+    assert usb_device_id(Port("/dev/ttyUSB0", serial_number=None)) is None
+    assert usb_device_id(Port("/dev/ttyUSB0", serial_number=" :: ")) is None
+    assert usb_device_id(Port("/dev/ttyS0", vid=None, pid=None)) is None
+    assert usb_device_id(None) is None
+    assert len(usb_device_id(Port("COM3", serial_number="9" * 500))) == len("usb-2341-0043-") + 64
+
+
+def test_the_port_is_found_by_each_oss_name(tmp_path):
+    device = tmp_path / "ttyACM0"
+    device.touch()
+    link = tmp_path / "usb-Arduino_Uno_9553-if00"
+    link.symlink_to(device)  # /dev/serial/by-id/... -> ../../ttyACM0
+    board = Port(str(device))
+    assert port_info(str(link), [Port("/dev/ttyS0"), board], platform="linux") is board
+    assert port_info(str(device), [board], platform="linux") is board
+    assert port_info(str(tmp_path / "ttyACM1"), [board], platform="linux") is None
+    com = Port("COM12")
+    assert port_info("com12", [Port("COM1"), com], platform="win32") is com
+    assert port_info(r"\\.\COM12", [com], platform="win32") is com
+    mac = Port("/dev/cu.usbmodem1101")
+    assert port_info("/dev/tty.usbmodem1101", [mac], platform="darwin") is mac
+    assert port_info("socket://localhost:7000", [board]) is None  # a URL is no local port
+
+
+def test_the_machines_own_listing_is_asked_when_none_is_given(monkeypatch):
+    monkeypatch.setattr(usb_identity.list_ports, "comports", lambda: [Port("COM7")])
+    assert usb_identity.lookup_device_id("COM7") == "usb-2341-0043-95530343834351A0B1"
+
+    def broken():
+        raise OSError("no sysfs")
+    monkeypatch.setattr(usb_identity.list_ports, "comports", broken)
+    assert usb_identity.lookup_device_id("COM7") is None
+
+
+def source_on(pty: PtyPort, serial_number: str | None) -> SerialSource:
+    return SerialSource(pty.path, 115200, port_lookup=lambda url: Port(url, serial_number=serial_number))
+
+
+def calibration_for(device: str) -> LiveCalibration:
+    return LiveCalibration.load(device, None, lambda message: None)
+
+
+def test_a_pty_has_no_usb_identity_and_is_its_port_name(pty_port):
+    source = SerialSource(pty_port.path, 115200)  # the real list_ports: a pty is not listed
+    try:
+        assert source.usb_device_id is None
+        assert source.device_name() == pty_port.path.rsplit("/", 1)[-1]
+        assert source.former_device_names() == []
+    finally:
+        source.close()
+
+
+def test_a_calibration_follows_its_board_across_ports_and_not_another_board(tmp_path, monkeypatch):
+    monkeypatch.setenv("IMUSCOPE_CONFIG_DIR", str(tmp_path))
+    first, second = PtyPort(), PtyPort()  # ttyACM0 and ttyACM1
+    try:
+        a = source_on(first, "BOARD-A")
+        assert a.device_name() == "usb-2341-0043-BOARDA"
+        cal = Calibration(device=a.device_name())
+        cal.set_gyro_offset((0.01, 0.02, 0.03))
+        store.save(cal)
+        a.close()
+        # the same board on the other port keeps its calibration
+        moved = source_on(second, "BOARD-A")
+        assert moved.device_name() == "usb-2341-0043-BOARDA"
+        assert calibration_for(moved.device_name()).calibration.gyro_offset_radps == (0.01, 0.02, 0.03)
+        moved.close()
+        # another board on the first port gets none of it
+        b = source_on(first, "BOARD-B")
+        live = LiveCalibration.load(b.device_name(), None, lambda m: None, source=b)
+        assert live.calibration is None
+        assert live.describe() == "calibration of device 'usb-2341-0043-BOARDB': none (uncalibrated)"
+        b.close()
+    finally:
+        first.close()
+        second.close()
+
+
+def test_a_file_saved_under_the_port_name_is_adopted_by_the_first_board_only(tmp_path, monkeypatch):
+    monkeypatch.setenv("IMUSCOPE_CONFIG_DIR", str(tmp_path))
+    pty = PtyPort()
+    try:
+        probe = source_on(pty, None)
+        port_name = probe.port_name()  # (the pty's name: what a board's file was named before boards had ids)
+        probe.close()
+        old = Calibration(device=port_name, created_unix_s=1798110000.0)
+        old.set_gyro_offset((0.04, 0.05, 0.06))
+        old_path = store.save(old)
+        a = source_on(pty, "BOARD-A")
+        assert a.former_device_names() == [port_name]
+        live = LiveCalibration.load(a.device_name(), None, lambda m: None, source=a)
+        a.close()
+        assert live.calibration.gyro_offset_radps == (0.04, 0.05, 0.06)
+        assert live.calibration.device == "usb-2341-0043-BOARDA"
+        line = live.describe()
+        assert line == ("calibration of device 'usb-2341-0043-BOARDA' (saved 2026-12-24 11:00 UTC): gyro; moved from "
+                        f"the file saved under the port name {port_name!r} to usb-2341-0043-BOARDA.json"), line
+        assert json.loads((tmp_path / "calibration" / "usb-2341-0043-BOARDA.json").read_text())["device"] == \
+            "usb-2341-0043-BOARDA"
+        assert not old_path.exists() and old_path.with_name(old_path.name + ".migrated").exists()
+        # the next board on that port finds no file of the port's any more
+        b = source_on(pty, "BOARD-B")
+        assert LiveCalibration.load(b.device_name(), None, lambda m: None, source=b).calibration is None
+        b.close()
+        # a board without a USB serial number is still its port's name: the old rule, unchanged
+        store.save(old)
+        plain = source_on(pty, None)
+        assert plain.device_name() == port_name
+        assert LiveCalibration.load(port_name, None, lambda m: None, source=plain).calibration is not None
+        plain.close()
+    finally:
+        pty.close()
