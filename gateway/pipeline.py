@@ -53,7 +53,10 @@ def _wire_q(q: Quaternion) -> dict[str, float]:
 
 class Pipeline:
     def __init__(self, orientation_filter: OrientationFilter, recorder: CsvRecorder | None = None,
-                 calibration: Calibration | None = None) -> None:
+                 calibration: Calibration | None = None, noise: dict[str, float] | None = None) -> None:
+        # the device's noise settings the filters take (filters/noise_params.py): every filter this
+        # pipeline builds (a switch, a comparison) is built with them; {}: the defaults
+        self.noise: dict[str, float] = dict(noise or {})
         self.filter = orientation_filter
         self.compare_filter: OrientationFilter | None = None
         self.recorder = recorder
@@ -111,13 +114,21 @@ class Pipeline:
 
     def set_filter(self, name: str) -> None:
         """Switch the primary filter (a fresh instance: it starts from the next sample's tilt)."""
-        self.filter = make_filter(name)
+        self.filter = make_filter(name, self.noise)
         self._give_mag_reference(self.filter)
 
     def set_compare(self, name: str | None) -> None:
         """Run a second filter on the same samples (None: stop)."""
-        self.compare_filter = None if name is None else make_filter(name)
+        self.compare_filter = None if name is None else make_filter(name, self.noise)
         self._give_mag_reference(self.compare_filter)
+
+    def set_noise(self, noise: dict[str, float] | None) -> None:
+        """Other noise settings ({} or None: the defaults): the filters running now are built afresh
+        with them (from the next sample's tilt, as after a switch)."""
+        self.noise = dict(noise or {})
+        self.set_filter(self.filter.name)
+        if self.compare_filter is not None:
+            self.set_compare(self.compare_filter.name)
 
     def restore_filters(self, primary: OrientationFilter, compare: OrientationFilter | None = None) -> None:
         """Go on from these filter instances, whose state is the one wanted for the next sample (a

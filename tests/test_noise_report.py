@@ -153,7 +153,7 @@ def test_apply_saves_beside_the_calibration_the_gateway_shows_it_and_undo_takes_
         assert result.returncode == 0 and "saved the noise settings of device 'sim'" in result.stderr
     saved = json.loads(settings.read_text())
     assert saved["recording"] == "b.csv" and saved["device"] == "sim"
-    assert saved["parameters"]["rest.gyro_std_radps"] > 0 and "arw_deg_rth" in saved["figures"]["gyro"]
+    assert saved["parameters"]["complementary.rest.gyro_std_radps"] > 0 and "arw_deg_rth" in saved["figures"]["gyro"]
     g = gateway_process("--source", "sim", "--device", "sim")
     assert any("noise settings of device 'sim'" in line and "b.csv" in line for line in g.lines)
     with urllib.request.urlopen(g.http_url + "/healthz", timeout=timeout_s(5)) as r:

@@ -20,7 +20,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..filters.complementary import ComplementaryParams
+from ..filters.noise_params import APPLIED
 from ..filters.rest_detector import RestParams
+from ..filters.vqf_filter import VQFParams
 from ..units import STANDARD_GRAVITY_M_S2
 from .allan import BIAS_FACTOR, AllanCurve, clusters_for, fit_terms, overlapping_adev, relative_error
 
@@ -41,6 +43,9 @@ MIN_STILL_S = 120.0  # below this the report warns: too short for anything beyon
 WHITE_REL_ERROR = 0.10  # the white noise is read where its point has this relative error
 OTHER_REL_ERROR = 0.25  # bias instability and random walk: this
 REST_FACTOR = 4.0  # implied rest thresholds: this many times the still board's own spread
+VQF_REST_FACTOR = 3.0  # VQF's, which every single reading must pass: P(chi2_3 > 27) ~ 6e-6
+VQF_BIAS_SIGMA_INIT_DPS = 0.5  # VQF's biasSigmaInit and biasForgettingTime (its defaults, which the
+VQF_BIAS_FORGETTING_S = 100.0  # wrapper keeps): its bias random walk is 0.1 x sigma_init per sqrt(T)
 PSD_POINTS = 160  # log-spaced frequency bins kept for the report
 
 
@@ -192,32 +197,55 @@ def _summary(name: str, axes: dict) -> dict:
 
 
 def _implied_parameters(sensors: dict, rate_hz: float) -> list[dict]:
-    """Filter parameters that follow from the noise, beside the current defaults."""
+    """Filter parameters that follow from the noise, beside the current defaults. `applies`: the
+    filters take it from the device's noise settings (gateway/filters/noise_params.py); a value
+    outside the range a filter takes is clipped to it (and says so)."""
     out = []
-    rest, comp = RestParams(), ComplementaryParams()
+    rest, comp, vqf = RestParams(), ComplementaryParams(), VQFParams()
     gyro, accel = sensors.get("gyro"), sensors.get("accel")
+
+    def add(parameter: str, current: float, implied: float | None, why: str, digits: int = 4) -> None:
+        applies = parameter in APPLIED
+        if applies and implied is not None:
+            lo, hi = APPLIED[parameter][2:]
+            if not lo <= implied <= hi:
+                why += f" (clipped from {implied:.3g} to {lo:g}..{hi:g})"
+                implied = min(max(implied, lo), hi)
+        out.append({"parameter": parameter, "filter": parameter.split(".", 1)[0], "current": _r(current),
+                    "implied": _r(implied, digits), "applies": applies, "why": why})
+
     if gyro is not None:
         spread = math.sqrt(sum((a["white"] or 0.0) ** 2 * rate_hz for a in gyro["axes"].values()))
-        out.append({"parameter": "rest.gyro_std_radps", "current": _r(rest.gyro_std_radps),
-                    "implied": _r(REST_FACTOR * spread),
-                    "why": f"{REST_FACTOR:g} x the still gyro's spread at {rate_hz:g} Hz (root of the summed "
-                           "per-axis variances)"})
+        add("complementary.rest.gyro_std_radps", rest.gyro_std_radps, REST_FACTOR * spread,
+            f"{REST_FACTOR:g} x the still gyro's spread at {rate_hz:g} Hz (root of the summed per-axis variances)")
+        add("vqf.rest_th_gyro_dps", vqf.rest_th_gyro_dps, VQF_REST_FACTOR * math.degrees(spread),
+            f"{VQF_REST_FACTOR:g} x the still gyro's spread at {rate_hz:g} Hz: VQF tests every reading, so a "
+            "still board passes its 1.5 s nearly always")
+        white_dps = math.degrees(gyro["summary"]["white"] or 0.0)
+        floor_dps = math.degrees(_mean(a["minimum"]["adev"] for a in gyro["axes"].values()) or 0.0)
+        walk = 0.1 * VQF_BIAS_SIGMA_INIT_DPS / math.sqrt(VQF_BIAS_FORGETTING_S)
+        sigma = max(math.sqrt(white_dps * walk), floor_dps)
+        add("vqf.bias_sigma_rest_dps", vqf.bias_sigma_rest_dps, sigma,
+            "the steady uncertainty of a bias estimate fed the gyro's white noise under VQF's bias random walk "
+            f"({VQF_BIAS_SIGMA_INIT_DPS / 10:g} dps per sqrt({VQF_BIAS_FORGETTING_S:g} s)), not below the Allan "
+            "minimum (no average knows the bias better)")
         tau = comp.bias_time_constant_s
         curve_at = _mean(float(np.interp(tau, a["allan"]["tau_s"], a["allan"]["adev"])) for a in gyro["axes"].values())
-        out.append({"parameter": "bias_time_constant_s", "current": tau,
-                    "implied": gyro["summary"]["bias_instability_tau_s"],
-                    "why": f"averaging longer than the Allan minimum gains nothing; at {tau:g} s the bias "
-                           f"estimate's noise is about {_r(curve_at, 3)} rad/s per axis (the Allan deviation there)"})
+        add("complementary.bias_time_constant_s", tau, gyro["summary"]["bias_instability_tau_s"],
+            f"advice, not applied: averaging longer than the Allan minimum gains nothing; at {tau:g} s the bias "
+            f"estimate's noise is about {_r(curve_at, 3)} rad/s per axis (the Allan deviation there), and a long "
+            "time constant slows the first bias estimate")
     if accel is not None:
         spread = math.sqrt(sum((a["white"] or 0.0) ** 2 * rate_hz for a in accel["axes"].values()))
-        out.append({"parameter": "rest.accel_std_mps2", "current": _r(rest.accel_std_mps2),
-                    "implied": _r(REST_FACTOR * spread),
-                    "why": f"{REST_FACTOR:g} x the still accelerometer's spread at {rate_hz:g} Hz"})
+        add("complementary.rest.accel_std_mps2", rest.accel_std_mps2, REST_FACTOR * spread,
+            f"{REST_FACTOR:g} x the still accelerometer's spread at {rate_hz:g} Hz")
+        add("vqf.rest_th_accel_mps2", vqf.rest_th_accel_mps2, VQF_REST_FACTOR * spread,
+            f"{VQF_REST_FACTOR:g} x the still accelerometer's spread at {rate_hz:g} Hz")
     if gyro is not None and accel is not None and accel["summary"]["white"]:
         gain = gyro["summary"]["white"] * STANDARD_GRAVITY_M_S2 / accel["summary"]["white"]
-        out.append({"parameter": "gain_per_s", "current": comp.gain_per_s, "implied": _r(gain, 3),
-                    "why": "where the gyro's angle random walk over 1/gain equals the accelerometer's tilt "
-                           "noise averaged over it (noise alone: linear acceleration in motion asks for less)"})
+        add("complementary.gain_per_s", comp.gain_per_s, gain,
+            "where the gyro's angle random walk over 1/gain equals the accelerometer's tilt noise averaged "
+            "over it (noise alone: linear acceleration in motion asks for less)", digits=3)
     return out
 
 

@@ -18,6 +18,7 @@ from .base import MAG_HOLD_S, OrientationFilter
 from .complementary import ComplementaryFilter, ComplementaryParams
 from .fusion_filter import FusionFilter, FusionParams
 from .gyro_integration import GyroIntegrationFilter
+from .noise_params import params_for
 from .vqf_filter import VQFFilter, VQFParams
 
 FILTERS: dict[str, type[OrientationFilter]] = {
@@ -35,12 +36,14 @@ def run_over_arrays(orientation_filter: OrientationFilter, t_s, gyro_radps, acce
     return OrientationFilter.run_batch(orientation_filter, t_s, gyro_radps, accel_mps2, mag_uT)
 
 
-def make_filter(name: str = DEFAULT_FILTER) -> OrientationFilter:
+def make_filter(name: str = DEFAULT_FILTER, noise: dict[str, float] | None = None) -> OrientationFilter:
+    """A fresh filter `name`; `noise`: the device's noise settings the filters take
+    (`noise_params.applied_values`), in place of the defaults of the parameters they set."""
     try:
         cls = FILTERS[name]
     except KeyError:
         raise ValueError(f"unknown filter {name!r}; choose one of: {', '.join(FILTERS)}") from None
-    return cls()
+    return cls(params_for(name, cls.Params, noise)) if noise else cls()
 
 
 __all__ = ["FILTERS", "DEFAULT_FILTER", "MAG_HOLD_S", "OrientationFilter", "make_filter",

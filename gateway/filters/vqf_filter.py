@@ -68,6 +68,14 @@ class VQFParams:
     """Detect magnetic disturbances (field norm / dip off the reference) and stop the heading correction."""
     mag_hold_s: float = MAG_HOLD_S
     """A magnetometer reading is used again for this long when no new one arrives (mag None), s."""
+    rest_th_gyro_dps: float = 2.0
+    """VQF's rest detection: largest deviation of a gyro reading from its low-passed value, deg/s (VQF's
+    default; `restThGyr`, in deg/s as VQF takes it). A device's noise settings set it from its noise."""
+    rest_th_accel_mps2: float = 0.5
+    """...and of an accelerometer reading, m/s^2 (VQF's default; `restThAcc`)."""
+    bias_sigma_rest_dps: float = 0.03
+    """How well VQF's bias estimate knows the bias after a rest, deg/s (VQF's default; `biasSigmaRest`).
+    A device's noise settings set it from its noise."""
 
 
 STARTUP_STEPS = 8  # time steps whose median sets the sample time (and that say it changed)
@@ -99,7 +107,9 @@ class VQFFilter(OrientationFilter):
         self._vqf = vqf.VQF(ts_s, tauAcc=p.tau_acc_s, tauMag=p.tau_mag_s, biasClip=p.bias_clip_dps,
                             motionBiasEstEnabled=p.motion_bias_estimation,
                             restBiasEstEnabled=p.rest_bias_estimation,
-                            magDistRejectionEnabled=p.mag_disturbance_rejection)
+                            magDistRejectionEnabled=p.mag_disturbance_rejection,
+                            restThGyr=p.rest_th_gyro_dps, restThAcc=p.rest_th_accel_mps2,
+                            biasSigmaRest=p.bias_sigma_rest_dps)
         if old is not None:
             self._vqf.state = old.state  # a rate change: orientation, bias and references carry over
         elif self.mag_reference is not None:
