@@ -10,6 +10,8 @@ from __future__ import annotations
 from pathlib import Path
 
 from .calibration.live import CalibrationControl, LiveCalibration
+from .calibration.noise_control import NoiseSettingsControl
+from .calibration.noise_settings import applied as applied_noise
 from .device.config import DeviceControl
 from .filters import DEFAULT_FILTER, make_filter
 from .pipeline import Pipeline
@@ -26,10 +28,13 @@ def assemble_stream(source: Source, *, name: str = "main", filter_name: str = DE
     device's live calibration (None: the stream runs uncalibrated, and `calibrate` says so);
     `recordings_dir`: where the dashboard's recordings go (None: no record/replay controls);
     `recorder`: a recorder already open (tests; the command line's --record opens its file once
-    the port is bound); `noise_settings`: the device's `noise --apply` file, shown in /healthz."""
-    stream = Stream(source, Pipeline(make_filter(filter_name)), hub=hub, name=name, recorder=recorder,
-                    noise_settings=noise_settings)
+    the port is bound); `noise_settings`: the device's `noise --apply` file as loaded (checked): the
+    filters are built with the parameters it sets, and the dashboard shows it and can undo it."""
+    noise = applied_noise(noise_settings)
+    stream = Stream(source, Pipeline(make_filter(filter_name, noise), noise=noise), hub=hub, name=name,
+                    recorder=recorder, noise_settings=noise_settings)
     stream.add_feature(CalibrationControl(stream, calibration))
+    stream.add_feature(NoiseSettingsControl(stream))
     stream.add_feature(ReplayControl(stream))  # for a replay now or swapped in later
     stream.add_feature(DeviceControl(stream))  # the board's rate and full scales (serial, firmware-sim)
     if recordings_dir is not None:

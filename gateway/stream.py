@@ -25,6 +25,7 @@ from .serve.access import OPERATOR
 from .filters import FILTERS, make_filter
 from .serve.hub import Hub
 from .calibration.live import wire_summary
+from .calibration.noise_settings import summary as noise_summary
 from .pipeline import Pipeline
 from .serve.redact import public_source, public_text
 from .sample import ImuSample, sample_problem
@@ -296,7 +297,8 @@ class Stream:
         return {"filter": None if fused else self.pipeline.filter.describe(),
                 "compare": None if fused or compare is None else compare.describe(),
                 "calibration": wire_summary(self.pipeline.calibration),
-                "device": device_config.device_summary(self.source)}
+                "device": device_config.device_summary(self.source),
+                "noise_settings": noise_summary(self.noise_settings)}
 
     def publish_config(self) -> None:
         self.hub.publish(wire.config(self.config()))

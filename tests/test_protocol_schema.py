@@ -278,7 +278,33 @@ async def run_fused_firmware(tmp_path: Path) -> Contract:
     return contract
 
 
-RUNS = {"controls": run_controls, "sharing": run_sharing, "relay": run_relay, "firmware": run_firmware,
+async def run_noise_settings(tmp_path: Path) -> Contract:
+    """A device's noise settings: shown in hello and config, undone by the operator (then none)."""
+    import os
+    from gateway.calibration import noise_settings
+    contract = Contract()
+    directory = tmp_path / "calibration"
+    noise_settings.save({"version": 1, "device": "sim", "created_unix_s": 1766590000.0, "recording": "still.csv",
+                         "duration_s": 600.0, "rate_hz": 200.0, "figures": {}, "defaults": {},
+                         "parameters": {"vqf.rest_th_gyro_dps": 0.6, "complementary.gain_per_s": 0.7}}, directory)
+    old = os.environ.get("IMUSCOPE_CONFIG_DIR")
+    os.environ["IMUSCOPE_CONFIG_DIR"] = str(tmp_path)  # where the undo sets the file aside
+    try:
+        async with running_gateway(SimulatorSource("rest", 50.0),
+                                   noise_settings=noise_settings.load("sim", directory)) as gw, \
+                viewer(gw.url, contract) as op:
+            assert op.messages[0]["noise_settings"]["applied"]["complementary.gain_per_s"] == 0.7
+            assert (await op.ask({"type": "noise_settings", "action": "undo"}))["type"] == "ack"
+            await op.until(lambda m: m["type"] == "config" and m["noise_settings"] is None, "the defaults again")
+    finally:
+        if old is None:
+            os.environ.pop("IMUSCOPE_CONFIG_DIR", None)
+        else:
+            os.environ["IMUSCOPE_CONFIG_DIR"] = old
+    return contract
+
+
+RUNS = {"controls": run_controls, "noise-settings": run_noise_settings, "sharing": run_sharing, "relay": run_relay, "firmware": run_firmware,
         "fused-firmware": run_fused_firmware}
 
 

@@ -29,9 +29,10 @@ def source_chosen(name: str, choice: str, several: bool) -> str:
 
 
 def noise_settings_of(device: str, settings: dict) -> str:
-    values = ", ".join(f"{k} {v:g}" for k, v in settings["parameters"].items() if isinstance(v, (int, float)))
-    return (f"noise settings of device {device!r} (noise --apply, from {settings['recording']!r}): "
-            f"{values}; the filters keep their own parameters")
+    from ..calibration.noise_settings import applied
+    values = ", ".join(f"{k} {v:g}" for k, v in applied(settings).items())
+    return (f"noise settings of device {device!r} (noise --apply, from {settings.get('recording')!r}): "
+            f"the filters take {values or 'nothing'} (--no-noise-settings: the defaults)")
 
 
 def exposed_without_share(host: str) -> str:

@@ -94,6 +94,9 @@ def gateway_parser() -> Parser:
                         "(default: named after the source, e.g. sim, ttyACM0)")
     p.add_argument("--calibration", metavar="FILE", type=Path,
                    help="calibration file to use (and to save to from the dashboard)")
+    p.add_argument("--no-noise-settings", action="store_true",
+                   help="run the filters with their defaults, not the device's noise settings "
+                        "(`imuscope noise --apply`; the file stays)")
     p.add_argument("--force", action="store_true", help="let --record / --record-raw overwrite an existing file")
     from ..device import settings as device_settings
     from ..outputs import foxglove_live, mqtt as mqtt_publisher

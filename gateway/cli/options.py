@@ -35,6 +35,7 @@ class GatewayOptions:
     tls: tuple[Path, Path] | None  # (certificate chain, key)
     device: str | None
     calibration: Path | None
+    noise_settings: bool  # False: --no-noise-settings (the filters keep their defaults)
     board: object | None  # device.settings.Wanted: the board's rate and full scales asked for
     mqtt: MqttSettings | None
     foxglove: tuple[str, int] | None
@@ -121,7 +122,7 @@ def gateway_options(parser, argv: list[str], environ: dict[str, str] | None = No
         allowed_hosts=tuple(args.allow_host), max_viewers=args.max_viewers, per_client=per_client,
         trusted_proxies=tuple(trusted_proxies),
         tls=None if args.tls_cert is None else (args.tls_cert, args.tls_key), device=args.device,
-        calibration=args.calibration, board=wanted_from_args(args), mqtt=mqtt_settings, foxglove=args.foxglove,
+        calibration=args.calibration, noise_settings=not args.no_noise_settings, board=wanted_from_args(args), mqtt=mqtt_settings, foxglove=args.foxglove,
         lsl=args.lsl, lsl_orientation_only=args.lsl_orientation_only, osc=args.osc, osc_rate_hz=args.osc_rate,
         osc_tcp=args.osc_tcp)
 

@@ -61,7 +61,8 @@ def _assemble(options: GatewayOptions, name: str, source, stream_device: str | N
         raise UsageError(f"calibration: {exc}") from None
     console.say(calibration.describe())
     return assemble_stream(source, name=name, filter_name=options.filter, hub=hub, calibration=calibration,
-                           recordings_dir=options.recordings_dir, noise_settings=noise_settings(calibration.device))
+                           recordings_dir=options.recordings_dir,
+                           noise_settings=noise_settings(calibration.device) if options.noise_settings else None)
 
 
 def add_outputs(options: GatewayOptions, streams: list[Stream]) -> None:
@@ -107,13 +108,14 @@ def default_device(source, stream: str | None = None) -> str:
 
 
 def noise_settings(device: str) -> dict | None:
-    """The device's `noise --apply` settings, said in one line (a broken file: a warning, none)."""
+    """The device's `noise --apply` settings, said in one line (a broken file or a value no filter
+    may take: a warning, none: the filters keep their defaults)."""
     from ..calibration import noise_settings as store
     from ..calibration.errors import CalibrationError
     try:
         settings = store.load(device)
     except CalibrationError as exc:
-        console.say(f"warning: noise settings: {exc}")
+        console.say(f"warning: noise settings: {exc}; the filters keep their defaults")
         return None
     if settings is not None:
         console.say(console.noise_settings_of(device, settings))

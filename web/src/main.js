@@ -14,6 +14,7 @@ import { CalibrationPanel } from './calibration-panel.js';
 import { Timeline } from './timeline.js';
 import { RecordingsPanel } from './recordings-panel.js';
 import { DevicePanel } from './device-panel.js';
+import { NoiseSettingsPanel } from './noise-settings-panel.js';
 import { ObjectPanel } from './object-panel.js';
 import { setThreeQuaternionFromWire } from './frames.js';
 import { FrameProfile } from './frame-profile.js';
@@ -51,6 +52,7 @@ const calibration = new CalibrationPanel(document.body, state, (msg) => connecti
 const timeline = new Timeline(document.querySelector('[data-testid="timeline"]'), state, connection);
 const recordings = new RecordingsPanel(document.body, state, (msg) => connection.send(msg));
 new DevicePanel(document.body, state, connection); // draws itself on the next animation frame
+new NoiseSettingsPanel(document.body, connection); // the device's noise settings, with the operator's undo
 const objectPanel = new ObjectPanel(document.getElementById('view3d'), view);
 
 // fps over the last second: timestamps of recent frames in a small ring.

@@ -308,6 +308,49 @@ export const WIRE_DEFS = {
   ],
   "additionalProperties": false
  },
+ "NoiseSettingsSummary": {
+  "type": "object",
+  "properties": {
+   "device": {
+    "type": "string"
+   },
+   "created_unix_s": {
+    "type": [
+     "number",
+     "null"
+    ],
+    "minimum": 0,
+    "maximum": 4102444800
+   },
+   "recording": {
+    "type": "string",
+    "maxLength": 200
+   },
+   "applied": {
+    "type": "object",
+    "propertyNames": {
+     "enum": [
+      "complementary.gain_per_s",
+      "complementary.rest.gyro_std_radps",
+      "complementary.rest.accel_std_mps2",
+      "vqf.rest_th_gyro_dps",
+      "vqf.rest_th_accel_mps2",
+      "vqf.bias_sigma_rest_dps"
+     ]
+    },
+    "additionalProperties": {
+     "type": "number"
+    }
+   }
+  },
+  "required": [
+   "device",
+   "created_unix_s",
+   "recording",
+   "applied"
+  ],
+  "additionalProperties": false
+ },
  "UpstreamSource": {
   "type": "object",
   "properties": {
@@ -615,6 +658,16 @@ export const WIRE_DEFS = {
       "type": "null"
      }
     ]
+   },
+   "noise_settings": {
+    "anyOf": [
+     {
+      "$ref": "#/$defs/NoiseSettingsSummary"
+     },
+     {
+      "type": "null"
+     }
+    ]
    }
   },
   "required": [
@@ -636,7 +689,8 @@ export const WIRE_DEFS = {
    "quaternion",
    "units",
    "tare_yaw_deg",
-   "device"
+   "device",
+   "noise_settings"
   ],
   "additionalProperties": false
  },
@@ -904,6 +958,16 @@ export const WIRE_DEFS = {
       "type": "null"
      }
     ]
+   },
+   "noise_settings": {
+    "anyOf": [
+     {
+      "$ref": "#/$defs/NoiseSettingsSummary"
+     },
+     {
+      "type": "null"
+     }
+    ]
    }
   },
   "required": [
@@ -911,7 +975,8 @@ export const WIRE_DEFS = {
    "filter",
    "compare",
    "calibration",
-   "device"
+   "device",
+   "noise_settings"
   ],
   "additionalProperties": false
  },
@@ -1401,6 +1466,9 @@ export const WIRE_DEFS = {
    },
    {
     "$ref": "#/$defs/AckDevice"
+   },
+   {
+    "$ref": "#/$defs/AckNoiseSettings"
    }
   ]
  },
@@ -1536,6 +1604,16 @@ export const WIRE_DEFS = {
       "type": "null"
      }
     ]
+   },
+   "noise_settings": {
+    "anyOf": [
+     {
+      "$ref": "#/$defs/NoiseSettingsSummary"
+     },
+     {
+      "type": "null"
+     }
+    ]
    }
   },
   "required": [
@@ -1545,7 +1623,8 @@ export const WIRE_DEFS = {
    "filter",
    "compare",
    "calibration",
-   "device"
+   "device",
+   "noise_settings"
   ],
   "additionalProperties": false
  },
@@ -1927,6 +2006,41 @@ export const WIRE_DEFS = {
    "action",
    "results",
    "device",
+   "from_seq"
+  ],
+  "additionalProperties": false
+ },
+ "AckNoiseSettings": {
+  "type": "object",
+  "properties": {
+   "type": {
+    "const": "ack"
+   },
+   "request": {
+    "const": "noise_settings"
+   },
+   "action": {
+    "enum": [
+     "undo"
+    ]
+   },
+   "device": {
+    "type": "string"
+   },
+   "kept_as": {
+    "type": "string"
+   },
+   "from_seq": {
+    "type": "integer",
+    "minimum": 0
+   }
+  },
+  "required": [
+   "type",
+   "request",
+   "action",
+   "device",
+   "kept_as",
    "from_seq"
   ],
   "additionalProperties": false
