@@ -52,6 +52,13 @@ export function figureRows(name, s) {
   return rows;
 }
 
+/** The filter parameters the noise implies, beside the current ones: [parameter, current, implied, taken]
+ * (taken: what `imuscope noise RECORDING --apply --device NAME` makes the filters take, or "advice"). */
+export function parameterRows(parameters) {
+  return (parameters || []).map((p) => [p.parameter, fmt(p.current), fmt(p.implied),
+    p.applies ? 'with noise --apply' : 'advice only']);
+}
+
 /** A tick label for a log axis: 1e-4, 0.01, 1, 100 (uPlot's default rounds small ones to 0). */
 export function logTick(v) {
   if (v === null || !Number.isFinite(v) || v <= 0) return '';
@@ -171,6 +178,25 @@ async function main() {
     const { section, draw } = sensorSection(sensorName, sensor);
     holder.append(section);
     draw();
+  }
+  const rows = parameterRows(report.filter_parameters);
+  if (rows.length) {
+    const section = document.createElement('section');
+    section.className = 'noise-sensor';
+    section.dataset.testid = 'noise-parameters';
+    const h = document.createElement('h2');
+    h.textContent = 'Filter parameters the noise implies';
+    const table = document.createElement('table');
+    table.className = 'noise-axes';
+    table.createTHead().insertRow().append(...['parameter', 'current', 'implied', 'taken']
+      .map((t) => Object.assign(document.createElement('th'), { textContent: t })));
+    for (const [i, cells] of rows.entries()) {
+      const tr = table.insertRow();
+      tr.title = report.filter_parameters[i].why;
+      for (const text of cells) tr.insertCell().textContent = text;
+    }
+    section.append(h, table);
+    holder.append(section);
   }
   document.body.dataset.ready = 'true';
 }

@@ -3,7 +3,7 @@
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
 
-import { figureRows, logRange, logTick, readOffLines } from '../src/noise-page.js';
+import { figureRows, logRange, logTick, parameterRows, readOffLines } from '../src/noise-page.js';
 
 test('the read-off lines are N/sqrt(tau), 0.664 B and K sqrt(tau/3); a zero term draws nothing', () => {
   const [white, bias, walk] = readOffLines([1, 4], { white: 2, bias_instability: 1, random_walk: 3 });
@@ -27,4 +27,13 @@ test('the gyro figures name their customary units and the datasheet ratio', () =
   assert.deepEqual(rows[0], ['angle random walk', '0.465 deg/√h (noise density 0.011 dps/√Hz)']);
   assert.equal(rows[1][1], '18.1 deg/h at τ = 40.4 s');
   assert.match(rows[3][1], /this board 1\.00 × the datasheet$/);
+});
+
+test('the implied filter parameters stand beside the current ones, and say which the filters take', () => {
+  const rows = parameterRows([
+    { parameter: 'vqf.rest_th_gyro_dps', current: 2, implied: 0.5725, applies: true, why: '' },
+    { parameter: 'complementary.bias_time_constant_s', current: 0.5, implied: 28.4, applies: false, why: '' },
+  ]);
+  assert.deepEqual(rows, [['vqf.rest_th_gyro_dps', '2', '0.573', 'with noise --apply'],
+    ['complementary.bias_time_constant_s', '0.5', '28.4', 'advice only']]);
 });
