@@ -254,22 +254,34 @@ def _parse_row(raw: bytes, width: int, where: str, last_t: float) -> tuple[ImuSa
 
 NEWLINE = b"\n"
 BLOCK_BYTES = 1 << 20  # read_blocks: bytes of lines parsed at a time (bounds the peak of export)
+EMPTY_Q_END = b",,,,\n"  # a row whose four quaternion cells are empty (the usual sensor row)
 
 
-def read_blocks(path: str | os.PathLike, block_bytes: int = BLOCK_BYTES) -> Iterator["np.ndarray"]:
+def read_blocks(path: str | os.PathLike, block_bytes: int = BLOCK_BYTES,
+                on_bad_row: Callable[[RecordingError], None] | None = None) -> Iterator["np.ndarray"]:
     """The recording as blocks of rows (k x 14 float64: t, a, g, m, q; NaN for an empty cell), in
     bounded memory: numpy's parser on BLOCK_BYTES of whole lines at a time. Same rules as
     `read_recording` (a last line cut short is skipped; anything malformed raises RecordingError
-    naming its line, found with the checking reader), so the rows are the ones it yields."""
+    naming its line, found with the checking reader; with `on_bad_row` that error goes to it and
+    the row is skipped), so the rows are the ones it yields."""
     import numpy as np
 
+    for table in read_narrow_blocks(path, block_bytes, on_bad_row):
+        yield table if table.shape[1] == 14 else np.column_stack([table, np.full((len(table), 14 - table.shape[1]),
+                                                                                 np.nan)])
+
+
+def read_narrow_blocks(path: str | os.PathLike, block_bytes: int = BLOCK_BYTES,
+                       on_bad_row: Callable[[RecordingError], None] | None = None) -> Iterator["np.ndarray"]:
+    """As `read_blocks`, but a block whose quaternion cells are all empty (or a file without
+    them) comes as k x 10 (t, a, g, m): no column of NaN made for it."""
     path = Path(path)
     f, width = _open_past_header(path)
     with f:
         line, last_t, carry = 2, -math.inf, b""
         while True:
             chunk = f.read(block_bytes)
-            data = carry + chunk
+            data = carry + chunk if carry else chunk
             cut = data.rfind(b"\n") + 1
             if not chunk:
                 cut = len(data) if data.endswith(b"\n") else cut  # a last line cut short: dropped
@@ -278,18 +290,19 @@ def read_blocks(path: str | os.PathLike, block_bytes: int = BLOCK_BYTES) -> Iter
                 raise RecordingError(f"{path}:{line + body.count(NEWLINE)}: line longer than {MAX_LINE_BYTES} "
                                      "bytes: not an imuscope recording")
             if body:
-                table = _fast_block(body, width, last_t)
+                lines = body.count(NEWLINE)
+                table = _fast_block(body, width, last_t, lines)
                 if table is None:
-                    table = _checked_block(body, width, path, line, last_t)
+                    table = _checked_block(body, width, path, line, last_t, on_bad_row)
                 if len(table):
                     last_t = float(table[-1, 0])
-                    yield table if width == 14 else np.column_stack([table, np.full((len(table), 4), np.nan)])
-                line += body.count(b"\n")
+                    yield table
+                line += lines
             if not chunk:
                 return
 
 
-def _fast_block(body: bytes, width: int, last_t: float):
+def _fast_block(body: bytes, width: int, last_t: float, lines: int):
     """numpy's parse of whole lines, or None when the checking reader must look (anything odd)."""
     import io
 
@@ -300,12 +313,20 @@ def _fast_block(body: bytes, width: int, last_t: float):
         return None
     if b"\r" in body:
         body = body.replace(b"\r", b"")
-    filled = body.replace(b",,", b",nan,").replace(b",,", b",nan,").replace(b",\n", b",nan\n")
+    columns = None
+    if width == 14 and body.count(EMPTY_Q_END) == lines and body.count(b",,") == 2 * lines and (
+            body.count(b",") == 13 * lines):
+        # every line is 10 numbers and four empty cells (the first ten are parsed: no line is shorter)
+        filled, columns = body, range(10)
+    elif b",," in body or b",\n" in body:
+        filled = body.replace(b",,", b",nan,").replace(b",,", b",nan,").replace(b",\n", b",nan\n")
+    else:
+        filled = body
     try:
-        table = np.loadtxt(io.BytesIO(filled), delimiter=",", ndmin=2)
+        table = np.loadtxt(io.BytesIO(filled), delimiter=",", ndmin=2, usecols=columns)
     except ValueError:
         return None
-    if table.shape[1] != width or not np.isfinite(table[:, 0]).all():
+    if table.shape != (lines, width if columns is None else len(columns)) or not np.isfinite(table[:, 0]).all():
         return None
     t = table[:, 0]
     if t[0] < last_t or (np.diff(t) < 0).any():
@@ -318,7 +339,7 @@ def _fast_block(body: bytes, width: int, last_t: float):
     m_nan = np.isnan(table[:, 7:10])
     if (m_nan.any(axis=1) != m_nan.all(axis=1)).any():
         return None
-    if width == 14:
+    if table.shape[1] == 14:
         q_nan = np.isnan(table[:, 10:14])
         if (q_nan.any(axis=1) != q_nan.all(axis=1)).any() or (a_nan[:, 0] & q_nan[:, 0]).any():
             return None
@@ -327,20 +348,32 @@ def _fast_block(body: bytes, width: int, last_t: float):
     return table
 
 
-def _checked_block(body: bytes, width: int, path: Path, first_line: int, last_t: float):
-    """The block through the checking reader's row parser: raises naming the first bad line."""
+def _checked_block(body: bytes, width: int, path: Path, first_line: int, last_t: float,
+                   on_bad_row: Callable[[RecordingError], None] | None = None):
+    """The block through the checking reader's row parser: raises naming the first bad line (with
+    `on_bad_row`: tells it each bad line, skipped)."""
     import numpy as np
 
-    rows = []
-    nan3 = (math.nan,) * 3
-    for number, raw in enumerate(body.splitlines(keepends=True), start=first_line):
-        sample, q = _parse_row(raw, width, f"{path}:{number}", last_t)
+    rows = np.empty((body.count(NEWLINE), width))
+    n = 0
+    for number, raw in enumerate(body.split(NEWLINE)[:-1], start=first_line):  # (lines as readline cuts them)
+        try:
+            sample, q = _parse_row(raw + NEWLINE, width, f"{path}:{number}", last_t)
+        except RecordingError as exc:
+            if on_bad_row is None:
+                raise
+            on_bad_row(exc)
+            continue
         if sample is None:
             continue
         last_t = sample.t_s
-        rows.append((sample.t_s, *(sample.accel_mps2 or nan3), *(sample.gyro_radps or nan3),
-                     *(sample.mag_uT or nan3), *((q or (math.nan,) * 4) if width == 14 else ())))
-    return np.array(rows, dtype=float).reshape(-1, width)
+        rows[n, 0] = sample.t_s
+        for col, vec in ((1, sample.accel_mps2), (4, sample.gyro_radps), (7, sample.mag_uT)):
+            rows[n, col:col + 3] = math.nan if vec is None else vec
+        if width == 14:
+            rows[n, 10:14] = math.nan if q is None else q
+        n += 1
+    return rows[:n]
 
 
 @dataclass(frozen=True)
@@ -370,9 +403,10 @@ class RecordingTable:
         return self.table[:, 10:14]
 
 
-def read_table(path: str | os.PathLike) -> "np.ndarray":
-    """The recording's rows (N x 14) from `read_blocks` straight into one array (grown by half when
-    the estimate from the file size falls short): no list of rows, no copy of the whole file."""
+def read_table(path: str | os.PathLike, on_bad_row: Callable[[RecordingError], None] | None = None) -> "np.ndarray":
+    """The recording's rows (N x 14) from `read_narrow_blocks` straight into one array (grown by half
+    when the estimate from the file size falls short): no list of rows, no copy of the whole file.
+    `on_bad_row` as in `read_blocks`."""
     import numpy as np
 
     path = Path(path)
@@ -382,12 +416,14 @@ def read_table(path: str | os.PathLike) -> "np.ndarray":
         capacity = 1024
     table = np.empty((capacity, 14))
     n = 0
-    for block in read_blocks(path):
+    for block in read_narrow_blocks(path, on_bad_row=on_bad_row):
         if n + len(block) > len(table):
             grown = np.empty((max(n + len(block), len(table) * 3 // 2), 14))
             grown[:n] = table[:n]
             table = grown
-        table[n:n + len(block)] = block
+        width = block.shape[1]
+        table[n:n + len(block), :width] = block
+        table[n:n + len(block), width:] = np.nan
         n += len(block)
     return table[:n]
 
