@@ -51,6 +51,26 @@ def _wire_q(q: Quaternion) -> dict[str, float]:
     return {"w": round(q[0], 6), "x": round(q[1], 6), "y": round(q[2], 6), "z": round(q[3], 6)}
 
 
+def _message(seq: int, t_s: float, rx: float, q: Quaternion, q2: Quaternion | None, sample: ImuSample) -> dict[str, Any]:
+    """A `sample` message without its health (the tare already applied to q and q2)."""
+    roll, pitch, yaw = to_euler_deg(q)
+    message = {
+        "type": "sample",
+        "seq": seq,
+        "t": round(t_s, 6),
+        "rx": round(rx, 6),
+        "q": _wire_q(q),
+        "euler_deg": {"roll": round(roll, 3), "pitch": round(pitch, 3), "yaw": round(yaw, 3)},
+        "accel_mps2": _vec(sample.accel_mps2, 4),
+        "gyro_radps": _vec(sample.gyro_radps, 6),
+        "mag_uT": _vec(sample.mag_uT, 3),
+    }
+    if q2 is not None:
+        message["q2"] = _wire_q(q2)
+        message["angle_deg"] = round(angle_between_deg(q, q2), 3)
+    return message
+
+
 class Pipeline:
     def __init__(self, orientation_filter: OrientationFilter, recorder: CsvRecorder | None = None,
                  calibration: Calibration | None = None, noise: dict[str, float] | None = None) -> None:
@@ -170,26 +190,27 @@ class Pipeline:
         if self.tare_yaw_rad:
             q = self._tared(q)
             q2 = None if q2 is None else self._tared(q2)
-        roll, pitch, yaw = to_euler_deg(q)
         if math.isfinite(sample.t_s):
             self._last_t_s = sample.t_s
-        message = {
-            "type": "sample",
-            "seq": seq,
-            "t": round(self._last_t_s, 6),
-            "rx": round(rx, 6),
-            "q": _wire_q(q),
-            "euler_deg": {"roll": round(roll, 3), "pitch": round(pitch, 3), "yaw": round(yaw, 3)},
-            "accel_mps2": _vec(sample.accel_mps2, 4),
-            "gyro_radps": _vec(sample.gyro_radps, 6),
-            "mag_uT": _vec(sample.mag_uT, 3),
-            "health": health,
-        }
+        message = _message(seq, self._last_t_s, rx, q, q2, sample)
+        message["health"] = health
         if q2 is not None:
-            message["q2"] = _wire_q(q2)
-            message["angle_deg"] = round(angle_between_deg(q, q2), 3)
             message["health2"] = health2
         return message
+
+    def past_message(self, sample: ImuSample, q: Quaternion, q2: Quaternion | None, rx: float) -> dict[str, Any]:
+        """The `sample` message of a row played before, sent in a `history` (a replay's context after
+        a seek): the orientations given (a straight run's, the mounting's heading offset applied), the
+        vectors calibrated as live, the heading zero applied and the next seq (it goes out before
+        the samples after it); no health flags (they are the live filters'). Nothing else changes."""
+        if self.calibration is not None:
+            sample = self.calibration.apply(sample)
+        seq = self.next_seq
+        self.next_seq = seq + 1
+        if self.tare_yaw_rad:
+            q = self._tared(q)
+            q2 = None if q2 is None else self._tared(q2)
+        return _message(seq, sample.t_s if math.isfinite(sample.t_s) else self._last_t_s, rx, q, q2, sample)
 
     def _tared(self, q: Quaternion) -> Quaternion:
         return normalize(multiply(yaw_rotation(-self.tare_yaw_rad), q))

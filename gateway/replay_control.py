@@ -15,7 +15,9 @@ whole file with their batch path, keeping a copy of their state (`OrientationFil
 CHECKPOINT_EVERY_ROWS rows (more apart on a file of more than MAX_CHECKPOINTS times that, so what is
 kept is bounded; a filter whose state cannot be copied at a mark, Fusion between the rows where it
 can be re-created, is kept at the next row where it can). A seek copies the nearest kept state
-before the cursor and runs on to it. The same pass gives `replay_curves`: the filters' Euler angles
+before the cursor and runs on to it; the rows of the last CONTEXT_S seconds before the cursor go to
+every viewer as a `history` (a late joiner's message: the charts show the recording's window there,
+not a blank one), the same rows a straight run gives. The same pass gives `replay_curves`: the filters' Euler angles
 over the whole recording (CURVE_POINTS points), sent when it ends.
 Switching filter or comparison starts a new pass; when it ends the filters are put in step with the
 position again, in the worker thread (`_resync`): the kept state before the cursor, then the rows
@@ -43,6 +45,7 @@ from .filters import OrientationFilter
 from .filters.vqf_filter import STARTUP_STEPS as VQF_STARTUP_STEPS, VQFFilter
 from .quaternion import angle_between_deg, to_euler_deg
 from .sources.replay import MAX_SPEED, MIN_SPEED, ReplayArrays, ReplaySource
+from .stream import HISTORY_S, HISTORY_SAMPLES
 from .stream_feature import StreamFeature
 
 CHECKPOINT_EVERY_ROWS = 1000  # rows between two kept filter states (2.5 s at 400 Hz)
@@ -57,6 +60,9 @@ CURVE_POINTS = 1000  # points of the whole-recording curves (replay_curves)
 # a fresh filter gets its first rows through `update`, as live (VQF sets its sample time from them)
 LIVE_START_ROWS = VQF_STARTUP_STEPS + 2
 ACTIONS = ("pause", "play", "seek", "speed", "step", "loop")
+# after a jump, every viewer gets the recording's last CONTEXT_S before the new position (a `history`,
+# at most CONTEXT_SAMPLES samples, as a late joiner's): the charts show that window, not a blank one
+CONTEXT_S, CONTEXT_SAMPLES = HISTORY_S, HISTORY_SAMPLES
 
 FilterPair = tuple[OrientationFilter, OrientationFilter | None]
 
@@ -165,6 +171,16 @@ class Checkpoints:
             lo = hi
         self.curves = _curves(arrays.t_s[picks], q1, q2)
         self.done = True
+
+    def context_before(self, k: int, seconds: float) -> tuple[FilterPair, int, np.ndarray, np.ndarray | None]:
+        """The filters before row k (as `filters_before`), and on the way the rows of the `seconds`
+        before it: (filters, lo, orientations of rows [lo, k), the comparison's or None)."""
+        t = self.arrays.t_s
+        lo = int(np.searchsorted(t, t[k] - seconds, side="left")) if k > 0 else 0
+        lo = min(lo, k)
+        pair = self.filters_before(lo)
+        out1, out2 = self.advance_pair(pair, lo, k)
+        return pair, lo, out1, out2
 
     def advance_pair(self, pair: FilterPair, lo: int, hi: int) -> tuple[np.ndarray, np.ndarray | None]:
         """Feeds rows [lo, hi) to both filters of a pair; their orientations."""
@@ -343,12 +359,38 @@ class ReplayControl(StreamFeature):
                 source.seek_index(k)
 
     def seek_index(self, source: ReplaySource, k: int) -> int:
-        """Filters in the state before row k, then row k is played (whatever the state)."""
+        """Filters in the state before row k, the context before it, then row k is played (whatever
+        the state)."""
         k = min(max(k, 0), len(source.arrays) - 1)
+        return self._jump(source, k, *self.ensure_checkpoints(source).context_before(k, CONTEXT_S))
+
+    def _jump(self, source: ReplaySource, k: int, pair: FilterPair, lo: int, out1: np.ndarray,
+              out2: np.ndarray | None) -> int:
+        """On the event loop: the filters in the state before row k; every viewer (and a late joiner)
+        gets the rows [lo, k) as a `history` (decimated to CONTEXT_SAMPLES), the charts' window before
+        the new position; then row k is played."""
         self._jumps += 1
-        self.gateway.pipeline.restore_filters(*self.ensure_checkpoints(source).filters_before(k))
-        self.gateway.history.clear()  # late joiners: nothing from before the jump
+        pipeline = self.gateway.pipeline
+        pipeline.restore_filters(*pair)
+        context = self._context(source.arrays, k, lo, out1, out2 if pipeline.compare_filter is not None else None)
+        self.gateway.history.clear()
+        self.gateway.history.extend(context)
+        self.gateway.hub.publish_history(context)
         return source.seek_index(k)
+
+    def _context(self, arrays: ReplayArrays, k: int, lo: int, out1: np.ndarray,
+                 out2: np.ndarray | None) -> list[dict[str, Any]]:
+        """The `sample` messages of rows [lo, k), every step-th row back from k - 1."""
+        n = k - lo
+        if n <= 0:
+            return []
+        step = -(-n // CONTEXT_SAMPLES)
+        q1 = out1.tolist()
+        q2 = None if out2 is None else out2.tolist()
+        rx = time.time()
+        past = self.gateway.pipeline.past_message
+        return [past(arrays.sample(i), tuple(q1[i - lo]), None if q2 is None else tuple(q2[i - lo]), rx)
+                for i in range(k - 1 - (n - 1) // step * step, k, step)]
 
     # -- the message ---------------------------------------------------------------------------
     def handle(self, request: dict[str, Any]) -> dict[str, Any]:
@@ -390,13 +432,10 @@ class ReplayControl(StreamFeature):
         async with self._seek_lock:
             k = min(max(source.index_at(float(t)), 0), len(source.arrays) - 1)
             checkpoints = self.ensure_checkpoints(source)
-            filters = await asyncio.to_thread(checkpoints.filters_before, k)
+            jump = await asyncio.to_thread(checkpoints.context_before, k, CONTEXT_S)
             if source is not self.gateway.source:
                 return _error("the stream's source changed during the seek")
-            self._jumps += 1
-            self.gateway.pipeline.restore_filters(*filters)
-            self.gateway.history.clear()
-            source.seek_index(k)
+            self._jump(source, k, *jump)
         return wire.ack("replay_control", action="seek", from_seq=self.gateway.pipeline.next_seq,
                         timeline=source.position())
 

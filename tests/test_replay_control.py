@@ -140,6 +140,41 @@ async def test_seek_gives_the_orientation_of_a_straight_run_at_that_time(recordi
             assert len(gw.feature("replay_control").checkpoints.kept) == 2000 // CHECKPOINT_EVERY_ROWS  # of 2000 rows
 
 
+async def test_a_seek_sends_the_window_before_it_as_a_straight_run_gives_it(recording):
+    """After a seek every viewer gets a `history`: the recording's last 10 s before the new position
+    (at most 500 samples, the last one the row before it), with a straight run's orientations and the
+    rows' vectors; it comes before the sample at the cursor, and a late joiner gets the same."""
+    times, qs = straight_run(recording, "vqf")
+    rows = [s for s, _ in read_recording(recording)]
+    async with running_gateway(ReplaySource(str(recording)), filter_name="vqf") as gw:
+        client, ws = await open_client(gw.url)
+        async with ws:
+            await client.control(action="pause")
+            for target, first_t in ((13.37, 3.37), (4.2, 0.0)):  # forward (a full window), back (the start)
+                await client.ws.send(json.dumps({"type": "replay_control", "action": "seek", "t_s": target}))
+                history = await client.until(lambda m: m["type"] == "history")
+                ack = await client.until(lambda m: m["type"] == "ack")
+                before = client.messages[:client.messages.index(history)]
+                assert not any(s["seq"] == ack["from_seq"] for m in before for s in samples_of(m))
+                got = history["samples"]
+                k = int(np.searchsorted(times, target, side="right")) - 1
+                assert 0 < len(got) <= 500
+                assert got[-1]["t"] == pytest.approx(times[k - 1], abs=1e-6)  # the row before the cursor
+                assert got[0]["t"] == pytest.approx(first_t, abs=0.03)
+                assert [s["seq"] for s in got] == list(range(ack["from_seq"] - len(got), ack["from_seq"]))
+                for s in got:
+                    i = int(np.searchsorted(times, s["t"] - 1e-7))
+                    assert q_of(s) == pytest.approx(qs[i].tolist(), abs=2e-6)
+                    assert s["accel_mps2"] == pytest.approx(list(rows[i].accel_mps2), abs=1e-4)
+                    assert s["gyro_radps"] == pytest.approx(list(rows[i].gyro_radps), abs=1e-6)
+                at_cursor = await client.sample_with_seq(ack["from_seq"])
+                assert at_cursor["t"] == pytest.approx(times[k], abs=1e-6)
+            late, late_ws = await open_client(gw.url, replay=False)
+            async with late_ws:
+                joined = await late.until(lambda m: m["type"] == "history")
+            assert [s["t"] for s in joined["samples"]][:len(got)] == [s["t"] for s in got]
+
+
 @pytest.mark.slow
 async def test_the_speed_changes_the_pace(recording):
     async with running_gateway(ReplaySource(str(recording))) as gw:

@@ -177,6 +177,16 @@ class Hub:
             self.send_text(wire.dumps(for_viewers), role="viewer")
         self._tap(message if for_viewers is None else for_viewers)
 
+    def publish_history(self, samples: list[dict[str, Any]]) -> None:
+        """A `history` of samples played before (a replay's context after a seek), each viewer's in
+        its subscription's shape, after the samples before it. Not for the taps: they get the
+        samples as they are played."""
+        self._flush()
+        subscriptions = list(self._subscriptions)
+        for subscription in subscriptions:
+            text = wire.dumps(wire.history([subscription.shape(s) for s in samples]))
+            self.send_text(text, subscription if len(subscriptions) > 1 else None)
+
     def _tap(self, message: dict[str, Any]) -> None:
         for tap in self.taps:
             try:

@@ -226,6 +226,15 @@ export class Charts {
     return { t_s: chart.plot.data[0][idx], values };
   }
 
+  /** What a chart plots now (for tests): {t_s: [...], values: {column: [...]}}, or null. */
+  shownData(id) {
+    const chart = this.charts.find((c) => c.spec.id === id) ?? (id === 'recording' ? this.recording : null);
+    if (!chart || !chart.plot.data[0]) return null;
+    const values = {};
+    chart.spec.series.forEach(([, col], i) => { values[col] = Array.from(chart.plot.data[i + 1] ?? []); });
+    return { t_s: Array.from(chart.plot.data[0]), values };
+  }
+
   /** Client coordinates of time t on a chart (for tests: hover there). */
   pointAt(id, tS) {
     const chart = this.charts.find((c) => c.spec.id === id) ?? (id === 'recording' ? this.recording : null);

@@ -1,8 +1,9 @@
 // The one dispatcher: every wire protocol message from the gateway (over /ws or through a broker) goes to
 // the reducers of the concerns it touches, in a fixed order, each writing its own part of DashboardState.
-// A `samples` batch is its samples one by one; a `history` is its samples between the counters' mark and
-// their restoring (reducers/latest.js). A reducer that throws is isolated: the message is noted as not
-// shown (DashboardState.noteUnshown) and the other reducers and messages go on.
+// A `samples` batch is its samples one by one; a `history` goes to the reducers that start afresh from
+// it (the charts), then is its samples between the counters' mark and their restoring (reducers/latest.js).
+// A reducer that throws is isolated: the message is noted as not shown (DashboardState.noteUnshown) and
+// the other reducers and messages go on.
 
 import { linkReducer } from './reducers/link.js';
 import { sourceReducer } from './reducers/source.js';
@@ -56,6 +57,7 @@ export function dispatch(st, msg) {
       return;
     case 'history': {
       if (!Array.isArray(msg.samples)) return;
+      route(st, 'history', msg); // (the charts start afresh from it)
       const mark = beginHistory(st);
       for (const s of msg.samples) {
         st.lastSeq = null; // decimated: no gaps to count

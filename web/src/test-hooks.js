@@ -87,6 +87,8 @@ export function installTestHooks(parts) {
     cursorValues: (id) => charts.cursorValues(id),
     /** Client coordinates of time t on chart id (hover there to put the cursor on it). */
     chartPoint: (id, tS) => charts.pointAt(id, tS),
+    /** What chart id plots now: {t_s: [...], values: {column: [...]}}, or null. */
+    chartData: (id) => charts.shownData(id),
     /** The charts' zoomed time range [min, max] s, or null. */
     chartZoom: () => (charts.zoom ? [...charts.zoom] : null),
     resetChartZoom: () => charts.resetZoom(),

@@ -38,6 +38,9 @@ function restart(st) {
 
 export const chartReducer = {
   source: restart,
+  /** A `history` is the window before now (a late joiner's, or the recording's before a seek's new
+   * position): the charts start from it, not from what they showed before. */
+  history: restart,
   /** A replay's jump back (a seek) starts the charts afresh at the new position. */
   timeline(st, m) {
     if (Number.isFinite(m.t_s) && m.t_s < st.chartLastT - 1e-9) restart(st);

@@ -1,0 +1,72 @@
+"""A replay's timeline you can read, in a real browser (Debian's chromium via Playwright) against a
+real gateway: after a seek the live charts show the recording's window before the new position
+(its rows, not a blank chart). Screenshots of each case at 1280x800, 1024x640 and 390x844 stay in
+the test's tmp_path."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from playwright.sync_api import Page, expect
+
+from gateway.outputs.csv_recording import read_recording
+
+from conftest import timeout_s
+from test_timeline_browser import open_replay, wait_for_timeline, write_recording
+
+pytestmark = pytest.mark.browser
+MS = 1000
+SIZES = [(1280, 800), (1024, 640), (390, 844)]
+LIVE_CHARTS = {"quat": ("qw", "qx", "qy", "qz"), "euler": ("roll", "pitch", "yaw"), "accel": ("ax", "ay", "az"),
+               "gyro": ("gx", "gy", "gz"), "mag": ("mx", "my", "mz")}
+
+
+def screenshots(page: Page, tmp_path, label: str) -> None:
+    for width, height in SIZES:
+        page.set_viewport_size({"width": width, "height": height})
+        page.wait_for_function("() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(() => r(true))))")
+        page.screenshot(path=str(tmp_path / f"{label}-{width}x{height}.png"), full_page=True)
+    assert all((tmp_path / f"{label}-{w}x{h}.png").stat().st_size > 10_000 for w, h in SIZES)
+    page.set_viewport_size({"width": 1280, "height": 800})
+
+
+def paused_at(page: Page, t_s: float) -> None:
+    page.evaluate(f"window.imuscope.replayControl({{action: 'seek', t_s: {t_s}}})")
+    wait_for_timeline(page, f"tl.state === 'paused' && Math.abs(tl.t_s - {t_s}) < 1e-6")
+    page.wait_for_function(f"Math.abs(window.imuscope.latest().t - {t_s}) < 1e-6", timeout=timeout_s(10) * MS)
+
+
+def charts_hold(page: Page, lo: float, hi: float) -> None:
+    """Waits until every live chart plots from about lo to hi (s of sensor time)."""
+    page.wait_for_function(f"""{json.dumps(list(LIVE_CHARTS))}.every((id) => {{
+        const d = window.imuscope.chartData(id);
+        return d && d.t_s.length > 100 && Math.abs(d.t_s[0] - {lo}) < 0.05 && Math.abs(d.t_s[d.t_s.length - 1] - {hi}) < 1e-6;
+    }})""", timeout=timeout_s(10) * MS)
+
+
+def test_after_a_seek_every_chart_shows_the_recordings_window_before_it(page: Page, gateway_process, tmp_path):
+    path = write_recording(tmp_path / "session.csv", 30.0)
+    rows = {round(s.t_s, 6): s for s, _ in read_recording(path)}
+    g = gateway_process("--source", f"replay:{path}", "--filter", "complementary")
+    page.set_viewport_size({"width": 1280, "height": 800})
+    open_replay(page, g.http_url + "/")
+    wait_for_timeline(page, "tl.t_s > 1")
+    page.evaluate("window.imuscope.replayControl({action: 'pause'})")
+    wait_for_timeline(page, "tl.state === 'paused'")
+    for target, first in ((22.5, 12.5), (6.0, 0.0)):  # forward, then back to near the start
+        paused_at(page, target)
+        charts_hold(page, first, target)
+        for chart, columns in LIVE_CHARTS.items():
+            data = page.evaluate(f"window.imuscope.chartData('{chart}')")
+            t = data["t_s"]
+            assert all(b > a for a, b in zip(t, t[1:])), chart  # one window, in time order
+            assert t[-1] - t[0] == pytest.approx(target - first, abs=0.05)
+            assert max(b - a for a, b in zip(t, t[1:])) <= 0.03, chart  # no hole in it
+            if chart in ("accel", "gyro", "mag"):  # the recording's own rows
+                vectors = {"accel": "accel_mps2", "gyro": "gyro_radps", "mag": "mag_uT"}[chart]
+                for j in range(0, len(t), 37):
+                    row = rows[round(t[j], 6)]
+                    got = [data["values"][c][j] for c in columns]
+                    assert got == pytest.approx(list(getattr(row, vectors)), abs=1e-3), (chart, t[j])
+        screenshots(page, tmp_path, f"after-seek-to-{target:g}")
