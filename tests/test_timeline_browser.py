@@ -49,13 +49,15 @@ def test_pause_seek_and_read_the_cursor_value_of_the_csv_row(page: Page, gateway
     page.get_by_test_id("timeline-slider").fill("7.5")  # as a drag ends there
     wait_for_timeline(page, "tl.t_s === 7.5")
     page.wait_for_function("window.imuscope.latest().t === 7.5", timeout=timeout_s(10) * MS)
-    expected = row_at(path, 7.5)
-    # hover the accelerometer chart at that time: the cursor shows the row's values, with the unit
+    # hover the accelerometer chart at that time: the cursor shows the row's values, with the unit (the
+    # chart holds the 10 s before the seek's position too: the nearest of its points, a pixel apart)
     point = page.evaluate("window.imuscope.chartPoint('accel', 7.5)")
     page.mouse.move(point["x"], point["y"])
     page.wait_for_function("window.imuscope.cursorValues('accel') !== null", timeout=timeout_s(10) * MS)
     shown = page.evaluate("window.imuscope.cursorValues('accel')")
-    assert shown["t_s"] == pytest.approx(7.5, abs=1e-9)
+    assert shown["t_s"] == pytest.approx(7.5, abs=0.05)
+    expected = row_at(path, shown["t_s"])
+    assert expected.t_s == pytest.approx(shown["t_s"], abs=1e-9)
     assert [shown["values"][c] for c in ("ax", "ay", "az")] == pytest.approx(list(expected.accel_mps2), abs=1e-4)
     label = page.get_by_test_id("cursor-accel-ax").inner_text()
     assert label.endswith("m/s²") and float(label.split()[0]) == pytest.approx(expected.accel_mps2[0], abs=1e-2)
