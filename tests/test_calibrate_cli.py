@@ -41,7 +41,7 @@ def test_full_calibration_from_a_recording(full_recording, config_dir, capsys):
                         "--heading-offset", "10"])
     out, err = capsys.readouterr()
     assert rc == 0, err
-    assert "\r[" in err and "100%" in err and "accelerometer: hold" in err and "magnetometer:" in err
+    assert "\r[" in err and "100%" in err and "accelerometer: " in err and "magnetometer:" in err
     assert "gyro offset:" in out and "accel offset:" in out and "mag hard iron:" in out and ": ok" in out
     path = config_dir / "board-1.json"
     assert f"saved to {path}" in out

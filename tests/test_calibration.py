@@ -164,7 +164,7 @@ def test_six_position_tells_what_is_missing():
     for s in samples[: int(len(samples) * 0.35)]:
         c.update(s)
     assert 0 < len(c.faces) < 6
-    assert c.missing()[0] in c.message() and "missing" in c.message() or "hold still" in c.message()
+    assert c.missing()[0] in c.message() and "still to do" in c.message() or "hold it still" in c.message()
     with pytest.raises(CalibrationError, match="faces missing"):
         c.solve()
 

@@ -109,13 +109,14 @@ def test_bad_requests_are_answered_with_an_error(live, request_, detail):
     assert reply["type"] == "error" and reply["error"] == "calibration" and detail in reply["detail"]
 
 
-def test_samples_without_raw_sensors_or_outside_a_step_are_ignored(live, published):
-    live.observe(still_samples(0.1)[0])  # idle: nothing happens
+def test_samples_without_raw_sensors_are_ignored_and_the_last_second_starts_a_step(live, published):
+    live.observe(still_samples(0.1)[0])  # idle: nothing is published; the sample is kept for a step's start
     assert published == []
     live.handle({"action": "start", "step": "gyro"})
+    assert live.session.samples == 1
     n = len(published)
     live.observe(ImuSample(t_s=0.0, quat=(1.0, 0.0, 0.0, 0.0)))
-    assert len(published) == n and live.session.samples == 0
+    assert len(published) == n and live.session.samples == 1
 
 
 def test_the_simulator_says_which_steps_it_cannot_do():

@@ -94,7 +94,8 @@ def test_the_whole_flow_saves_the_simulators_constants_and_shows_every_result(tm
     sim = run.sim
     accel_msgs = [m for m in run.sent if m.get("accel")]
     assert accel_msgs and {"faces_done", "next_face", "next_hint"} <= set(accel_msgs[0]["accel"])
-    assert accel_msgs[0]["accel"]["next_face"] == "+z"
+    # the board lay flat through the gyro step: +z counts already when the accelerometer step begins
+    assert accel_msgs[0]["accel"]["faces_done"] == ["+z"] and accel_msgs[0]["accel"]["next_face"] == "-z"
     assert len(accel_msgs[-1]["accel"]["faces_done"]) == 5  # the sixth completes the step
     sweep = [m for m in run.sent if m["step"] == "mag"]
     gaps = [m["quality"]["gaps_pct"] for m in sweep]

@@ -3,7 +3,8 @@
 The user holds the board still with each axis in turn pointing up and down (+x, -x, +y, -y, +z,
 -z up). `SixPositionCollector.update(sample)` detects rest (gateway/filters/rest_detector.py), tells
 which axis points up (the component along it is more than 0.9 of |a|), and collects `hold_s`
-(default 1 s) of samples at rest per face; a face is done once its mean is in. Rest poses that
+(default 1 s) of samples at rest per face, the rest detector's window counting (a face held still
+counts as soon as the stillness is seen); a face is done once its mean is in. Rest poses that
 are not one of the missing faces (a face already done, or in between) are kept as extra poses for
 the quality figures (and for the full-matrix fit when there are enough of them).
 
@@ -139,7 +140,12 @@ def solve_six_position(faces: dict[str, np.ndarray], extra: list[np.ndarray] = (
 
 
 class SixPositionCollector:
-    """Live collector for the six faces (see the module docstring)."""
+    """Live collector for the six faces (see the module docstring). A face counts as soon as the
+    board is seen still on it: the rest detector's window (`RestParams.window_s`, 1 s) is that
+    stillness, and its readings are the face's first `hold_s` (no second wait after the detection)."""
+
+    SMOOTHING_S = 0.2  # the face the board is on (`on_face`) is told from the readings over about this long
+    DWELL_S = 0.3  # ... and once it has been on it this long (a face passed on the way to another is not named)
 
     def __init__(self, hold_s: float = 1.0, params: RestParams = RestParams(), nominal_rate_hz: float = 100.0) -> None:
         self.hold_s = hold_s
@@ -148,7 +154,10 @@ class SixPositionCollector:
         self._last_t: float | None = None
         self.faces: dict[str, np.ndarray] = {}
         self.extra: list[np.ndarray] = []
-        self.current_face: str | None = None
+        self.current_face: str | None = None  # the face the board is still on (None: moving, or between faces)
+        self.on_face: str | None = None  # the face the board is on now, still or not
+        self._smooth: list[float] | None = None
+        self._seen: tuple[str | None, float] = (None, 0.0)  # the face the readings show, and for how long
         self._acc = [0.0, 0.0, 0.0]
         self._n = 0
         self._span = 0.0
@@ -168,21 +177,26 @@ class SixPositionCollector:
             return None
         dt = self._nominal_dt if self._last_t is None else max(0.0, sample.t_s - self._last_t)
         self._last_t = sample.t_s
+        self._follow(a, dt)
         at_rest = self.detector.update(dt, sample.gyro_radps, a)
         face = face_of(a) if at_rest else None
         if not at_rest or face != self.current_face:
             self._restart(face if at_rest else None)
             if not at_rest:
                 self._pose_taken = False
+                return None
+            # still since the window began: its readings are the first of this pose
+            total, n, span = self.detector.accel_window()
+            self._acc, self._n, self._span = list(total), n, span
+        elif self._pose_taken:
             return None
-        if self._pose_taken:
-            return None
-        self._acc[0] += a[0]
-        self._acc[1] += a[1]
-        self._acc[2] += a[2]
-        self._n += 1
-        self._span += dt
-        if self._span + 1e-9 < self.hold_s:
+        else:
+            self._acc[0] += a[0]
+            self._acc[1] += a[1]
+            self._acc[2] += a[2]
+            self._n += 1
+            self._span += dt
+        if self._pose_taken or self._span + 1e-9 < self.hold_s:
             return None
         mean = np.array(self._acc) / self._n
         self._pose_taken = True
@@ -191,6 +205,20 @@ class SixPositionCollector:
             return face
         self.extra.append(mean)
         return None
+
+    def _follow(self, a, dt: float) -> None:
+        """The face the board is on now, from the readings smoothed over SMOOTHING_S (moving or not)."""
+        if self._smooth is None:
+            self._smooth = [float(v) for v in a]
+        else:
+            k = min(1.0, dt / self.SMOOTHING_S)
+            self._smooth = [s + k * (float(v) - s) for s, v in zip(self._smooth, a)]
+        seen, held = self._seen
+        now = face_of(self._smooth)
+        held = held + dt if now == seen else 0.0
+        self._seen = (now, held)
+        if held + 1e-9 >= self.DWELL_S or self._last_t is None:
+            self.on_face = now
 
     def _restart(self, face: str | None) -> None:
         self.current_face = face
@@ -205,21 +233,28 @@ class SixPositionCollector:
         return min(1.0, (len(self.faces) + part) / 6.0)
 
     def next_face(self) -> str | None:
-        """The face to hold now: the one being held if it is still missing, else the first missing."""
+        """The face to hold now: the one the board is on if it is still missing, else the first missing."""
         missing = self.missing()
         if not missing:
             return None
-        return self.current_face if self.current_face in missing and not self._pose_taken else missing[0]
+        return self.on_face if self.on_face in missing else missing[0]
 
     def message(self) -> str:
+        """What to do now, from the face the board is on: hold it still there, or turn it to the next
+        missing face (named with its hint), with what is left."""
         if self.done:
             return "accelerometer: all six faces done"
         missing = self.missing()
+        count = f"{len(self.faces)}/6 faces done"
+        on = self.on_face
+        if on in missing:
+            return f"accelerometer: {on} up ({FACE_HINTS[on]}): hold it still there ({count})"
         nxt = missing[0]
-        if self.current_face in missing and not self._pose_taken:
-            return f"accelerometer: hold still with {self.current_face} up ({len(self.faces)}/6 faces done)"
-        return (f"accelerometer: hold the board still with {nxt} up ({FACE_HINTS[nxt]}); "
-                f"missing: {' '.join(missing)} ({len(self.faces)}/6 faces done)")
+        turn = f"turn it to {nxt} up ({FACE_HINTS[nxt]})"
+        left = f"still to do: {' '.join(missing)} ({count})"
+        if on is not None:
+            return f"accelerometer: {on} up is done; {turn}; {left}"
+        return f"accelerometer: {turn} and hold it still; {left}"
 
     def solve(self, full: bool = False) -> AccelFit:
         return solve_six_position(self.faces, self.extra, full=full)
@@ -227,5 +262,5 @@ class SixPositionCollector:
     def report(self) -> dict:
         nxt = self.next_face()
         return {"faces_done": [f for f in FACES if f in self.faces], "missing": self.missing(),
-                "current_face": self.current_face, "at_rest": self.detector.at_rest,
+                "current_face": self.current_face, "on_face": self.on_face, "at_rest": self.detector.at_rest,
                 "next_face": nxt, "next_hint": FACE_HINTS.get(nxt)}

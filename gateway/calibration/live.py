@@ -21,7 +21,7 @@ Gateway -> viewers, at most 10 a second:
 `saved_path` is the file the last save wrote; `unavailable` names the steps this source cannot do
 (they still start, and their message says so).
 During the accelerometer step, `"accel": {"faces_done": [..], "missing": [..], "next_face", "next_hint",
-"current_face"}`. During the magnetometer step `quality` is the sweep's live figures (`gaps_pct`,
+"current_face" (still on it), "on_face" (on it now, still or not)}`. During the magnetometer step `quality` is the sweep's live figures (`gaps_pct`,
 `spread_pct`, `wobble_pct`, `fit_error_pct`, `field_uT`), `missing` the unit vectors of the regions
 not yet covered (the same set as `gaps_pct`: 64 % gaps are 64 vectors), and, at most twice a
 second, `points` (the kept readings through the current model, uT, centred on `hard_iron_uT`:
@@ -32,6 +32,7 @@ the points lie on).
 from __future__ import annotations
 
 import time
+from collections import deque
 from pathlib import Path
 from typing import Any, Callable
 
@@ -47,6 +48,7 @@ STATUS_INTERVAL_S = 0.1
 CLOUD_INTERVAL_S = 0.5
 STEP_WORDS = {"gyro": "gyro", "accel": "accelerometer", "mag": "magnetometer"}
 CALIBRATE_SCENARIO = "calibrate"
+RECENT_S = 1.2  # a step starts with this much of what came before: a board already still counts at once
 
 
 def wire_summary(cal: Calibration | None) -> dict[str, Any] | None:
@@ -106,6 +108,7 @@ class LiveCalibration:
         self.note = ""  # what just happened (a step finished, a finish refused, a save): shown as the message
         self.clock = clock  # paces the broadcasts (tests feed faster than real time)
         self._last_status = self._last_cloud = -1e9
+        self._recent: deque[ImuSample] = deque()  # the last RECENT_S of raw samples, while no step runs
 
     @classmethod
     def load(cls, device: str, path: Path | None, publish, source=None) -> "LiveCalibration":
@@ -138,7 +141,15 @@ class LiveCalibration:
 
     # -- the pipeline side: every raw sample ----------------------------------------------------
     def observe(self, raw: ImuSample) -> None:
-        if self.session is None or self.state != "running" or not raw.has_raw:
+        if not raw.has_raw:
+            return
+        if self.session is None or self.state != "running":
+            recent = self._recent
+            if recent and not recent[-1].t_s <= raw.t_s <= recent[-1].t_s + RECENT_S:
+                recent.clear()  # time went back (a replay seek, a restarted board) or jumped: start again
+            recent.append(raw)
+            while raw.t_s - recent[0].t_s > RECENT_S:
+                recent.popleft()
             return
         step = self.session.phase
         try:
@@ -238,6 +249,12 @@ class LiveCalibration:
         self.session = CalibrationSession(steps, device=self.device)
         self._harvested = set()
         self.state, self.saved_path = "running", None
+        try:  # what came just before: the board lying still on a face when the step starts counts at once
+            for raw in self._recent:
+                self.session.feed(view.apply(raw))
+        except CalibrationError:
+            pass  # (a broken sample in the past: the live samples will say it again)
+        self._recent.clear()  # (1.2 s finishes no step: the next live sample harvests as ever)
         # a step this source cannot do still starts (nothing is lost by trying), but says so plainly
         self.note = "; ".join(f"{STEP_WORDS[s]} {self.unavailable[s]}" for s in steps if s in self.unavailable)
         self.publish(self.message(self.session.report()))
@@ -289,7 +306,7 @@ class LiveCalibration:
             out["message"] = f"{self.note}. {live}" if self.note else live
             if phase == "accel":
                 out["accel"] = {k: status["accel"].get(k) for k in
-                                ("faces_done", "missing", "next_face", "next_hint", "current_face")}
+                                ("faces_done", "missing", "next_face", "next_hint", "current_face", "on_face")}
             if phase == "mag":
                 sweep = self.session.mag
                 out["quality"] = sweep.figures()

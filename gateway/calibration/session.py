@@ -65,6 +65,8 @@ class CalibrationSession:
         phase = self.phase
         if phase == "gyro":
             self.gyro.update(sample)
+            if "accel" in self.steps:  # the board lies still on a face meanwhile: that face counts already
+                self.accel.update(sample)
             if self.gyro.at_rest and self.gyro.rest_s >= self.gyro_rest_s:
                 self.gyro_offset = self.gyro.offset_radps
                 self._i += 1

@@ -75,6 +75,11 @@ class RestDetector:
             self.gyro_mean_radps = gyro_mean
         return self.at_rest
 
+    def accel_window(self) -> tuple[tuple[float, float, float], int, float]:
+        """The accelerometer over the window: (sum of the readings, their count, the span in s); at rest,
+        sum / count is the still reading itself (the window is the stillness that was detected)."""
+        return (self._sum[3], self._sum[4], self._sum[5]), len(self._window), self._span_s
+
     def reset(self) -> None:
         self.__init__(self.params)
 

@@ -1136,6 +1136,12 @@ export const WIRE_DEFS = {
        "string",
        "null"
       ]
+     },
+     "on_face": {
+      "type": [
+       "string",
+       "null"
+      ]
      }
     },
     "required": [
@@ -1143,7 +1149,8 @@ export const WIRE_DEFS = {
      "missing",
      "next_face",
      "next_hint",
-     "current_face"
+     "current_face",
+     "on_face"
     ]
    },
    "hard_iron_uT": {

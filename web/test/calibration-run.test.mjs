@@ -28,8 +28,8 @@ test('a sweep message without points keeps the points and updates the missing re
 test('results, saved path, unavailable steps and faces are read from the message', () => {
   const st = new DashboardState();
   dispatch(st, { ...base, step: 'accel', saved_path: '/x/sim.json', unavailable: { mag: 'needs a real board' },
-    accel: { faces_done: ['+z', '-z'], missing: ['+x', '-x', '+y', '-y'], next_face: '+x', next_hint: 'standing on its USB-jack end', current_face: null } });
-  assert.deepEqual(st.cal.faces, { done: ['+z', '-z'], next: '+x', hint: 'standing on its USB-jack end' });
+    accel: { faces_done: ['+z', '-z'], missing: ['+x', '-x', '+y', '-y'], next_face: '+x', next_hint: 'standing on its USB-jack end', current_face: null, on_face: '-z' } });
+  assert.deepEqual(st.cal.faces, { done: ['+z', '-z'], next: '+x', hint: 'standing on its USB-jack end', on: '-z' });
   assert.equal(st.cal.savedPath, '/x/sim.json');
   assert.deepEqual(st.cal.unavailable, { mag: 'needs a real board' });
   assert.deepEqual(st.cal.results.gyro.offset_radps, [0.01, -0.02, 0.0]);

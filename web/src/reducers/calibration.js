@@ -94,7 +94,7 @@ export const calibrationReducer = {
     const a = obj(m.accel);
     const faces = (v) => (Array.isArray(v) ? v.filter((f) => typeof f === 'string') : []);
     c.faces = a ? { done: faces(a.faces_done), next: typeof a.next_face === 'string' ? a.next_face : null,
-      hint: typeof a.next_hint === 'string' ? a.next_hint : '' } : null;
+      hint: typeof a.next_hint === 'string' ? a.next_hint : '', on: typeof a.on_face === 'string' ? a.on_face : null } : null;
     st.calVersion++;
     if (Array.isArray(m.points) || Array.isArray(m.missing) || c.step !== 'mag') applySweep(st, m);
   },
