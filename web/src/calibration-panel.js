@@ -1,7 +1,8 @@
 // Calibration panel (toggle: data-testid="calibration-toggle", panel: "calibration-panel"; Escape or
 // the close button closes it): the saved calibration's summary (hello / config / stats), buttons that
 // start a step (or all three) / finish the sweep / cancel / save / discard, the running step's
-// progress and message, the six faces of the accelerometer step (done ticked, the next one marked),
+// progress and message, the six faces of the accelerometer step, each a small drawing of the board in
+// that pose (board-pose.js; done ticked, the next one marked, the one the board is on outlined),
 // the magnetometer sweep's four live figures and point cloud, every finished (unsaved) result in
 // numbers with units, the file the last save wrote, and the steps this source cannot do.
 // update() runs per frame; it writes the DOM only when the state's versions moved, and renders the
@@ -9,10 +10,15 @@
 
 import { RAD2DEG } from './frames.js';
 import { PointCloudView } from './point-cloud.js';
+import { poseSvg } from './board-pose.js';
 
 const STEPS = ['gyro', 'accel', 'mag'];
 const STEP_WORDS = { gyro: 'gyro', accel: 'accelerometer', mag: 'magnetometer' };
 const FACES = ['+z', '-z', '+x', '-x', '+y', '-y']; // the order the gateway asks for them
+const FACE_WORDS = { // (the gateway's hints, for the drawings' names before any message)
+  '+z': 'board flat, components up', '-z': 'board flat, upside down', '+x': 'standing on its USB-jack end',
+  '-x': 'standing on the end opposite the USB jack', '+y': 'standing on its right edge', '-y': 'standing on its left edge',
+};
 const MAX_DATE_S = 8.64e12; // the latest time a Date holds (beyond it toISOString throws)
 
 function fmt(v, d) {
@@ -142,11 +148,9 @@ export class CalibrationPanel {
       cell.className = 'cal-face';
       cell.setAttribute('data-testid', `calibration-face-${f}`);
       cell.dataset.up = f[0];
-      const box = document.createElement('span');
-      box.className = 'face-box';
       const label = document.createElement('span');
       label.className = 'face-label';
-      cell.append(box, label);
+      cell.append(poseSvg(f, `${f} up: ${FACE_WORDS[f]}`), label);
       this.el.faces.append(cell);
       this.faceCells[f] = { cell, label };
     }
@@ -210,8 +214,11 @@ export class CalibrationPanel {
       const done = f.done.includes(face);
       const state = done ? 'done' : face === f.next ? 'next' : 'todo';
       cell.dataset.state = state;
+      cell.dataset.on = String(face === f.on); // the board is on this face now
       label.textContent = `${face} up${done ? ' ✓' : state === 'next' ? ' ←' : ''}`;
-      cell.title = state === 'next' ? `hold this face up now: ${f.hint}` : done ? `${face} up: done` : `${face} up: still to do`;
+      const now = face === f.on ? ' (the board is on it now)' : '';
+      cell.title = (state === 'next' ? `${face} up next: ${FACE_WORDS[face]}` : done ? `${face} up: done`
+        : `${face} up: still to do`) + now;
     }
   }
 
