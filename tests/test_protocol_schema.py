@@ -112,14 +112,19 @@ class Viewer:
         return found[0]
 
     async def ask(self, request, timeout: float = 10.0) -> dict:
-        """Sends a control message (validated as one unless it is meant to be bad); its answer."""
-        start = len(self.messages)
+        """Sends a control message (validated as one unless it is meant to be bad); its answer. A run
+        asks faster than the operator's 5 a second at times (a step that finishes at once): a
+        `rate-limited` answer is sent again once the limiter has room (it refills 5 a second)."""
         if isinstance(request, dict):
             self.contract.check(request, "to-gateway")
-            await self.ws.send(json.dumps(request))
-        else:
-            await self.ws.send(request)
-        return await self.until(lambda m: m["type"] in ("ack", "error"), f"the answer to {request!r}", timeout, start)
+        for _ in range(10):
+            start = len(self.messages)
+            await self.ws.send(json.dumps(request) if isinstance(request, dict) else request)
+            reply = await self.until(lambda m: m["type"] in ("ack", "error"), f"the answer to {request!r}", timeout, start)
+            if reply.get("error") != "rate-limited":
+                return reply
+            await asyncio.sleep(0.25)  # (one token's time: the limiter's own refill rate)
+        return reply
 
     async def close(self) -> None:
         await self.ws.close()
