@@ -52,7 +52,7 @@ def test_every_control_of_the_dashboard_has_a_name(page: Page, gateway_process, 
     for i in range(charts.count()):
         expect(charts.nth(i)).to_have_attribute("role", "img")
         expect(charts.nth(i)).to_have_accessible_name(re.compile(r"^\w+ chart.*: .+, the last 10 s$"))
-    expect(page.get_by_role("img", name=re.compile(r"^gyro chart in rad.s: x, y, z"))).to_have_count(1)
+    expect(page.get_by_role("img", name=re.compile(r"^gyro chart in °.s: x, y, z"))).to_have_count(1)
 
 
 def test_every_control_of_the_side_by_side_page_has_a_name(page: Page, gateway_process):

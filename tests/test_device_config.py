@@ -95,7 +95,7 @@ def test_no_answer_is_retried_then_given_up_and_an_l3gd20s_250_dps_counts_as_245
     wire = p.encode_set_fs(p.Target.GYRO, 245)
     assert sent[0] == wire  # the first job (245) goes first, unanswered
     data, notes = link.step(0.3 + 3 * dl.ACK_TIMEOUT_S, info, [])
-    assert sent.count(wire) == dl.MAX_TRIES and notes == [f"device: gyro +-245 dps: no answer from the board "
+    assert sent.count(wire) == dl.MAX_TRIES and notes == [f"device: gyro ±245 °/s: no answer from the board "
                                                           f"after {dl.MAX_TRIES} tries"]
     assert data == p.encode_get_info()
 
@@ -306,7 +306,7 @@ async def test_the_operator_sets_the_board_viewers_are_refused_and_everyone_gets
                 assert reply["device"]["info"]["gyro"]["fs_dps"] == 2000 and reply["device"]["info"]["rate_hz"] == 50
                 assert board.gyro_fs == 2000 and board.rate_hz == 50
                 broadcast = await next_of(viewer, "device")
-                assert broadcast["ok"] and "gyro +-2000 dps: done" in broadcast["detail"]
+                assert broadcast["ok"] and "gyro ±2000 °/s: done" in broadcast["detail"]
                 # the gyro's new scale in the samples: 1000 counts at 70 mdps a count are 70 dps
                 sample = await next_of(viewer, "sample", lambda m: m["gyro_radps"] is not None
                                        and m["gyro_radps"][0] > 1.0)
@@ -331,7 +331,7 @@ async def test_a_board_that_never_acknowledges_gives_a_clear_status():
                 json.loads(await ws.recv())
                 reply, others = await ask(ws, {"type": "device", "action": "set", "accel_fs_g": 4})
                 assert reply["error"] == "device"
-                assert reply["detail"] == f"accelerometer +-4 g: no answer from the board after {dl.MAX_TRIES} tries"
+                assert reply["detail"] == f"accelerometer ±4 g: no answer from the board after {dl.MAX_TRIES} tries"
                 statuses = [m["detail"] for m in others if m["type"] == "status"]
                 assert any("no answer from the board" in d for d in statuses), statuses
                 assert len(board.sets()) == dl.MAX_TRIES  # retried, then given up (no endless loop)

@@ -39,7 +39,7 @@ def test_the_operator_changes_the_rate_and_a_viewer_has_no_panel(page: Page, gat
     page.get_by_role("button", name="apply").click()
     result = page.get_by_test_id("device-result")
     expect(result).to_contain_text("rate 100 Hz: done", timeout=timeout_s(20) * MS)
-    expect(result).to_contain_text("accelerometer +-8 g: done")
+    expect(result).to_contain_text("accelerometer ±8 g: done")
     expect(page.get_by_test_id("device-rate")).to_have_text("100 Hz")
     expect(page.get_by_test_id("device-accel")).to_contain_text("±8 g")
     expect(page.get_by_test_id("device-link")).to_contain_text("26 % of 115,200 bit/s")

@@ -62,7 +62,7 @@ def test_pause_seek_and_read_the_cursor_value_of_the_csv_row(page: Page, gateway
     label = page.get_by_test_id("cursor-accel-ax").inner_text()
     assert label.endswith("m/s²") and float(label.split()[0]) == pytest.approx(expected.accel_mps2[0], abs=1e-2)
     # every other chart's cursor follows (one synced cursor)
-    assert page.get_by_test_id("cursor-gyro-gx").inner_text().endswith("rad/s")
+    assert page.get_by_test_id("cursor-gyro-gx").inner_text().endswith("°/s")
 
 
 def test_the_speed_select_changes_the_pace(page: Page, gateway_process, tmp_path):

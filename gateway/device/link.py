@@ -58,11 +58,11 @@ def command_for(item: str, value) -> tuple[int, bytes, str]:
     if item == "rate_hz":
         return FrameType.SET_ODR, encode_set_odr(Target.RATE, value), f"rate {value} Hz"
     if item == "accel_fs_g":
-        return FrameType.SET_FS, encode_set_fs(Target.ACCEL, value), f"accelerometer +-{value} g"
+        return FrameType.SET_FS, encode_set_fs(Target.ACCEL, value), f"accelerometer ±{value} g"
     if item == "gyro_fs_dps":
-        return FrameType.SET_FS, encode_set_fs(Target.GYRO, value), f"gyro +-{value} dps"
+        return FrameType.SET_FS, encode_set_fs(Target.GYRO, value), f"gyro ±{value} °/s"
     if item == "mag_fs_mgauss":
-        return FrameType.SET_FS, encode_set_fs(Target.MAG, value), f"magnetometer +-{value / 1000:g} gauss"
+        return FrameType.SET_FS, encode_set_fs(Target.MAG, value), f"magnetometer ±{value / 1000:g} gauss"
     if item == "streaming":
         return ((FrameType.START, encode_start(), "start") if value else (FrameType.STOP, encode_stop(), "stop"))
     raise ValueError(item)

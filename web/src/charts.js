@@ -13,7 +13,8 @@ import uPlot from 'uplot';
 import { CHART_COLUMNS, CHART_WINDOW_S } from './state.js';
 import { AXIS_COLOURS as C } from './axis-colours.js';
 
-const GYRO_STEPS = [0.5, 1, 2, 5, 10, 20, 40];
+// °/s (the page's unit of every angular rate; the wire's is rad/s): up to the chips' largest full scale
+const GYRO_STEPS = [30, 60, 125, 250, 500, 1000, 2000, 2500];
 function gyroRange(_u, min, max) {
   let m = Math.max(Math.abs(min ?? 0), Math.abs(max ?? 0));
   if (!Number.isFinite(m)) m = 0; // no data (NaN from a source without gyro)
@@ -31,7 +32,7 @@ export const CHART_SPECS = [
   { id: 'quat', title: 'quaternion', unit: '', range: [-1, 1], series: [['w', 'qw', C.w], ['x', 'qx', C.x], ['y', 'qy', C.y], ['z', 'qz', C.z]] },
   { id: 'euler', title: 'euler', unit: '°', range: [-180, 180], series: [['roll', 'roll', C.x], ['pitch', 'pitch', C.y], ['yaw', 'yaw', C.z]] },
   { id: 'accel', title: 'accel', unit: 'm/s²', range: [-20, 20], series: [['x', 'ax', C.x], ['y', 'ay', C.y], ['z', 'az', C.z]] },
-  { id: 'gyro', title: 'gyro', unit: 'rad/s', range: gyroRange, series: [['x', 'gx', C.x], ['y', 'gy', C.y], ['z', 'gz', C.z]] },
+  { id: 'gyro', title: 'gyro', unit: '°/s', range: gyroRange, series: [['x', 'gx', C.x], ['y', 'gy', C.y], ['z', 'gz', C.z]] },
   { id: 'mag', title: 'mag', unit: 'µT', range: [-100, 100], series: [['x', 'mx', C.x], ['y', 'my', C.y], ['z', 'mz', C.z]] },
   // shown only while the gateway compares two filters (state.config.compare)
   // while either filter warms up its samples are gaps (state.js) and the header says so (warmupNote)

@@ -98,8 +98,8 @@ export class DevicePanel {
     h('dl', { class: 'dev-info' }, ...row('firmware', 'firmware'), ...row('streaming', 'streaming'),
       ...row('rate', 'rate'), ...row('accel', 'accelerometer'), ...row('gyro', 'gyro'),
       ...row('mag', 'magnetometer'), ...row('link', 'link')),
-    h('div', { class: 'dev-set' }, labelled('rate Hz', this.rateSelect), labelled('accel ±g', this.accelSelect),
-      labelled('gyro ±°/s', this.gyroSelect), labelled('mag ±gauss', this.magSelect)),
+    h('div', { class: 'dev-set' }, labelled('rate Hz', this.rateSelect), labelled('accel', this.accelSelect),
+      labelled('gyro', this.gyroSelect), labelled('mag', this.magSelect)),
     h('div', { class: 'dev-buttons' }, this.applyButton, h('span', { class: 'spacer' }), this.startButton, this.stopButton),
     this.resultLine);
     root.querySelector('#view3d').append(this.panel);
@@ -215,9 +215,10 @@ export class DevicePanel {
       rates.sort((a, b) => a - b);
       this._fill(this.rateSelect, rates, info && info.rate_hz,
         (r) => (r > device.max_rate_hz ? `${r} (over the link's ${device.max_rate_hz} Hz)` : `${r}`));
-      this._fill(this.accelSelect, c.accel_fs_g || [], info && info.accel && info.accel.fs_g);
-      this._fill(this.gyroSelect, c.gyro_fs_dps || [], info && info.gyro && info.gyro.fs_dps);
-      this._fill(this.magSelect, c.mag_fs_gauss || [], info && info.mag && info.mag.fs_gauss);
+      // full scales written as everywhere on the page: ±8 g, ±245 °/s, ±4 gauss
+      this._fill(this.accelSelect, c.accel_fs_g || [], info && info.accel && info.accel.fs_g, (v) => `±${v} g`);
+      this._fill(this.gyroSelect, c.gyro_fs_dps || [], info && info.gyro && info.gyro.fs_dps, (v) => `±${v} °/s`);
+      this._fill(this.magSelect, c.mag_fs_gauss || [], info && info.mag && info.mag.fs_gauss, (v) => `±${v} gauss`);
       this.accelSelect.disabled = !(info && info.accel);
       this.gyroSelect.disabled = !(info && info.gyro);
       this.magSelect.disabled = !(info && info.mag);

@@ -3,13 +3,14 @@
 // going back (a restarted source, a seek) starts the charts afresh.
 
 import { ColumnRing } from '../column-ring.js';
+import { RAD2DEG } from '../frames.js';
 
 /** Chart columns, in ring order after the time column. One source of truth for charts.js. */
 export const CHART_COLUMNS = [
   'qw', 'qx', 'qy', 'qz',
   'roll', 'pitch', 'yaw',
   'ax', 'ay', 'az',
-  'gx', 'gy', 'gz',
+  'gx', 'gy', 'gz', // °/s (the wire's rad/s, converted)
   'mx', 'my', 'mz',
   'cmp', // angle between the main and the compare filter, deg (NaN when not comparing)
 ];
@@ -55,7 +56,7 @@ export const chartReducer = {
     r[1] = st.q[0]; r[2] = st.q[1]; r[3] = st.q[2]; r[4] = st.q[3];
     r[5] = st.euler.roll; r[6] = st.euler.pitch; r[7] = st.euler.yaw;
     r[8] = st.accel[0]; r[9] = st.accel[1]; r[10] = st.accel[2];
-    r[11] = st.gyro[0]; r[12] = st.gyro[1]; r[13] = st.gyro[2];
+    r[11] = st.gyro[0] * RAD2DEG; r[12] = st.gyro[1] * RAD2DEG; r[13] = st.gyro[2] * RAD2DEG; // °/s on the page
     r[14] = st.mag[0]; r[15] = st.mag[1]; r[16] = st.mag[2];
     // (while either filter warms up the difference means nothing: the chart notes it instead)
     const h = st.health;
