@@ -64,6 +64,18 @@ function formatValue(v, unit) {
   return `${v.toFixed(digits)}${unit ? ` ${unit}` : ''}`;
 }
 
+/** The index of the value in the ascending `ts` nearest to t. */
+function nearestIndex(ts, t) {
+  let a = 0;
+  let b = ts.length - 1;
+  while (b - a > 1) {
+    const m = (a + b) >> 1;
+    if (ts[m] <= t) a = m;
+    else b = m;
+  }
+  return Math.abs(ts[b] - t) < Math.abs(ts[a] - t) ? b : a;
+}
+
 // Fixed-width window: fills from the left, then scrolls with the newest sample at the right edge.
 function xRange(_u, min, max) {
   if (max == null || !Number.isFinite(max)) return [0, CHART_WINDOW_S];
@@ -133,7 +145,17 @@ export class Charts {
     plotEl.setAttribute('role', 'img');
     plotEl.setAttribute('aria-label', `${spec.title} chart${spec.unit ? ` in ${spec.unit}` : ''}: `
       + `${spec.series.map(([label]) => label).join(', ')}, ${spec === RECORDING_SPEC ? 'the whole recording' : `the last ${CHART_WINDOW_S} s`}`);
-    box.append(head, plotEl);
+    plotEl.setAttribute('aria-description', 'the arrow keys move the cursor and read out its values');
+    // the keyboard reaches the chart (Tab) and moves its cursor: arrows by a hundredth of the window
+    // (with Shift a tenth), Home / End to the oldest / newest sample, Escape hides it; what the cursor
+    // reads is said in the live region below (time, each series' value and unit)
+    plotEl.tabIndex = 0;
+    plotEl.setAttribute('aria-keyshortcuts', 'ArrowLeft ArrowRight Home End Escape');
+    const said = document.createElement('div');
+    said.className = 'sr-only';
+    said.dataset.testid = `chart-${spec.id}-said`;
+    said.setAttribute('aria-live', 'polite');
+    box.append(head, plotEl, said);
     if (spec === RECORDING_SPEC) container.prepend(box);
     else container.appendChild(box);
 
@@ -165,9 +187,12 @@ export class Charts {
     };
     const data = [new Float64Array(0), ...cols.map(() => new Float64Array(0))];
     const plot = new uPlot(opts, data, plotEl);
-    const chart = { spec, cols, plot, data, el: plotEl, box, version: -1, head, timing, ...this._cursorEls(box, spec) };
+    const chart = { spec, cols, plot, data, el: plotEl, box, version: -1, head, timing, said, ...this._cursorEls(box, spec) };
     this._byPlot.set(plot, chart);
     plotEl.addEventListener('dblclick', () => this.resetZoom());
+    plotEl.addEventListener('keydown', (e) => this._onKey(chart, e));
+    // focused (Tab scrolled it into sight, perhaps from off screen): its data now, not in a frame or two
+    plotEl.addEventListener('focus', () => { if (spec !== RECORDING_SPEC) this._setData(chart, this.ring.views()); });
     // off screen (the chart column scrolled, a phone's page): no redraws until it comes back
     chart.onScreen = true;
     new IntersectionObserver(([entry]) => {
@@ -214,6 +239,53 @@ export class Charts {
     });
     chart.cursorT.textContent = shown ? `t ${u.data[0][idx].toFixed(3)} s` : '';
     chart.cursorT.dataset.tS = shown ? String(u.data[0][idx]) : '';
+  }
+
+  /** A key on a focused chart: moves its cursor (and every chart's, synced) and says what it reads. */
+  _onKey(chart, e) {
+    if (e.altKey || e.ctrlKey || e.metaKey) return;
+    const u = chart.plot;
+    const ts = u.data[0];
+    if (e.key === 'Escape') {
+      if (u.cursor.idx === null || u.cursor.idx === undefined) return;
+      u.setCursor({ left: -10, top: -10 }, true, true);
+      chart.said.textContent = '';
+      e.preventDefault();
+      return;
+    }
+    const moves = { ArrowLeft: -1, ArrowRight: 1, Home: 0, End: 0 };
+    if (!(e.key in moves)) return;
+    e.preventDefault(); // (the page does not scroll while a chart has the keys)
+    if (!ts || !ts.length) {
+      chart.said.textContent = `${chart.spec.title}: no samples yet`;
+      return;
+    }
+    const n = ts.length;
+    const { min, max } = u.scales.x; // the window shown (a step is a share of it)
+    const lo = Math.max(ts[0], Number.isFinite(min) ? min : ts[0]);
+    const hi = Math.min(ts[n - 1], Number.isFinite(max) ? max : ts[n - 1]);
+    const span = Number.isFinite(min) && Number.isFinite(max) && max > min ? max - min : hi - lo;
+    const idx = u.cursor.idx;
+    const has = idx !== null && idx !== undefined && idx < n;
+    const dir = moves[e.key];
+    let t;
+    if (e.key === 'Home') t = lo;
+    else if (e.key === 'End' || !has) t = hi;
+    else t = ts[idx] + (dir * span) / (e.shiftKey ? 10 : 100);
+    t = Math.min(hi, Math.max(lo, t));
+    let i = nearestIndex(ts, t);
+    if (has && dir !== 0 && i === idx) i = Math.min(n - 1, Math.max(0, idx + dir)); // at least one sample on
+    u.setCursor({ left: u.valToPos(ts[i], 'x'), top: u.over.clientHeight / 2 }, true, true);
+    chart.said.textContent = this.cursorWords(chart.spec.id) ?? '';
+  }
+
+  /** The cursor's reading in words: "gyro at 12.340 s: x 1.20 °/s, y -0.50 °/s, z 0.00 °/s", or null. */
+  cursorWords(id) {
+    const chart = this.charts.find((c) => c.spec.id === id) ?? (id === 'recording' ? this.recording : null);
+    const at = this.cursorValues(id);
+    if (!chart || !at) return null;
+    const parts = chart.spec.series.map(([label, col]) => `${label} ${formatValue(at.values[col], chart.spec.unit)}`);
+    return `${chart.spec.title} at ${at.t_s.toFixed(3)} s: ${parts.join(', ')}`;
   }
 
   /** What the cursor shows on a chart now: {t_s, values: {column: number}} (NaN: none). */
@@ -306,16 +378,21 @@ export class Charts {
       }
       const zoomChanged = c.zoomVersion !== this.zoomVersion;
       if (!c.onScreen || (c.version === version && !zoomChanged) || (frame + k) % CHART_FRAME_DIVIDER !== 0) continue;
-      c.version = version;
-      c.zoomVersion = this.zoomVersion;
       views ??= this.ring.views();
-      c.data[0] = views[0];
-      for (let i = 0; i < c.cols.length; i++) c.data[i + 1] = views[c.cols[i]];
-      const t0 = performance.now();
-      c.plot.setData(c.data);
-      c.timing.ms += performance.now() - t0; // its scales; the drawing is timed by the draw hooks
-      this.setDataCalls++;
+      this._setData(c, views);
     }
     return views !== null;
+  }
+
+  /** The ring's newest rows into one chart (its version and zoom now current). */
+  _setData(c, views) {
+    c.version = this.ring.version;
+    c.zoomVersion = this.zoomVersion;
+    c.data[0] = views[0];
+    for (let i = 0; i < c.cols.length; i++) c.data[i + 1] = views[c.cols[i]];
+    const t0 = performance.now();
+    c.plot.setData(c.data);
+    c.timing.ms += performance.now() - t0; // its scales; the drawing is timed by the draw hooks
+    this.setDataCalls++;
   }
 }
