@@ -7,6 +7,8 @@
 // (gateway/device_config.py, docs/protocol.md "Wire protocol v1 (WebSocket)"). Drawing happens on the next animation
 // frame, never in the message handler.
 
+import { PanelFocus } from './panel-focus.js';
+
 const SENSOR_NAME = { accel: 'accelerometer', gyro: 'gyro', mag: 'magnetometer' };
 
 function h(tag, attrs = {}, ...children) {
@@ -104,6 +106,7 @@ export class DevicePanel {
     this.resultLine);
     root.querySelector('#view3d').append(this.panel);
 
+    this.focus = new PanelFocus(this.panel, () => this.setOpen(false));
     this.toggle.addEventListener('click', () => this.setOpen(!this.open));
     this.closeButton.addEventListener('click', () => this.setOpen(false));
     this.applyButton.addEventListener('click', () => this.apply());
@@ -195,7 +198,9 @@ export class DevicePanel {
     const operator = this.role !== 'viewer';
     const device = this.device;
     this.toggle.hidden = !operator || device === null;
+    const wasHidden = this.panel.hidden;
     this.panel.hidden = !operator || device === null || !this.open;
+    if (!wasHidden && this.panel.hidden) this.focus.closed();
     if (!operator || device === null) return;
     const info = device.info;
     const f = this.fields;
@@ -229,6 +234,7 @@ export class DevicePanel {
     this.stopButton.disabled = busy || !info || !info.streaming;
     this.resultLine.textContent = this.result.text;
     this.resultLine.dataset.ok = String(this.result.ok);
+    if (wasHidden && !this.panel.hidden) this.focus.opened(); // (its controls are filled and enabled now)
   }
 
   _fill(select, values, current, label = (v) => `${v}`) {

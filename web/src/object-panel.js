@@ -5,6 +5,7 @@
 
 import { MODEL_AXES, validOrientation } from './custom-object.js';
 import { defaultOrientation, formatOf, keepModel, keptModel, MODEL_EXTENSIONS, readModelFile } from './model-file.js';
+import { PanelFocus } from './panel-focus.js';
 
 export class ObjectPanel {
   /** @param {HTMLElement} viewBox  the 3D view's box (#view3d: drop target, holds the panel); view: Scene3D */
@@ -22,6 +23,7 @@ export class ObjectPanel {
     for (const select of [this.forward, this.up]) {
       for (const a of MODEL_AXES) select.add(new Option(a, a));
     }
+    this.focus = new PanelFocus(this.panel, () => this.open(false));
     this.toggle.addEventListener('click', () => this.open(this.panel.hidden));
     this.panel.querySelector('[data-testid="object-close"]').addEventListener('click', () => this.open(false));
     this.file.addEventListener('change', () => {
@@ -52,7 +54,8 @@ export class ObjectPanel {
   open(open = true) {
     this.panel.hidden = !open;
     this.toggle.setAttribute('aria-expanded', String(open));
-    if (open) this.file.focus();
+    if (open) this.focus.opened();
+    else this.focus.closed();
   }
 
   /** Reads `file` (a File) and shows it in place of the board, in its format's usual orientation. */

@@ -6,6 +6,8 @@
 // only when a version moved. The list is fetched when the panel opens, when a recording stops and
 // after a delete.
 
+import { PanelFocus } from './panel-focus.js';
+
 /** `path` with the page's ?token=... (the operator's, when shared). */
 export function withToken(path, loc = window.location) {
   const token = new URLSearchParams(loc.search).get('token');
@@ -64,6 +66,7 @@ export class RecordingsPanel {
     this.lastState = 'stopped';
 
     this.recordButton.addEventListener('click', () => this.toggleRecording());
+    this.focus = new PanelFocus(this.panel, () => this.setOpen(false));
     this.toggle.addEventListener('click', () => this.setOpen(!this.open));
     el('recordings-close').addEventListener('click', () => this.setOpen(false));
     el('recordings-refresh').addEventListener('click', () => this.refresh());
@@ -81,7 +84,10 @@ export class RecordingsPanel {
     this.panel.hidden = !this.open;
     this.toggle.setAttribute('aria-expanded', String(this.open));
     this.toggle.classList.toggle('active', this.open);
-    if (this.open) this.refresh();
+    if (this.open) {
+      this.focus.opened();
+      this.refresh();
+    } else this.focus.closed();
   }
 
   /** Fetches /recordings; the list is drawn by the next update(). */
