@@ -23,9 +23,10 @@ import { LinkStatus } from './link-status.js';
 import { installTestHooks } from './test-hooks.js';
 
 const params = new URLSearchParams(window.location.search);
-// 3D render resolution relative to CSS pixels (never above 1: hi-dpi screens don't multiply the cost).
-// ?scale=0.25..1 forces it; by default it is 1, or 0.5 when WebGL runs in software (SwiftShader, e.g.
-// headless Chromium), where every frame's pixels are also read back for software compositing.
+// 3D render resolution: the device's pixel ratio (at most 3; view-world.js viewPixelRatio) times the
+// render scale. ?scale=0.25..1 forces the scale; by default it is 1, or 0.5 when WebGL runs in software
+// (SwiftShader, e.g. headless Chromium; the device ratio then counts up to 2), where every frame's
+// pixels are also read back for software compositing.
 // The 3D view draws in a worker where the browser can (scene.js); ?render=page draws it in the page.
 const { renderScale, render } = viewOptionsFromUrl();
 

@@ -10,11 +10,12 @@
 // flat, no labels), so the view shows something before the page has loaded or any data has come.
 //
 // Messages in: {type: 'init', width, height, devicePixelRatio, renderScale}, {type: 'size', width,
-// height}, {type: 'draw', id, pose, labels?}, {type: 'object', parts, orientation} (custom-object.js; parts null: the board). Out: {type: 'ready', software, renderScale}, {type:
+// height}, {type: 'draw', id, pose, labels?}, {type: 'object', parts, orientation} (custom-object.js; parts null: the board). Out: {type: 'ready', software, renderScale, pixelRatio}, {type:
 // 'picture', id (of the pose; 0: the first picture, of the default view, drawn before any pose came), bitmap, shows (view-content.js shownContent), frames, draw_ms}, {type:
 // 'failed', why}.
 
-import { createViewCamera, createViewRenderer, createWorld, drawWorld, isSoftwareRenderer, placeDefaultCamera, SOFTWARE_RENDER_SCALE } from './view-world.js';
+import { createViewCamera, createViewRenderer, createWorld, drawWorld, isSoftwareRenderer, placeDefaultCamera, SOFTWARE_RENDER_SCALE,
+  viewPixelRatio } from './view-world.js';
 import { applyPose, buildViewContent, setLabelTexts, shownContent } from './view-content.js';
 import { Vector3 } from './three.js';
 import { buildCustomObject, setCustomObject } from './custom-object.js';
@@ -28,12 +29,13 @@ function init({ width, height, devicePixelRatio, renderScale }) {
   const renderer = createViewRenderer(canvas);
   const software = isSoftwareRenderer(renderer);
   const scale = renderScale === 'auto' ? (software ? SOFTWARE_RENDER_SCALE : 1) : renderScale;
-  renderer.setPixelRatio(Math.min(devicePixelRatio || 1, 1) * scale);
+  const pixelRatio = viewPixelRatio(devicePixelRatio, software, renderScale);
+  renderer.setPixelRatio(pixelRatio);
   renderer.setSize(width, height, false);
   const world = createWorld();
   const content = buildViewContent(world.enu, { anisotropy: software ? 1 : 4 });
   view = { canvas, renderer, world, content, camera: createViewCamera(), target: new Vector3(), frames: 0, drawMs: 0, software, scale };
-  self.postMessage({ type: 'ready', software, renderScale: scale });
+  self.postMessage({ type: 'ready', software, renderScale: scale, pixelRatio });
   if (!pending) { // the first picture: the default view (a pose from the page replaces it)
     view.camera.aspect = width / height;
     view.camera.updateProjectionMatrix();

@@ -13,7 +13,7 @@ import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
 import { Spherical, TOUCH, Vector3 } from './three.js';
 import { enuToThree } from './frames.js';
 import { createViewCamera, createViewRenderer, createWorld, DEFAULT_CAMERA_ENU, DEFAULT_TARGET_ENU, drawWorld, isSoftwareRenderer,
-  SOFTWARE_RENDER_SCALE } from './view-world.js';
+  SOFTWARE_RENDER_SCALE, viewPixelRatio } from './view-world.js';
 import { buildCustomObject, setCustomObject } from './custom-object.js';
 import { canRenderInWorker, startRenderWorker, takeEarlyRenderWorker } from './render-worker-start.js';
 import { buildViewContent, labelTexts, POSE_LENGTH, shownContent, writePose } from './view-content.js';
@@ -30,7 +30,8 @@ class PageOutput {
     this.renderer = createViewRenderer(view.canvas);
     this.software = isSoftwareRenderer(this.renderer);
     this.renderScale = renderScale === 'auto' ? (this.software ? SOFTWARE_RENDER_SCALE : 1) : renderScale;
-    this.renderer.setPixelRatio(Math.min(window.devicePixelRatio || 1, 1) * this.renderScale);
+    this.pixelRatio = viewPixelRatio(window.devicePixelRatio, this.software, renderScale);
+    this.renderer.setPixelRatio(this.pixelRatio);
     this.frames = 0;
     this.drawMs = 0;
   }
@@ -55,7 +56,7 @@ class PageOutput {
   }
 
   report() {
-    return { mode: 'page', ready: true, software: this.software, render_scale: this.renderScale, frames: this.frames,
+    return { mode: 'page', ready: true, software: this.software, render_scale: this.renderScale, pixel_ratio: this.pixelRatio, frames: this.frames,
       draw_ms: this.drawMs, sent_id: this.frames, shown_id: this.frames, picture_size: [this.view.canvas.width, this.view.canvas.height],
       ...shownContent(this.view.content) };
   }
@@ -87,7 +88,7 @@ class WorkerOutput {
     this.worker.onerror = (e) => { e.preventDefault(); fail(e.message || 'the render worker did not load'); };
     this.worker.onmessage = ({ data: m }) => {
       if (m.type === 'picture') this._show(m);
-      else if (m.type === 'ready') this.ready = { software: m.software, renderScale: m.renderScale };
+      else if (m.type === 'ready') this.ready = { software: m.software, renderScale: m.renderScale, pixelRatio: m.pixelRatio };
       else if (m.type === 'failed') fail(m.why);
     };
     if (early) { // what it said before the page took it over, once the view is built (a failure replaces this output)
@@ -137,7 +138,7 @@ class WorkerOutput {
   report() {
     const p = this.shown;
     return { mode: 'worker', ready: this.ready !== null && !this.failed, software: this.ready?.software ?? null,
-      render_scale: this.ready?.renderScale ?? null, frames: this.latest?.frames ?? 0, draw_ms: this.latest?.drawMs ?? 0,
+      render_scale: this.ready?.renderScale ?? null, pixel_ratio: this.ready?.pixelRatio ?? null, frames: this.latest?.frames ?? 0, draw_ms: this.latest?.drawMs ?? 0,
       sent_id: this.nextId - 1, shown_id: p ? p.id : 0, worker_started_ms: this.startedMs, picture_size: p ? p.size : null,
       board_q: p ? p.board_q : null, ghost_q: p ? p.ghost_q : null, labels: p ? p.labels : NO_LABELS, object: p ? p.object : null };
   }

@@ -19,6 +19,19 @@ const AXES_INSET_HALF_MM = 56; // half the orthographic view of the inset
 /** Render pixels per CSS pixel when WebGL runs in software (SwiftShader, llvmpipe: pixels are dear). */
 export const SOFTWARE_RENDER_SCALE = 0.5;
 
+/** The most render pixels per CSS pixel: a phone's 3 with a GPU; with software WebGL 2 (then halved by
+ * SOFTWARE_RENDER_SCALE: a device scale 3 screen gets one render pixel per CSS pixel, as sharp as a
+ * plain screen, at a fourth of the full resolution's cost). */
+export const MAX_PIXEL_RATIO = 3;
+export const MAX_SOFTWARE_PIXEL_RATIO = 2;
+
+/** Render pixels per CSS pixel for a screen of `devicePixelRatio` (renderScale: 'auto' or 0.25..1). */
+export function viewPixelRatio(devicePixelRatio, software, renderScale) {
+  const dpr = Number.isFinite(devicePixelRatio) && devicePixelRatio > 0 ? devicePixelRatio : 1;
+  const scale = renderScale === 'auto' ? (software ? SOFTWARE_RENDER_SCALE : 1) : renderScale;
+  return Math.min(dpr, software ? MAX_SOFTWARE_PIXEL_RATIO : MAX_PIXEL_RATIO) * scale;
+}
+
 /** True when WebGL is software-rendered (SwiftShader, llvmpipe, ...), where pixels are expensive. */
 export function isSoftwareRenderer(renderer) {
   const gl = renderer.getContext();
