@@ -321,6 +321,17 @@ def test_export_round_trips_short_magnetometer_values_exactly(tmp_path):
     assert (tmp_path / "s.csv").read_text() == src.read_text()
 
 
+def test_export_refuses_a_time_beyond_a_ros2_stamp_in_one_line(tmp_path, capsys):
+    src = tmp_path / "far.csv"
+    src.write_text("t,ax,ay,az,gx,gy,gz,mx,my,mz\n"
+                   "2147483647.5,0.1,0.2,9.8,0.01,0.02,0.03,,,\n"
+                   "2147483648.0,0.1,0.2,9.8,0.01,0.02,0.03,,,\n")
+    assert run_export([str(src), "-o", str(tmp_path / "far.mcap")]) == 1
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "beyond what a ROS 2 stamp holds" in err and "2147483648.0 s" in err
+    assert not (tmp_path / "far.mcap").exists() and not (tmp_path / "far.mcap.partial").exists()
+
+
 @pytest.mark.parametrize("args, message", [
     (["in.csv", "-o", "out.txt"], "extensions give the direction"),
     (["missing.csv", "-o", "out.mcap"], "no such file"),

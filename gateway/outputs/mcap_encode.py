@@ -40,9 +40,14 @@ def _header(out: np.ndarray, ns: np.ndarray) -> None:
     out["frame"] = FRAME_ID
 
 
-def imu_cdr(ns: np.ndarray, accel: np.ndarray, gyro: np.ndarray, quat: np.ndarray) -> bytes:
-    """k Imu messages back to back (324 bytes each). NaN rows of accel, gyro or quat (w, x, y, z) are
-    "not provided": zeros with covariance element 0 = -1 (orientation (0, 0, 0, 1) for no quat)."""
+def split(blob: np.ndarray) -> list[bytes]:
+    """A structured array's records as one bytes object each (what a writer's log call takes)."""
+    return np.ascontiguousarray(blob).view(f"V{blob.dtype.itemsize}").ravel().tolist()
+
+
+def imu_cdr(ns: np.ndarray, accel: np.ndarray, gyro: np.ndarray, quat: np.ndarray) -> list[bytes]:
+    """k Imu messages (324 bytes each). NaN rows of accel, gyro or quat (w, x, y, z) are "not
+    provided": zeros with covariance element 0 = -1 (orientation (0, 0, 0, 1) for no quat)."""
     k = len(ns)
     out = np.zeros(k, dtype=IMU_CDR)
     _header(out, ns)
@@ -54,59 +59,82 @@ def imu_cdr(ns: np.ndarray, accel: np.ndarray, gyro: np.ndarray, quat: np.ndarra
         absent = np.isnan(values[:, 0])
         v[:, col:col + 3] = np.where(absent[:, None], 0.0, values)
         v[:, col + 3] = np.where(absent, -1.0, 0.0)
-    return out.tobytes()
+    return split(out)
 
 
-def mag_cdr(ns: np.ndarray, field_T: np.ndarray) -> bytes:
-    """k MagneticField messages back to back (124 bytes each), covariance unknown (zeros)."""
+def mag_cdr(ns: np.ndarray, field_T: np.ndarray) -> list[bytes]:
+    """k MagneticField messages (124 bytes each), covariance unknown (zeros)."""
     out = np.zeros(len(ns), dtype=MAG_CDR)
     _header(out, ns)
     out["v"][:, 0:3] = field_T
-    return out.tobytes()
+    return split(out)
 
 
-_TF_FRAMES = b"\x12\x05world\x1a\x05board\x22\x00"  # parent, child, translation (zeros: empty)
+_TF_FRAMES = np.frombuffer(b"\x12\x05world\x1a\x05board\x22\x00", dtype=np.uint8)  # parent, child,
+# translation (all zeros: an empty message)
+_VARINT_BYTES = 5  # int32 seconds and nanoseconds (< 2^35)
 
 
-def _varint(value: int) -> bytes:
-    out = bytearray()
-    while value >= 0x80:
-        out.append((value & 0x7F) | 0x80)
-        value >>= 7
-    out.append(value)
-    return bytes(out)
+def _varints(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Protobuf varints of non-negative integers below 2^35: k x 5 bytes (the unused ones zero) and
+    each one's length."""
+    v = values.astype(np.int64)
+    length = 1 + sum((v >= 1 << (7 * j)).astype(np.int64) for j in range(1, _VARINT_BYTES))
+    out = np.empty((len(v), _VARINT_BYTES), dtype=np.uint8)
+    for j in range(_VARINT_BYTES):
+        out[:, j] = ((v >> (7 * j)) & 0x7F) | ((length > j + 1) << 7)
+    return out, length
 
 
 def frame_transforms(ns: np.ndarray, quat: np.ndarray) -> list[bytes]:
-    """foxglove.FrameTransform world -> board per row, as the sdk's encoder writes it (proto3: zero
-    fields left out)."""
-    sec = (ns // 1_000_000_000).tolist()
-    nsec = (ns % 1_000_000_000).tolist()
+    """foxglove.FrameTransform world -> board per row, as the sdk's encoder writes it (proto3: fields
+    equal to zero left out, -0.0 as well). Built as one byte matrix with the bytes each row uses
+    marked, then cut into messages."""
+    k = len(ns)
+    sec, nsec = ns // 1_000_000_000, ns % 1_000_000_000
     q = np.ascontiguousarray(to_xyzw(quat), dtype="<f8")
-    raw = q.tobytes()
-    nonzero = (q != 0).tolist()
-    out = []
-    varint = _varint
-    sec_cache: dict[int, bytes] = {}
-    for i, (s, n) in enumerate(zip(sec, nsec)):
-        ts = sec_cache.get(s)
-        if ts is None:
-            ts = sec_cache[s] = (b"\x08" + varint(s)) if s else b""
-        ts = ts + (b"\x10" + varint(n) if n else b"")
-        base = i * 32
-        nz = nonzero[i]
-        if nz[0] and nz[1] and nz[2] and nz[3]:
-            rot = (b"\x2a\x24\x09" + raw[base:base + 8] + b"\x11" + raw[base + 8:base + 16] + b"\x19"
-                   + raw[base + 16:base + 24] + b"\x21" + raw[base + 24:base + 32])
-        else:
-            body = b"".join(bytes((tag,)) + raw[base + 8 * j:base + 8 * j + 8]
-                            for j, tag in enumerate((0x09, 0x11, 0x19, 0x21)) if nz[j])
-            rot = b"\x2a" + bytes((len(body),)) + body
-        out.append(b"\x0a" + bytes((len(ts),)) + ts + _TF_FRAMES + rot)
-    return out
+    m = np.zeros((k, 68), dtype=np.uint8)
+    used = np.zeros((k, 68), dtype=bool)
+    has_sec, has_nsec = sec != 0, nsec != 0
+    sec_bytes, sec_len = _varints(sec)
+    nsec_bytes, nsec_len = _varints(nsec)
+    m[:, 0] = 0x0A  # 1: timestamp
+    m[:, 1] = has_sec * (1 + sec_len) + has_nsec * (1 + nsec_len)
+    m[:, 2], m[:, 8] = 0x08, 0x10  # its seconds, nanoseconds
+    m[:, 3:8], m[:, 9:14] = sec_bytes, nsec_bytes
+    m[:, 14:30] = _TF_FRAMES
+    m[:, 30] = 0x2A  # 5: rotation
+    nonzero = q != 0
+    m[:, 31] = 9 * nonzero.sum(axis=1)
+    lanes = np.arange(_VARINT_BYTES)[None, :]
+    used[:, 0:2] = True
+    used[:, 2], used[:, 8] = has_sec, has_nsec
+    used[:, 3:8] = has_sec[:, None] & (lanes < sec_len[:, None])
+    used[:, 9:14] = has_nsec[:, None] & (lanes < nsec_len[:, None])
+    used[:, 14:32] = True
+    raw = q.view(np.uint8).reshape(k, 4, 8)
+    for j, tag in enumerate((0x09, 0x11, 0x19, 0x21)):  # x, y, z, w
+        col = 32 + 9 * j
+        m[:, col] = tag
+        m[:, col + 1:col + 9] = raw[:, j]
+        used[:, col:col + 9] = nonzero[:, j, None]
+    lengths = 20 + has_sec * (1 + sec_len) + has_nsec * (1 + nsec_len) + m[:, 31]
+    flat = m[used]  # every message's bytes, back to back
+    if (lengths == lengths[0]).all():
+        return flat.reshape(k, int(lengths[0])).view(f"V{int(lengths[0])}").ravel().tolist()
+    ends = np.cumsum(lengths).tolist()
+    buf = flat.tobytes()
+    return [buf[a:b] for a, b in zip([0] + ends[:-1], ends)]
 
 
 def info_samples(seq: np.ndarray, t_s: np.ndarray) -> list[bytes]:
-    """/imuscope `{"type":"sample","seq","t","rx":null,"health":null}` per row (t: the exact float)."""
-    return [b'{"type":"sample","seq":%d,"t":%s,"rx":null,"health":null}' % (s, repr(t).encode())
-            for s, t in zip(seq.tolist(), t_s.tolist())]
+    """/imuscope `{"type":"sample","seq","t","rx":null,"health":null}` per row (t: the exact float,
+    Python's shortest repr), formatted in one operation and cut at the newlines."""
+    k = len(t_s)
+    if not k:
+        return []
+    cells: list = [0, 0.0] * k
+    cells[0::2] = seq.tolist()
+    cells[1::2] = np.asarray(t_s, dtype=float).tolist()
+    text = (b'{"type":"sample","seq":%d,"t":%r,"rx":null,"health":null}\n' * k) % tuple(cells)
+    return text.split(b"\n")[:-1]

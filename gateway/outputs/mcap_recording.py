@@ -50,6 +50,7 @@ FLUSH_INTERVAL_S = 1.0  # live recording: a chunk is closed and written at least
 NOT_PROVIDED = (-1.0,) + (0.0,) * 8  # covariance element 0 = -1: "no estimate" (Imu.msg)
 UNKNOWN = (0.0,) * 9  # all zero: "covariance unknown" (Imu.msg, MagneticField.msg)
 UT_PER_T = 1e6
+MAX_STAMP_NS = 2**31 * 1_000_000_000  # builtin_interfaces/Time: int32 seconds
 
 # The ROS 2 message definitions as published (ros2/common_interfaces, rcl_interfaces), with their
 # dependencies in the form rosbag2 writes into MCAP schemas. Comments shortened.
@@ -384,6 +385,12 @@ class McapBlockWriter:
         self._config_written = False
 
     def write_block(self, table) -> None:
+        """k rows as up to 4k messages, in row order (each row's /imu, /mag, /tf, /imuscope), all
+        handed to the writer in one C-level loop."""
+        import operator
+        from collections import deque
+        from itertools import repeat
+
         import numpy as np
 
         from .mcap_encode import frame_transforms, imu_cdr, info_samples, mag_cdr, stamps_ns
@@ -393,25 +400,30 @@ class McapBlockWriter:
             return
         t = table[:, 0]
         ns = stamps_ns(t)
-        log = ns.tolist()
+        if ns.max() >= MAX_STAMP_NS:  # int32 seconds would wrap round
+            name = self.path.name.removesuffix(".partial")
+            raise RecordingError(f"{name}: t = {float(t.max())!r} s is beyond what a ROS 2 stamp holds "
+                                 f"({MAX_STAMP_NS // 1_000_000_000} s)")
         if not self._config_written:
-            self._info(_json(info_config(None, None, self._source)), log[0], None)
+            self._info(_json(info_config(None, None, self._source)), int(ns[0]), None)
             self._config_written = True
         quat = table[:, 10:14]
-        has_mag = (~np.isnan(table[:, 7])).tolist()
-        has_q = ~np.isnan(quat[:, 0])
-        imu = imu_cdr(ns, table[:, 1:4], table[:, 4:7], quat)
-        mag = mag_cdr(ns, table[:, 7:10] / UT_PER_T)
-        tfs = iter(frame_transforms(ns[has_q], quat[has_q]))
-        infos = info_samples(np.arange(self.rows, self.rows + k), t)
-        log_imu, log_mag, log_tf, log_info = self._imu, self._mag, self._tf, self._info
-        for i, (lt, m, q) in enumerate(zip(log, has_mag, has_q.tolist())):
-            log_imu(imu[i * 324:i * 324 + 324], lt, None)
-            if m:
-                log_mag(mag[i * 124:i * 124 + 124], lt, None)
-            if q:
-                log_tf(next(tfs), lt, None)
-            log_info(infos[i], lt, None)
+        present = np.ones((k, 4), dtype=bool)  # per row: /imu, /mag, /tf, /imuscope
+        present[:, 1] = ~np.isnan(table[:, 7])
+        present[:, 2] = ~np.isnan(quat[:, 0])
+        data = np.empty((k, 4), dtype=object)
+        data[:, 0] = imu_cdr(ns, table[:, 1:4], table[:, 4:7], quat)
+        data[present[:, 1], 1] = mag_cdr(ns[present[:, 1]], table[present[:, 1], 7:10] / UT_PER_T)
+        data[present[:, 2], 2] = frame_transforms(ns[present[:, 2]], quat[present[:, 2]])
+        data[:, 3] = info_samples(np.arange(self.rows, self.rows + k), t)
+        logs = np.empty((k, 4), dtype=object)
+        logs[:] = [self._imu, self._mag, self._tf, self._info]
+        if present.all():
+            calls, messages, times = logs.ravel().tolist(), data.ravel().tolist(), np.repeat(ns, 4).tolist()
+        else:
+            calls, messages = logs[present].tolist(), data[present].tolist()
+            times = np.broadcast_to(ns[:, None], (k, 4))[present].tolist()
+        deque(map(operator.call, calls, messages, times, repeat(None)), maxlen=0)
         self.rows += k
 
     def close(self) -> None:
