@@ -16,9 +16,10 @@ import time
 from pathlib import Path
 from typing import Callable, TextIO
 
-from ..outputs.mcap_reader import read_imu, split_topic
+from ..outputs.mcap_reader import split_topic
 from ..outputs.mcap_recording import McapBlockWriter, is_mcap_path
-from ..outputs.csv_recording import HEADER, RecordingError, read_blocks, write_exact
+from ..outputs.csv_recording import HEADER, RecordingError, write_exact
+from ..outputs.recording_columns import column_blocks
 from .errors import EXIT_RUNTIME, Parser as _Parser
 
 PROG = "python -m gateway export"
@@ -71,11 +72,11 @@ def csv_to_mcap(src: Path, dst: Path, progress: Progress) -> str:
     """Writes every row of a CSV v1 recording as MCAP messages, a block at a time; returns the
     summary line."""
     estimated_rows = _estimate_rows(src)
-    blocks = read_blocks(src)  # checks the header before anything is written
+    blocks = column_blocks(src)
     first = next(blocks, None)
     with McapBlockWriter(dst, source={"kind": "recording", "spec": src.name,
                                       "description": "recording CSV v1"}) as rec:
-        if first is not None:
+        if first is not None:  # (the header is checked at the first next(), before anything is written)
             rec.write_block(first)
             for block in blocks:
                 rec.write_block(block)
@@ -85,26 +86,34 @@ def csv_to_mcap(src: Path, dst: Path, progress: Progress) -> str:
 
 
 def mcap_to_csv(src: Path, dst: Path, progress: Progress, topic: str | None = None) -> str:
-    """Writes one CSV v1 row per IMU message (with its magnetometer reading), in log-time order;
-    what the reader refused or where it stopped is said on the final line."""
-    imu = read_imu(src, topic)
-    progress.update(0.5, 0)
-    rows = write_csv_arrays(dst, imu.t_s, imu.accel_mps2, imu.gyro_radps, imu.mag_uT, imu.quat)
+    """Writes one CSV v1 row per IMU message (with its magnetometer reading), in log-time order, a
+    block at a time; what the reader refused or where it stopped is said on the final line."""
+    notes: list[str] = []
+    estimated_rows = max(1.0, src.stat().st_size / 160)  # ~160 bytes of zstd MCAP per row
+    with open(dst, "w", encoding="ascii", newline="") as out:
+        out.write(HEADER + "\n")
+        rows = 0
+        for block in column_blocks(src, topic, on_notes=notes.extend):
+            write_exact(out, block)
+            rows += len(block)
+            progress.update(rows / estimated_rows, rows)
     line = f"{rows:,} rows -> {dst.name.removesuffix('.partial')}"
-    if imu.notes:
-        line += "; " + imu.summary()
+    if notes:
+        line += "; " + "; ".join(notes)
     return line
 
 
-def write_csv_arrays(path: Path, t_s, accel, gyro, mag, quat) -> int:
-    """Writes rows as CsvRecorder does (shortest round-trip floats, empty cells for NaN)."""
+def write_csv_arrays(path: Path, t_s, accel, gyro, mag, quat, block_rows: int = 65536) -> int:
+    """Writes rows as CsvRecorder does (shortest round-trip floats, empty cells for NaN), a block of
+    rows at a time (no copy of the whole recording)."""
     import numpy as np
 
-    table = np.column_stack([t_s, accel, gyro, mag, quat])
     with open(path, "w", encoding="ascii", newline="") as out:
         out.write(HEADER + "\n")
-        write_exact(out, table)
-    return len(table)
+        for lo in range(0, len(t_s), block_rows):
+            hi = lo + block_rows
+            write_exact(out, np.column_stack([t_s[lo:hi], accel[lo:hi], gyro[lo:hi], mag[lo:hi], quat[lo:hi]]))
+    return len(t_s)
 
 
 def _estimate_rows(path: Path) -> float:

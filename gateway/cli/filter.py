@@ -12,6 +12,8 @@ from ..filters import DEFAULT_FILTER, FILTERS, make_filter
 from ..outputs.csv_recording import QUAT_COLUMNS, RecordingError
 from .errors import Parser, fail
 
+BLOCK_ROWS = 8192  # rows formatted or encoded at a time
+
 
 def filter_parser() -> Parser:
     p = Parser(prog="python -m gateway filter",
@@ -30,8 +32,9 @@ def filter_parser() -> Parser:
 def run_filter(argv: list[str]) -> int:
     import numpy as np
 
-    from ..outputs.csv_recording import RecordingTable, read_table, write_exact
-    from ..outputs.mcap_reader import read_imu, split_topic
+    from ..outputs.csv_recording import write_exact
+    from ..outputs.mcap_reader import split_topic
+    from ..outputs.recording_columns import read_columns
     from ..sample import first_bad_row
 
     parser = filter_parser()
@@ -47,12 +50,9 @@ def run_filter(argv: list[str]) -> int:
     orientation_filter = make_filter(args.filter)
     partial = args.output.with_name(args.output.name + ".partial")
     try:
-        if args.input.suffix.lower() == ".mcap":
-            rec = read_imu(args.input, topic)
-            for note in rec.notes:
-                print(f"{parser.prog}: {args.input.name}: {note}", file=sys.stderr)
-        else:
-            rec = RecordingTable(read_table(args.input))
+        rec = read_columns(args.input, topic)
+        for note in rec.notes:
+            print(f"{parser.prog}: {args.input.name}: {note}", file=sys.stderr)
         missing = np.flatnonzero(~np.isfinite(rec.accel_mps2).all(axis=1) | ~np.isfinite(rec.gyro_radps).all(axis=1))
         if len(missing):
             raise RecordingError(f"{_where(args.input, rec, missing[0])}: no accelerometer/gyro values to filter")
@@ -64,13 +64,15 @@ def run_filter(argv: list[str]) -> int:
             from ..outputs.mcap_recording import McapBlockWriter
             with McapBlockWriter(partial, source={"kind": "recording", "spec": args.input.name,
                                                   "description": f"filtered with {args.filter}"}) as w:
-                table = np.column_stack([rec.t_s, rec.accel_mps2, rec.gyro_radps, rec.mag_uT, q])
-                for start in range(0, len(table), 65536):
-                    w.write_block(table[start:start + 65536])
+                for lo in range(0, len(q), BLOCK_ROWS):
+                    hi = lo + BLOCK_ROWS
+                    w.write_block(np.column_stack([rec.t_s[lo:hi], rec.accel_mps2[lo:hi], rec.gyro_radps[lo:hi],
+                                                   rec.mag_uT[lo:hi], q[lo:hi]]))
         else:
             with open(partial, "w", encoding="ascii", newline="") as out:
                 out.write("t," + ",".join(QUAT_COLUMNS) + "\n")
-                write_exact(out, np.column_stack([rec.t_s, q]))  # the exact floats (shortest repr)
+                for lo in range(0, len(q), BLOCK_ROWS):  # the exact floats (shortest repr)
+                    write_exact(out, np.column_stack([rec.t_s[lo:lo + BLOCK_ROWS], q[lo:lo + BLOCK_ROWS]]))
         os.replace(partial, args.output)
     except RecordingError as exc:  # the input is no recording the filter can run over
         partial.unlink(missing_ok=True)
