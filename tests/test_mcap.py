@@ -590,7 +590,10 @@ def test_export_writes_the_messages_the_per_message_recorder_writes_byte_for_byt
                    "1.5,,,,,,,12.0,1.0,2.0,0.9,0.1,0.0,0.4\n"
                    "3601.0000001,0.3,-0.2,9.7,0.0,0.0,0.0,,,,,,,\n")
     write_sim_csv(tmp_path / "sim.csv", 2)
-    for name in ("in.csv", "sim.csv"):
+    (tmp_path / "raw.csv").write_text("t,ax,ay,az,gx,gy,gz,mx,my,mz\n"  # a sensor recording: no /tf at all
+                                      "0.5,0.1,0.2,9.8,0.01,0.02,0.03,23.45,-4.1,-41.125\n"
+                                      "0.75,0.1,0.2,9.8,0.01,0.02,0.03,,,\n")
+    for name in ("in.csv", "sim.csv", "raw.csv"):
         out = tmp_path / (name + ".mcap")
         assert run_export([str(tmp_path / name), "-o", str(out)]) == 0
         ref = tmp_path / (name + ".ref.mcap")
@@ -606,6 +609,6 @@ def test_export_writes_the_messages_the_per_message_recorder_writes_byte_for_byt
                     out.setdefault(channel.topic, []).append((message.log_time, message.data))
             return out
         got, expected = by_topic(out), by_topic(ref)
-        assert sorted(got) == sorted(expected) == ["/imu", "/imuscope", "/mag", "/tf"]
+        assert sorted(got) == sorted(expected) == ["/imu", "/imuscope", "/mag"] + ["/tf"] * (name != "raw.csv")
         for topic in expected:
             assert got[topic] == expected[topic], topic

@@ -41,6 +41,7 @@ def test_frame_transforms_are_the_sdks_bytes():
     same = np.full(6, 300.5)
     assert mcap_encode.frame_transforms(mcap_encode.stamps_ns(same), q[6:12]) == \
         [frame_transform(300.5, tuple(qi)).encode() for qi in q[6:12].tolist()]
+    assert mcap_encode.frame_transforms(ns[:0], q[:0]) == []  # a block without orientation
 
 
 def test_imu_and_mag_cdr_are_mcap_ros2_supports_bytes_and_decode_to_the_values():

@@ -91,6 +91,8 @@ def frame_transforms(ns: np.ndarray, quat: np.ndarray) -> list[bytes]:
     equal to zero left out, -0.0 as well). Built as one byte matrix with the bytes each row uses
     marked, then cut into messages."""
     k = len(ns)
+    if not k:
+        return []
     sec, nsec = ns // 1_000_000_000, ns % 1_000_000_000
     q = np.ascontiguousarray(to_xyzw(quat), dtype="<f8")
     m = np.zeros((k, 68), dtype=np.uint8)
