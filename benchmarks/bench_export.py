@@ -1,9 +1,13 @@
 """`python -m gateway export` on a 1-hour 400 Hz recording (1.44 M rows, 5.76 M messages): CSV -> MCAP
-and back, each in its own child process (its time and peak RSS are its own), and the anchor in this
-process in the same minute: foxglove-sdk's MCAP writer writing the very messages our export wrote,
-pre-encoded (read back from our file chunk by chunk; only the writer's calls are timed). Prints our
-time, the anchor's, the ratio and the machine's load. Targets (issue 21): CSV -> MCAP within 1.5x of
-the anchor and < 30 s, MCAP -> CSV < 15 s, peak RSS <= 100 MiB."""
+and back, each in its own child process (its wall time, CPU time and peak RSS are its own:
+measured_child.py), and the anchor in this process in the same minute: foxglove-sdk's MCAP writer
+writing the very messages our export wrote, pre-encoded (read back from our file chunk by chunk; only
+the writer's calls are timed). Prints our times, the anchor's, the ratios (wall, and CPU, which a busy
+shared machine disturbs less) and the machine's load. Targets (issue 21): CSV -> MCAP within 1.5x of
+the anchor and < 30 s, MCAP -> CSV < 15 s, peak RSS <= 100 MiB.
+
+    python -m benchmarks export            # the hour, once
+    python -m benchmarks.bench_export 3600 3   # seconds of recording, runs"""
 
 from __future__ import annotations
 
@@ -18,25 +22,16 @@ from pathlib import Path
 import numpy as np
 
 from benchmarks.bench_offline import make_recording
+from benchmarks.measured_child import ROOT, run_gateway
 
-ROOT = Path(__file__).resolve().parents[1]
 MAGIC = b"\x89MCAP0\r\n"
 
 
 def _export(src: Path, dst: Path) -> dict:
-    """Runs one export in a child; its wall time, peak RSS and the output size."""
-    started = time.perf_counter()
-    proc = subprocess.Popen([sys.executable, "-m", "gateway", "export", str(src), "-o", str(dst)], cwd=ROOT,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    _, status, usage = os.wait4(proc.pid, 0)
-    elapsed = time.perf_counter() - started
-    proc.returncode = os.waitstatus_to_exitcode(status)
-    err = proc.stderr.read().decode().strip()
-    proc.stderr.close()
-    if proc.returncode != 0:
-        raise RuntimeError(f"export {src.name} -> {dst.name} failed: {err}")
-    return {"seconds": elapsed, "peak_rss_MiB": usage.ru_maxrss / 1024,
-            "output_MiB": dst.stat().st_size / 2**20, "log": err.splitlines()[-1]}
+    """One export in a child: its wall and CPU time, its own peak RSS, the output's size."""
+    out = run_gateway(["export", str(src), "-o", str(dst)])
+    out["output_MiB"] = dst.stat().st_size / 2**20
+    return out
 
 
 def _chunks(path: Path):
@@ -86,7 +81,8 @@ def _messages(buf: bytes, schemas: dict, channels: dict):
 
 
 def anchor(ours: Path, out: Path) -> dict:
-    """foxglove-sdk's writer writing our file's messages, pre-encoded: seconds in its calls."""
+    """foxglove-sdk's writer writing our file's messages, pre-encoded: wall and CPU seconds in its
+    calls (CPU: this process's, every thread)."""
     import foxglove
     from foxglove.mcap import MCAPCompression, MCAPWriteOptions
 
@@ -95,7 +91,7 @@ def anchor(ours: Path, out: Path) -> dict:
                                 writer_options=MCAPWriteOptions(compression=MCAPCompression.Zstd, profile="ros2",
                                                                 chunk_size=1 << 20))
     logs: dict[int, object] = {}
-    timed = 0.0
+    timed = cpu = 0.0
     count = 0
     for messages, channels in _chunks(ours):
         for cid, (topic, encoding, (name, schema_encoding, data)) in channels.items():
@@ -104,15 +100,17 @@ def anchor(ours: Path, out: Path) -> dict:
                                                                           data=data),
                                              message_encoding=encoding, context=context).base.log
         batch = [(logs[cid], data, log_time) for cid, data, log_time in messages]
-        started = time.perf_counter()
+        started, cpu_started = time.perf_counter(), time.process_time()
         for log, data, log_time in batch:
             log(data, log_time, None)
         timed += time.perf_counter() - started
+        cpu += time.process_time() - cpu_started
         count += len(batch)
-    started = time.perf_counter()
+    started, cpu_started = time.perf_counter(), time.process_time()
     writer.close()
     timed += time.perf_counter() - started
-    return {"seconds": timed, "messages": count}
+    cpu += time.process_time() - cpu_started
+    return {"seconds": timed, "cpu_s": cpu, "messages": count}
 
 
 def _same_values(csv_in: Path, csv_back: Path) -> bool:
@@ -159,16 +157,24 @@ def run(seconds: float = 3600.0, repeats: int = 1) -> dict:
             backs.append(_export(mcap, csv_back))
         best = min(r["seconds"] for r in ours)
         best_anchor = min(a["seconds"] for a in anchors)
+        best_cpu, best_anchor_cpu = min(r["cpu_s"] for r in ours), min(a["cpu_s"] for a in anchors)
+
+        def runs(results, key="seconds"):
+            return " ".join(f"{r[key]:.1f}" for r in results)
         return {
             "rows": rows, "messages": anchors[0]["messages"],
             "CSV size (MiB)": round(csv_in.stat().st_size / 2**20, 1),
-            "CSV -> MCAP (s, runs)": " ".join(f"{r['seconds']:.1f}" for r in ours),
-            "anchor: foxglove-sdk writer, pre-encoded (s, runs)": " ".join(f"{a['seconds']:.1f}" for a in anchors),
-            "ratio ours / anchor (best of each)": round(best / best_anchor, 2),
-            "CSV -> MCAP peak RSS (MiB)": round(max(r["peak_rss_MiB"] for r in ours), 1),
+            "CSV -> MCAP wall s (runs)": runs(ours),
+            "anchor: foxglove-sdk writer, pre-encoded, wall s (runs)": runs(anchors),
+            "ratio ours / anchor, wall (best of each)": round(best / best_anchor, 2),
+            "CSV -> MCAP CPU s (runs)": runs(ours, "cpu_s"),
+            "anchor CPU s (runs)": runs(anchors, "cpu_s"),
+            "ratio ours / anchor, CPU (best of each)": round(best_cpu / best_anchor_cpu, 2),
+            "CSV -> MCAP peak RSS (MiB, the child's own)": round(max(r["peak_rss_MiB"] for r in ours), 1),
             "MCAP size (MiB, zstd)": round(ours[0]["output_MiB"], 1),
-            "MCAP -> CSV (s, runs)": " ".join(f"{r['seconds']:.1f}" for r in backs),
-            "MCAP -> CSV peak RSS (MiB)": round(max(r["peak_rss_MiB"] for r in backs), 1),
+            "MCAP -> CSV wall s (runs)": runs(backs),
+            "MCAP -> CSV CPU s (runs)": runs(backs, "cpu_s"),
+            "MCAP -> CSV peak RSS (MiB, the child's own)": round(max(r["peak_rss_MiB"] for r in backs), 1),
             "same values back": _same_values(csv_in, csv_back),
             "load average (1 min) before / after": f"{load_before:.2f} / {os.getloadavg()[0]:.2f}",
             "CPUs": os.cpu_count(),
@@ -178,4 +184,4 @@ def run(seconds: float = 3600.0, repeats: int = 1) -> dict:
 if __name__ == "__main__":
     for key, value in run(float(sys.argv[1]) if len(sys.argv) > 1 else 3600.0,
                           int(sys.argv[2]) if len(sys.argv) > 2 else 1).items():
-        print(f"{key:52s} {value}")
+        print(f"{key:56s} {value}")

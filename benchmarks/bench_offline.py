@@ -1,8 +1,11 @@
-"""Offline speed: `python -m gateway filter` on a 1-hour 400 Hz recording (1.44 M rows), CSV in and out
-and MCAP in and out, with the default filter (vqf), each in a child process; beside it the anchor,
-in this process and the same minute: the filter's own batch update on the same arrays, no files.
-Prints seconds, the ratio and the machine's load (target, issue 21: <= 5 s). `others=True` adds
-every other filter on the CSV."""
+"""Offline speed: `python -m gateway filter` on a 1-hour 400 Hz recording (1.44 M rows), CSV or MCAP
+in and out, with the default filter (vqf), each in a child process (wall, CPU and its own peak RSS:
+measured_child.py); beside it the anchor, in this process and the same minute: the filter's own batch
+update on the same arrays, no files. Prints seconds, the ratios and the machine's load (target,
+issue 21: <= 5 s). `others=True` (`--all`) adds every other filter on the CSV.
+
+    python -m benchmarks offline
+    python -m benchmarks.bench_offline 3600 [--all]"""
 
 from __future__ import annotations
 
@@ -17,7 +20,7 @@ from gateway.filters import DEFAULT_FILTER, FILTERS
 from gateway.outputs.csv_recording import CsvRecorder
 from gateway.sources.simulator import Simulator
 
-ROOT = Path(__file__).resolve().parents[1]
+from benchmarks.measured_child import ROOT, run_gateway
 
 
 def make_recording(path: Path, seconds: float = 3600.0, rate_hz: float = 400.0) -> int:
@@ -29,26 +32,24 @@ def make_recording(path: Path, seconds: float = 3600.0, rate_hz: float = 400.0) 
     return rows
 
 
-def _filter(src: Path, dst: Path, name: str) -> float:
-    t0 = time.perf_counter()
-    subprocess.run([sys.executable, "-m", "gateway", "filter", str(src), "-o", str(dst), "--filter", name],
-                   cwd=ROOT, check=True, capture_output=True)
-    return time.perf_counter() - t0
+def _filter(src: Path, dst: Path, name: str) -> dict:
+    return run_gateway(["filter", str(src), "-o", str(dst), "--filter", name])
 
 
-def _anchor(src: Path, name: str) -> float:
+def _anchor(src: Path, name: str) -> dict:
+    """The filter's batch update on the recording's arrays (read beforehand, not timed): wall and CPU s."""
     import numpy as np
 
     from gateway.filters import make_filter
-    from gateway.outputs.csv_recording import read_table
+    from gateway.outputs.recording_columns import read_columns
 
-    table = read_table(src)
-    t, a, g, m = (np.ascontiguousarray(table[:, 0]), np.ascontiguousarray(table[:, 1:4]),
-                  np.ascontiguousarray(table[:, 4:7]), np.ascontiguousarray(table[:, 7:10]))
+    cols = read_columns(src)
+    t, a, g, m = (np.ascontiguousarray(cols.t_s), np.ascontiguousarray(cols.accel_mps2),
+                  np.ascontiguousarray(cols.gyro_radps), np.ascontiguousarray(cols.mag_uT))
     f = make_filter(name)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     f.run_batch(t, g, a, m)
-    return time.perf_counter() - t0
+    return {"seconds": time.perf_counter() - t0, "cpu_s": time.process_time() - c0}
 
 
 def run(seconds: float = 3600.0, others: bool = False, repeats: int = 2) -> list[dict]:
@@ -62,23 +63,30 @@ def run(seconds: float = 3600.0, others: bool = False, repeats: int = 2) -> list
         load = os.getloadavg()[0]
         name = DEFAULT_FILTER
         anchors = [_anchor(src, name) for _ in range(repeats)]
-        for label, inp, outp in (("CSV -> CSV", src, "q.csv"), ("MCAP -> MCAP", mcap, "q.mcap"),
-                                 ("MCAP -> CSV", mcap, "q2.csv")):
-            times = []
+        best_anchor = min(x["seconds"] for x in anchors)
+        best_anchor_cpu = min(x["cpu_s"] for x in anchors)
+        for label, inp, outp in (("CSV -> CSV", src, "q.csv"), ("CSV -> MCAP", src, "q1.mcap"),
+                                 ("MCAP -> MCAP", mcap, "q.mcap"), ("MCAP -> CSV", mcap, "q2.csv")):
+            runs = []
             for _ in range(repeats):
                 (Path(tmp) / outp).unlink(missing_ok=True)
-                times.append(_filter(inp, Path(tmp) / outp, name))
+                runs.append(_filter(inp, Path(tmp) / outp, name))
+            best = min(x["seconds"] for x in runs)
             out.append({"filter": f"{name} (default)", "files": label, "rows": rows,
-                        "seconds (runs)": " ".join(f"{x:.2f}" for x in times),
-                        "anchor: batch update on the arrays (s)": " ".join(f"{x:.2f}" for x in anchors),
-                        "ratio (best)": round(min(times) / min(anchors), 1),
-                        "samples_per_s": round(rows / min(times))})
+                        "wall s (runs)": " ".join(f"{x['seconds']:.2f}" for x in runs),
+                        "CPU s (runs)": " ".join(f"{x['cpu_s']:.2f}" for x in runs),
+                        "peak RSS MiB": round(max(x["peak_rss_MiB"] for x in runs)),
+                        "anchor: batch update on the arrays, wall s": " ".join(f"{x['seconds']:.2f}" for x in anchors),
+                        "ratio wall (best)": round(best / best_anchor, 1),
+                        "ratio CPU (best)": round(min(x["cpu_s"] for x in runs) / best_anchor_cpu, 1),
+                        "samples_per_s": round(rows / best)})
         if others:
             for other in [f for f in FILTERS if f != DEFAULT_FILTER]:
                 dst = Path(tmp) / f"{other}.csv"
-                elapsed = _filter(src, dst, other)
-                out.append({"filter": other, "files": "CSV -> CSV", "rows": rows, "seconds (runs)": f"{elapsed:.2f}",
-                            "samples_per_s": round(rows / elapsed)})
+                measured = _filter(src, dst, other)
+                out.append({"filter": other, "files": "CSV -> CSV", "rows": rows,
+                            "wall s (runs)": f"{measured['seconds']:.2f}", "CPU s (runs)": f"{measured['cpu_s']:.2f}",
+                            "samples_per_s": round(rows / measured["seconds"])})
         out.append({"load average (1 min) before / after": f"{load:.2f} / {os.getloadavg()[0]:.2f}",
                     "CPUs": os.cpu_count()})
     return out
