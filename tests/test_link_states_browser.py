@@ -132,10 +132,10 @@ def test_a_replay_at_twice_the_speed_shows_the_sample_rate_and_the_speed_apart(p
     path = write_recording(tmp_path / "session.csv", 60.0)
     g = gateway_process("--source", f"replay:{path}")
     open_connected(page, g.http_url + "/")
-    speed = page.get_by_test_id("playback-speed")
-    expect(speed).to_have_text("1×", timeout=timeout_s(10) * MS)
+    source = page.get_by_test_id("source")  # the speed is in the source line, and there alone
+    expect(source).to_have_text("replay of session.csv at 1×", timeout=timeout_s(10) * MS)
     page.get_by_test_id("timeline-speed").select_option("2")
-    expect(speed).to_have_text("2×", timeout=timeout_s(10) * MS)
+    expect(source).to_have_text("replay of session.csv at 2×", timeout=timeout_s(10) * MS)
     page.wait_for_function("window.imuscope.timeline() && window.imuscope.timeline().speed === 2",
                            timeout=timeout_s(10) * MS)
     received = page.evaluate("window.imuscope.samplesReceived()")
@@ -144,7 +144,7 @@ def test_a_replay_at_twice_the_speed_shows_the_sample_rate_and_the_speed_apart(p
     # a live source has no playback speed
     live = gateway_process("--source", "sim:motion@100")
     open_connected(page, live.http_url + "/")
-    expect(speed.locator("xpath=..")).to_be_hidden()
+    expect(source).not_to_contain_text("×", timeout=timeout_s(10) * MS)
 
 
 def test_toasts_are_plain_words_replace_each_other_and_stay_few(page: Page, gateway_process):

@@ -118,6 +118,6 @@ def test_an_mcap_recording_replays_from_its_row_and_a_foreign_one_offers_its_imu
     assert pick.locator("option").all_inner_texts() == ["/left/imu", "/right/imu"]
     pick.select_option("/right/imu")
     foreign.get_by_role("button", name="replay robot.mcap").click()
-    expect(page.get_by_test_id("source")).to_contain_text("replay of robot.mcap (right/imu) at 1x", timeout=timeout_s(10) * MS)
+    expect(page.get_by_test_id("source")).to_contain_text("replay of robot.mcap (right/imu) at 1×", timeout=timeout_s(10) * MS)
     assert listed(g.http_url + "/recordings")["robot.mcap"]["topics"] == ["/left/imu", "/right/imu"]
     assert not errors

@@ -70,3 +70,36 @@ def test_after_a_seek_every_chart_shows_the_recordings_window_before_it(page: Pa
                     got = [data["values"][c][j] for c in columns]
                     assert got == pytest.approx(list(getattr(row, vectors)), abs=1e-3), (chart, t[j])
         screenshots(page, tmp_path, f"after-seek-to-{target:g}")
+
+
+def test_a_replay_is_named_a_replay_with_its_file_and_one_speed(page: Page, gateway_process, tmp_path):
+    """The 3D label, the source line (the file and the speed now) and the timeline's select agree; no
+    other speed is shown anywhere on the page (no stale "at 1x" beside a 10x playback)."""
+    path = write_recording(tmp_path / "walk.csv", 120.0)
+    g = gateway_process("--source", f"replay:{path}", "--filter", "vqf")
+    page.set_viewport_size({"width": 1280, "height": 800})
+    open_replay(page, g.http_url + "/")
+    page.wait_for_function("window.imuscope._internals.ghost.labels().main === 'replay: vqf'", timeout=timeout_s(10) * MS)
+    source = page.get_by_test_id("source")
+    expect(source).to_have_text("replay of walk.csv at 1×", timeout=timeout_s(10) * MS)
+    page.get_by_test_id("timeline-speed").select_option("10")
+    wait_for_timeline(page, "tl.speed === 10")
+    expect(source).to_have_text("replay of walk.csv at 10×", timeout=timeout_s(10) * MS)
+    page.wait_for_function("window.imuscope._internals.ghost.labels().main === 'replay: vqf'", timeout=timeout_s(10) * MS)
+    for width, height in SIZES:
+        page.set_viewport_size({"width": width, "height": height})
+        # every speed the page shows as text: the source line's, and the select's chosen option
+        texts = page.evaluate(r"""() => {
+            const select = document.querySelector('[data-testid="timeline-speed"]');
+            const walker = document.createTreeWalker(document.body, NodeFilter.SHOW_TEXT);
+            const found = [];
+            for (let n = walker.nextNode(); n; n = walker.nextNode()) {
+                const el = n.parentElement;
+                if (!el || el.closest('option') || !el.getClientRects().length) continue;
+                for (const m of n.textContent.matchAll(/\b\d+(\.\d+)?\s*[x×]\b|\b\d+(\.\d+)?\s*×/g)) found.push(m[0].trim());
+            }
+            return { found, selected: select.selectedOptions[0].textContent };
+        }""")
+        assert texts["found"] == ["10×"], (width, height, texts)
+        assert texts["selected"] == "10×"
+    screenshots(page, tmp_path, "replay-at-10x")

@@ -137,9 +137,10 @@ class ReplaySource(Source):
         self._ended_told = False  # "ended" went out: the next sample comes with "connected" again
 
     def _describe(self) -> str:
-        # the topic without its leading "/" (a viewer's redaction would take "/a/imu" for a path)
+        # the topic without its leading "/" (a viewer's redaction would take "/a/imu" for a path); no
+        # speed: it changes while the replay runs, and the `timeline` says it (the dashboard adds it)
         topic = f" ({self.topic.lstrip('/')})" if self.topic and len(self.imu_topics) > 1 else ""
-        return f"replay of {self.path.name}{topic} at {self.speed:g}x"
+        return f"replay of {self.path.name}{topic}"
 
     def stats(self) -> dict:
         out = {"format": "mcap" if is_mcap(self.path) else "recording", "rejected": self.rejected,

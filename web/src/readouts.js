@@ -11,6 +11,15 @@ function fmt(v, digits) {
   return s === `-${(0).toFixed(digits)}` ? s.slice(1) : s; // no "-0.0000"
 }
 
+/** The source line: the gateway's description of the source; a replay's with its speed now, from the
+ * timeline ("replay of run.csv at 10×"): the description carries no speed, it changes while it plays. */
+export function sourceText(st) {
+  const text = st.source.description || '—';
+  const tl = st.replay.timeline;
+  const replaying = st.source.kind === 'replay' && tl !== null && Number.isFinite(tl.end_s) && Number.isFinite(tl.speed);
+  return replaying ? `${text} at ${tl.speed}×` : text;
+}
+
 /** Link health in a few words: frames decoded, CRC errors, resyncs, sequence gaps (serial), then what
  * the gateway refused at its boundary (values out of range, rows rejected), the broker's state and the
  * lab outlets' (LSL, OSC). */
@@ -61,8 +70,6 @@ export class Readouts {
       streamSelect: el('stream-select'),
       sideBySide: el('side-by-side'),
       compareAngle: el('compare-angle'),
-      playbackSpeed: el('playback-speed'),
-      playbackField: el('playback-field'),
       viewers: el('viewers'),
     };
     this.last = new Map();
@@ -97,17 +104,16 @@ export class Readouts {
       this.lastRateMs = nowMs;
       this._set('rate', stale ? '—' : fmt(st.rateHz, 1));
     }
-    // a replay's speed beside the rate (the rate stays the recording's sample rate)
-    const speed = st.replay.timeline && Number.isFinite(st.replay.timeline.speed) ? `${st.replay.timeline.speed}×` : null;
-    this._set('playbackSpeed', speed ?? '—');
-    if (this.el.playbackField && this.el.playbackField.hidden !== (speed === null)) this.el.playbackField.hidden = speed === null;
+    // the source line names a replay a replay, with its file and its speed now (the one place the speed
+    // is shown besides the timeline's select; the rate stays the recording's sample rate)
+    const source = sourceText(st);
+    this._set('source', source);
+    if (this.el.source && this.el.source.title !== source) this.el.source.title = source;
 
     if (st.uiVersion !== this.lastUiVersion) {
       this.lastUiVersion = st.uiVersion;
       this._set('connection', st.link.connection);
       if (this.el.connection) this.el.connection.dataset.state = st.link.connection;
-      this._set('source', st.source.description || '—');
-      if (this.el.source) this.el.source.title = st.source.description || '';
       this._set('filter', st.config.filterName || '—');
       this._set('tare', `${fmt(st.config.tareYawDeg, 1)}°`);
       this._set('sourceState', st.source.state && !stale ? `${st.source.state}${st.source.detail ? ` (${st.source.detail})` : ''}` : '—');

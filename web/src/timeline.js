@@ -48,7 +48,7 @@ export class Timeline {
       <span class="timeline-wall" data-testid="timeline-wall-start"></span>
       <span class="timeline-state" data-testid="timeline-state">—</span>
       <label title="replay speed, times the recorded pace"><select data-testid="timeline-speed">
-        ${SPEEDS.map((s) => `<option value="${s}">${s}x</option>`).join('')}</select></label>
+        ${SPEEDS.map((s) => `<option value="${s}">${s}×</option>`).join('')}</select></label>
       <label title="start again at the end"><input type="checkbox" data-testid="timeline-loop"> loop</label>`;
     const el = (id) => bar.querySelector(`[data-testid="${id}"]`);
     this.play = el('timeline-play');
