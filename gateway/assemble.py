@@ -14,6 +14,7 @@ from .calibration.noise_control import NoiseSettingsControl
 from .calibration.noise_settings import applied as applied_noise
 from .device.config import DeviceControl
 from .filters import DEFAULT_FILTER, make_filter
+from .outputs.marker_control import MarkerControl
 from .pipeline import Pipeline
 from .replay_control import ReplayControl
 from .serve.hub import Hub
@@ -36,6 +37,7 @@ def assemble_stream(source: Source, *, name: str = "main", filter_name: str = DE
     stream.add_feature(CalibrationControl(stream, calibration))
     stream.add_feature(NoiseSettingsControl(stream))
     stream.add_feature(ReplayControl(stream))  # for a replay now or swapped in later
+    stream.add_feature(MarkerControl(stream))  # markers into a recording, and a replay's markers
     stream.add_feature(DeviceControl(stream))  # the board's rate and full scales (serial, firmware-sim)
     if recordings_dir is not None:
         from .outputs.recordings_control import RecordingsControl

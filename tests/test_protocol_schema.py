@@ -194,10 +194,12 @@ async def run_controls(tmp_path: Path) -> Contract:
             assert started["type"] == "ack", started
             await op.until(lambda m: m["type"] == "recording" and m["state"] == "running" and m["rows"] > 150,
                            "rows recorded")
+            assert (await op.ask({"type": "marker", "name": "a marker"}))["type"] == "ack"
             stopped = await op.ask({"type": "record", "action": "stop"})
             assert stopped["type"] == "ack", stopped
             assert (await op.ask({"type": "replay", "name": started["name"]}))["type"] == "ack"
             await op.until(of_type("source"), "the source swapped")
+            await op.until(lambda m: m["type"] == "markers" and len(m["markers"]) == 1, "the recording's markers")
             loaded = await op.until(lambda m: m["type"] == "timeline" and m["end_s"] is not None, "the loaded timeline")
             middle = (loaded["start_s"] + loaded["end_s"]) / 2
             for request in ({"action": "pause"}, {"action": "step"}, {"action": "speed", "speed": 2.0},

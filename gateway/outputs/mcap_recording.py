@@ -246,6 +246,7 @@ class McapRecorder:
         self._encode_imu = ros2_encoder(IMU_TYPE, IMU_MSGDEF)
         self._encode_mag = ros2_encoder(MAG_TYPE, MAG_MSGDEF)
         self._closed = False
+        self._last_log_time = 0
 
     def _register_channels(self) -> dict[str, int]:
         w = self._writer
@@ -271,6 +272,7 @@ class McapRecorder:
         rx = message.get("rx") if message else (time.time() if self._live else None)
         seq = message["seq"] if message else (sample.seq if sample.seq is not None else self.rows)
         log_time = round((rx if rx is not None else max(sample.t_s, 0.0)) * 1e9)
+        self._last_log_time = log_time
         self._note_config(log_time)
         self._add(TOPIC_IMU, log_time, seq,
                   self._encode_imu(imu_message(sample.t_s, sample.accel_mps2, sample.gyro_radps, q)))
@@ -281,6 +283,16 @@ class McapRecorder:
         health = message.get("health") if message else self._health(sample)
         self._add(TOPIC_INFO, log_time, seq, _json(info_sample(seq, sample.t_s, rx, health)))
         self.rows += 1
+        self._maybe_flush()
+
+    def add_marker(self, marker: dict[str, Any]) -> None:
+        """One marker (outputs/markers.py) on `/imuscope/markers`, at the last sample's log time; the
+        channel is added with the first one."""
+        from .markers import MARKER_SCHEMA, MARKER_SCHEMA_NAME, TOPIC_MARKERS
+        if TOPIC_MARKERS not in self._channels:
+            schema = self._writer.register_schema(MARKER_SCHEMA_NAME, SchemaEncoding.JSONSchema, _json(MARKER_SCHEMA))
+            self._channels[TOPIC_MARKERS] = self._writer.register_channel(TOPIC_MARKERS, MessageEncoding.JSON, schema)
+        self._add(TOPIC_MARKERS, self._last_log_time, 0, _json(marker))
         self._maybe_flush()
 
     def _health(self, sample: ImuSample) -> dict | None:

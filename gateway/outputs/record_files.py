@@ -9,6 +9,7 @@ from pathlib import Path
 from ..errors import RuntimeFailure
 from ..stream_feature import StreamFeature
 from .csv_recording import RecordingError
+from .markers import MarkedRecorder
 
 
 class RecordFile(StreamFeature):
@@ -23,8 +24,8 @@ class RecordFile(StreamFeature):
     def open(self) -> None:
         from .mcap_recording import open_recorder
         try:
-            self.recorder = open_recorder(self.path, self.overwrite, pipeline=self.stream.pipeline,
-                                          source=self.stream.source.describe())
+            self.recorder = MarkedRecorder(open_recorder(self.path, self.overwrite, pipeline=self.stream.pipeline,
+                                                         source=self.stream.source.describe()))
         except RecordingError as exc:
             raise RuntimeFailure(f"cannot record: {exc}") from None
         self.stream.recorder = self.recorder

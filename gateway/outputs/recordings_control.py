@@ -18,6 +18,7 @@ from typing import Any
 from ..serve import wire
 from .csv_recording import RecordingError
 from ..serve.redact import public_text
+from .markers import MarkedRecorder, markable
 from .recordings_dir import FORMATS, RecordingsDir
 from ..stream_feature import StreamFeature
 
@@ -60,13 +61,14 @@ class RecordingSession:
             self._on_close(self)
 
     def figures(self) -> dict[str, Any]:
-        """name, duration_s, rows, bytes (the file as the OS has it now)."""
+        """name, duration_s, rows, bytes (the file as the OS has it now), markers (dropped so far)."""
         try:
             size = self.path.stat().st_size
         except OSError:
             size = None
+        marked = markable(self.recorder)
         return {"name": self.name, "format": self.format, "duration_s": round(time.monotonic() - self.started, 3),
-                "rows": self.rows, "bytes": size}
+                "rows": self.rows, "bytes": size, "markers": 0 if marked is None else len(marked.markers)}
 
 
 class RecordingsControl(StreamFeature):
@@ -105,7 +107,8 @@ class RecordingsControl(StreamFeature):
         g = self.gateway
         try:
             recorder = self.directory.create_recorder(
-                g.name, fmt, lambda path: open_recorder(path, False, pipeline=g.pipeline, source=g.source.describe()))
+                g.name, fmt, lambda path: MarkedRecorder(
+                    open_recorder(path, False, pipeline=g.pipeline, source=g.source.describe())))
         except (RecordingError, OSError) as exc:
             return _error("recording", f"cannot start a recording: {public_text(exc)}")
         self.session = RecordingSession(recorder, fmt, self._ended)

@@ -15,6 +15,7 @@ The controls are `recordings_control.py`, the HTTP routes `recordings_http.py`.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import re
 import time
@@ -24,6 +25,7 @@ from typing import Any
 
 from .csv_row import SENSOR_COLUMNS, CellError, parse_number
 from .csv_recording import RecordingError, RecordingExists
+from .markers import sidecar_path
 from ..portable_names import WINDOWS_DEVICE
 from ..user_dirs import found_dir
 
@@ -146,6 +148,9 @@ class RecordingsDir:
             return False
         path.unlink()
         self._summaries.pop(name, None)
+        if path.suffix == ".csv":  # its markers (outputs/markers.py) go with it
+            with contextlib.suppress(FileNotFoundError):
+                sidecar_path(path).unlink()
         return True
 
 

@@ -141,6 +141,11 @@ def replay_curves(*, filter: str, compare: str | None, curves: dict[str, Any]) -
     return {"type": "replay_curves", "filter": filter, "compare": compare, **curves}
 
 
+def markers(*, recording: str | None, markers: list[dict[str, Any]], note: str | None) -> Message:
+    """A replay's markers (name, t_s on the timeline's clock, recording_s), or none (back to live)."""
+    return {"type": "markers", "recording": recording, "markers": markers, "note": note}
+
+
 def device(*, action: str, ok: bool, results: list[dict[str, Any]], detail: str,
            device: dict[str, Any] | None) -> Message:
     return {"type": "device", "action": action, "ok": ok, "results": results, "detail": detail, "device": device}

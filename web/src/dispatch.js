@@ -16,6 +16,7 @@ import { calibrationReducer } from './reducers/calibration.js';
 import { recordingReducer } from './reducers/recording.js';
 import { chartReducer } from './reducers/chart.js';
 import { notesReducer } from './reducers/notes.js';
+import { markersReducer } from './reducers/markers.js';
 
 // The order matters where one concern reads another's: health reads the sample's time (latest);
 // compared and health see the config before the config reducer changes it (a comparison that starts or
@@ -23,7 +24,7 @@ import { notesReducer } from './reducers/notes.js';
 const REDUCERS = {
   link: linkReducer, source: sourceReducer, replay: replayReducer, latest: latestReducer, compared: comparedReducer,
   health: healthReducer, config: configReducer, calibration: calibrationReducer, recording: recordingReducer,
-  chart: chartReducer, notes: notesReducer,
+  chart: chartReducer, notes: notesReducer, markers: markersReducer,
 };
 
 /** message type -> the reducers' handlers for it ([concern, handler]), in REDUCERS order. Unknown types

@@ -36,7 +36,8 @@ export function recordingStatusText(r) {
   if (r.state !== 'running') return r.error ? `recording stopped: ${r.error}` : '';
   if (!r.name) return '● recording';
   const rows = Number.isFinite(r.rows) ? `${r.rows} rows` : '? rows';
-  return `● REC ${r.name} · ${durationText(r.durationS)} · ${rows} · ${sizeText(r.bytes)}`;
+  const markers = r.markers > 0 ? ` · ${r.markers} marker${r.markers === 1 ? '' : 's'}` : '';
+  return `● REC ${r.name} · ${durationText(r.durationS)} · ${rows} · ${sizeText(r.bytes)}${markers}`;
 }
 
 export class RecordingsPanel {

@@ -13,6 +13,7 @@ import { initialHealth } from './reducers/health.js';
 import { initialCalibration } from './reducers/calibration.js';
 import { initialRecording } from './reducers/recording.js';
 import { initialReplay } from './reducers/replay.js';
+import { initialMarkers } from './reducers/markers.js';
 import { initialLatest } from './reducers/latest.js';
 import { initialChart } from './reducers/chart.js';
 import { unshownText } from './wording.js';
@@ -41,6 +42,7 @@ export class DashboardState {
     Object.assign(this, initialCalibration()); // cal, calPoints, calMissing and their counts and versions
     this.recording = initialRecording();
     this.replay = initialReplay(); // timeline, curves
+    this.markers = initialMarkers(); // the replay's markers (markers.js draws them on the timeline)
     Object.assign(this, initialLatest()); // q, euler, accel, gyro, mag, t, rx, seq; samplesReceived, dropped, lastSeq
     Object.assign(this, initialChart()); // ring
 

@@ -487,6 +487,59 @@ export const WIRE_DEFS = {
   ],
   "additionalProperties": false
  },
+ "Marker": {
+  "type": "object",
+  "properties": {
+   "name": {
+    "type": "string",
+    "minLength": 1,
+    "maxLength": 64
+   },
+   "t_s": {
+    "type": "number"
+   },
+   "recording_s": {
+    "type": "number",
+    "minimum": 0
+   }
+  },
+  "required": [
+   "name",
+   "t_s",
+   "recording_s"
+  ],
+  "additionalProperties": false
+ },
+ "ReplayMarkers": {
+  "type": "object",
+  "properties": {
+   "recording": {
+    "type": [
+     "string",
+     "null"
+    ]
+   },
+   "markers": {
+    "type": "array",
+    "items": {
+     "$ref": "#/$defs/Marker"
+    },
+    "maxItems": 1000
+   },
+   "note": {
+    "type": [
+     "string",
+     "null"
+    ]
+   }
+  },
+  "required": [
+   "recording",
+   "markers",
+   "note"
+  ],
+  "additionalProperties": false
+ },
  "EulerSeries": {
   "type": "object",
   "properties": {
@@ -668,6 +721,9 @@ export const WIRE_DEFS = {
       "type": "null"
      }
     ]
+   },
+   "markers": {
+    "$ref": "#/$defs/ReplayMarkers"
    }
   },
   "required": [
@@ -1358,6 +1414,10 @@ export const WIRE_DEFS = {
    "from_seq": {
     "type": "integer",
     "minimum": 0
+   },
+   "markers": {
+    "type": "integer",
+    "minimum": 0
    }
   },
   "required": [
@@ -1445,6 +1505,46 @@ export const WIRE_DEFS = {
   ],
   "additionalProperties": false
  },
+ "AckMarker": {
+  "type": "object",
+  "properties": {
+   "type": {
+    "const": "ack"
+   },
+   "request": {
+    "const": "marker"
+   },
+   "name": {
+    "type": "string",
+    "minLength": 1,
+    "maxLength": 64
+   },
+   "t_s": {
+    "type": "number"
+   },
+   "recording_s": {
+    "type": "number",
+    "minimum": 0
+   },
+   "count": {
+    "type": "integer",
+    "minimum": 1
+   },
+   "recording": {
+    "type": "string"
+   }
+  },
+  "required": [
+   "type",
+   "request",
+   "name",
+   "t_s",
+   "recording_s",
+   "count",
+   "recording"
+  ],
+  "additionalProperties": false
+ },
  "ack": {
   "oneOf": [
    {
@@ -1476,6 +1576,9 @@ export const WIRE_DEFS = {
    },
    {
     "$ref": "#/$defs/AckNoiseSettings"
+   },
+   {
+    "$ref": "#/$defs/AckMarker"
    }
   ]
  },
@@ -1548,6 +1651,10 @@ export const WIRE_DEFS = {
      "string",
      "null"
     ]
+   },
+   "markers": {
+    "type": "integer",
+    "minimum": 0
    }
   },
   "required": [
@@ -1753,6 +1860,40 @@ export const WIRE_DEFS = {
    "t_s",
    "euler_deg",
    "compare_euler_deg"
+  ],
+  "additionalProperties": false
+ },
+ "markers": {
+  "type": "object",
+  "properties": {
+   "type": {
+    "const": "markers"
+   },
+   "recording": {
+    "type": [
+     "string",
+     "null"
+    ]
+   },
+   "markers": {
+    "type": "array",
+    "items": {
+     "$ref": "#/$defs/Marker"
+    },
+    "maxItems": 1000
+   },
+   "note": {
+    "type": [
+     "string",
+     "null"
+    ]
+   }
+  },
+  "required": [
+   "type",
+   "recording",
+   "markers",
+   "note"
   ],
   "additionalProperties": false
  },

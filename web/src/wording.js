@@ -12,6 +12,7 @@ export function ackText(msg) {
     case 'record': return { topic: 'record', text: a === 'start' ? `recording to ${msg.name}` : 'recording stopped' };
     case 'replay': return { topic: 'source', text: `replaying ${msg.name}` };
     case 'live': return { topic: 'source', text: 'back to the live source' };
+    case 'marker': return { topic: 'marker', text: `marker ${msg.count}: “${msg.name}” at ${Number(msg.recording_s).toFixed(1)} s` };
     case 'calibrate': {
       const words = { start: 'calibration started', cancel: 'calibration cancelled', discard: 'calibration results dropped',
         finish: 'magnetometer sweep finished', save: 'calibration saved and applied',
