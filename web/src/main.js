@@ -12,6 +12,7 @@ import { Ghost, GHOST_OFFSET_ENU } from './ghost.js';
 import { Health } from './health.js';
 import { CalibrationPanel } from './calibration-panel.js';
 import { Timeline } from './timeline.js';
+import { MarkerDrop, MarkerTimeline } from './markers.js';
 import { RecordingsPanel } from './recordings-panel.js';
 import { DevicePanel } from './device-panel.js';
 import { NoiseSettingsPanel } from './noise-settings-panel.js';
@@ -52,6 +53,8 @@ const linkStatus = new LinkStatus(document.querySelector('[data-testid="link-ove
 const calibration = new CalibrationPanel(document.body, state, (msg) => connection.send(msg));
 const timeline = new Timeline(document.querySelector('[data-testid="timeline"]'), state, connection);
 const recordings = new RecordingsPanel(document.body, state, (msg) => connection.send(msg));
+const markerDrop = new MarkerDrop(document.body, state, (msg) => connection.send(msg));
+const markerTimeline = new MarkerTimeline(document.querySelector('[data-testid="timeline"]'), state, timeline);
 new DevicePanel(document.body, state, connection); // draws itself on the next animation frame
 new NoiseSettingsPanel(document.body, connection); // the device's noise settings, with the operator's undo
 const objectPanel = new ObjectPanel(document.getElementById('view3d'), view);
@@ -140,6 +143,7 @@ const PANELS = [
   ['the messages', (nowMs) => toasts.update(nowMs)], ['the link status', () => linkStatus.update()],
   ['the calibration panel', () => calibration.update()], ['the timeline', () => timeline.update()],
   ['the recordings panel', () => recordings.update()],
+  ['the markers', () => { markerDrop.update(); markerTimeline.update(); }],
 ];
 /** One part of the frame, isolated: a failure is noted (once in the console) and the frame goes on. */
 function run(part, update, nowMs) {

@@ -71,10 +71,11 @@ export function installTestHooks(parts) {
     calibrationPoints: () => calibration.pointsShown(),
     openCalibration: (open = true) => calibration.setOpen(open),
     calibrate: (action, step) => connection.send(action === 'start' ? { type: 'calibrate', action, step } : { type: 'calibrate', action }),
-    /** The running recording as shown: {state, name, format, durationS, rows, bytes, error}. */
+    /** The running recording as shown: {state, name, format, durationS, rows, bytes, markers, error}. */
     recording: () => {
       const r = state.recording;
-      return { state: r.state, name: r.name, format: r.format, durationS: r.durationS, rows: r.rows, bytes: r.bytes, error: r.error };
+      return { state: r.state, name: r.name, format: r.format, durationS: r.durationS, rows: r.rows, bytes: r.bytes,
+        markers: r.markers, error: r.error };
     },
     openRecordings: (open = true) => recordings.setOpen(open),
     /** Deletes a recording without asking (the button asks first). */
@@ -83,6 +84,8 @@ export function installTestHooks(parts) {
     timeline: () => (state.replay.timeline ? { ...state.replay.timeline } : null),
     /** Sends a replay_control ({action, t_s | speed | loop}). */
     replayControl: (fields) => timeline.send(fields),
+    /** The replay's markers as the page has them ({name, t_s, recording_s}). */
+    markers: () => state.markers.list.map((m) => ({ ...m })),
     /** What the chart's cursor shows ({t_s, values: {column: value}}), null when it is off the chart. */
     cursorValues: (id) => charts.cursorValues(id),
     /** Client coordinates of time t on chart id (hover there to put the cursor on it). */
