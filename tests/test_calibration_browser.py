@@ -226,7 +226,11 @@ def test_a_step_closed_with_escape_shows_in_the_top_bar_and_finished_means_save(
     expect(toggle).to_have_attribute("data-calibration", "unsaved", timeout=timeout_s(60) * 1000)
     expect(toggle).to_have_attribute("aria-label", "calibration: finished, not saved: gyro")
     toggle.click()
-    expect(page.get_by_test_id("calibration-state")).to_have_text(re.compile(r"^not saved yet: gyro ✓ \(now: .+\)$"))
+    # finished is calibrated for this run (applied at once), not "uncalibrated" until a save
+    expect(page.get_by_test_id("calibration-state")).to_have_text(re.compile(r"^calibrated \(not saved yet\): gyro ✓ accel ✗ mag ✗$"))
+    expect(page.get_by_test_id("calibration-state")).to_have_attribute("data-calibrated", "true")
+    expect(page.get_by_test_id("calibration-applied")).to_have_text(re.compile(
+        r"^applied to this run: device sim-calibrate, made \d{4}-\d\d-\d\d \d\d:\d\d UTC: gyro \(not saved yet: gyro\)$"))
     expect(page.get_by_test_id("calibrate-save")).to_have_class(re.compile(r"\bprimary\b"))
     page.screenshot(path=str(tmp_path / "calibration-finished.png"))
     page.get_by_test_id("calibrate-save").click()

@@ -210,3 +210,25 @@ def test_none_for_this_run_keeps_the_file_and_saved_brings_it_back(tmp_path):
     assert live.handle({"type": "calibrate", "action": "use", "calibration": "x"})["type"] == "error"
     empty = LiveCalibration("e", None, None, sent.append)
     assert "no saved calibration" in empty.handle({"type": "calibrate", "action": "use", "calibration": "saved"})["detail"]
+
+
+def test_a_finished_step_is_applied_at_once_and_discard_goes_back_to_the_stored_one(tmp_path):
+    """Finished means calibrated for this run (the header says so), before any save."""
+    run = Run(tmp_path)
+    stored = Calibration(device="test", created_unix_s=1798110000.0)
+    run.cal = LiveCalibration("test", run.path, stored, run.sent.append, clock=lambda: run.t)
+    told = []
+    run.cal.on_applied = lambda: told.append(run.cal.applied_calibration())
+    assert run.cal.applied_calibration() is stored
+    run.ask("start", "gyro")
+    run.feed_until(lambda: run.cal.state == "done")
+    applied = run.cal.applied_calibration()
+    assert told and told[-1] is applied and not run.path.exists()  # not saved, applied all the same
+    assert applied.gyro_offset_radps == pytest.approx(run.sim.gyro_offset_radps, abs=5e-4)
+    assert applied.created_unix_s > stored.created_unix_s  # made now
+    last = run.sent[-1]
+    assert last["summary"]["gyro"] is True and last["stored"]["gyro"] is False
+    assert "applied to this run; save to keep them" in last["message"]
+    assert run.ask("discard")["type"] == "ack"
+    assert run.cal.applied_calibration() is stored and told[-1] is stored
+    assert run.sent[-1]["summary"]["gyro"] is False

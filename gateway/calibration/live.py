@@ -2,8 +2,9 @@
 pipeline before the filter) and a live calibration session driven from the dashboard.
 
 Every step that finishes is kept (`finished`) until the user saves or discards it: cancelling
-the next step, or starting another, loses nothing. `save` writes what is finished on top of the
-stored calibration; `discard` drops the unsaved results.
+the next step, or starting another, loses nothing. A finished step is applied to this run at once
+(on top of the stored calibration; the config says so); `save` writes it for the next runs;
+`discard` drops the unsaved results and goes back to the stored calibration.
 
 Viewer -> gateway: `{"type": "calibrate", "action": "start", "step": "gyro"|"accel"|"mag"|"all"}`,
 `{"action": "finish"}` (end the magnetometer sweep now: refused, with what to do, while its
@@ -97,6 +98,8 @@ class LiveCalibration:
         self.calibration = calibration  # the stored one (or the last saved)
         self.adopted = ""  # how a file saved under the port's name became this board's (store.adopt)
         self.applied = True  # False: "none for this run" (the stored one stays on disk, unused)
+        self.on_applied: Callable[[], None] | None = None  # told when what the pipeline applies changes
+        self._applied: Calibration | None = calibration
         self.publish = publish
         self.unavailable = dict(unavailable or {})
         self.session: CalibrationSession | None = None
@@ -127,8 +130,15 @@ class LiveCalibration:
         return live
 
     def applied_calibration(self) -> Calibration | None:
-        """What the pipeline applies: the stored calibration, unless the user chose none for this run."""
-        return self.calibration if self.applied else None
+        """What the pipeline applies: the stored calibration with the finished steps on top (a step
+        that finishes is used at once; save keeps it for the next runs), unless the user chose none
+        for this run."""
+        return self._applied if self.applied else None
+
+    def _refresh_applied(self) -> None:
+        self._applied = self._with_finished(self._copy_without(())) if self.finished else self.calibration
+        if self.on_applied is not None:
+            self.on_applied()
 
     def describe(self) -> str:
         """One line for the console: whose calibration is applied, from when, what it covers."""
@@ -180,12 +190,14 @@ class LiveCalibration:
                 got.append(step)
         if got:
             self.note = f"{', '.join(STEP_WORDS[s] for s in got)} finished"
+            self.applied = True  # what was just made is what this run uses
+            self._refresh_applied()
         return bool(got)
 
     def _after_step(self) -> None:
         if self.session.done:
             self.state, self.session = "done", None
-            self.note += f": {_finished_words(self.finished)} ready; save to keep them, or discard"
+            self.note += f": {_finished_words(self.finished)} applied to this run; save to keep them, or discard"
         else:
             self.note += f"; now the {STEP_WORDS[self.session.phase]} step"
 
@@ -210,6 +222,8 @@ class LiveCalibration:
             if self.session is None:
                 self.state = "idle"
             self.note = f"discarded: {dropped} (nothing saved)" if dropped else "nothing to discard"
+            if dropped:
+                self._refresh_applied()
             self.publish(self.message(self.session.report() if self.session else None))
             return wire.ack("calibrate", action="discard")
         if action == "save":
@@ -229,6 +243,7 @@ class LiveCalibration:
         if which == "saved" and self.calibration is None:
             return _error(f"no saved calibration of device {self.device!r} to use")
         self.applied = which == "saved"
+        self._refresh_applied()
         self.note = ("using the saved calibration again" if self.applied
                      else "no calibration for this run (the saved one is kept)")
         self.publish(self.message(self.session.status() if self.session else None))
@@ -285,6 +300,7 @@ class LiveCalibration:
         words = _finished_words(self.finished)
         self.calibration, self.finished, self.saved_path = cal, {}, str(saved_to)
         self.applied = True  # what was just made is what this run uses
+        self._refresh_applied()
         if self.session is None:
             self.state = "idle"
         self.note = f"saved {words} to {saved_to}"
@@ -327,6 +343,8 @@ class LiveCalibration:
         return cal
 
     def _with_finished(self, cal: Calibration) -> Calibration:
+        if self.finished:
+            cal.created_unix_s = time.time()  # (made now: the stored parts under it are older)
         if "gyro" in self.finished:
             cal.set_gyro_offset(self.finished["gyro"])
         if "accel" in self.finished:
@@ -370,8 +388,15 @@ class CalibrationControl(StreamFeature):
     def __init__(self, stream, live: LiveCalibration | None) -> None:
         self.stream, self.live = stream, live
         if live is not None:
-            stream.pipeline.set_calibration(live.calibration)
+            stream.pipeline.set_calibration(live.applied_calibration())
             stream.pipeline.observers.append(live.observe)
+            live.on_applied = self._applied_changed
+
+    def _applied_changed(self) -> None:
+        """A step finished, or save / discard / use: the pipeline applies it from the next sample on,
+        and viewers learn it (config)."""
+        self.stream.pipeline.set_calibration(self.live.applied_calibration())
+        self.stream.publish_config()
 
     @property
     def device(self) -> str | None:
@@ -384,8 +409,4 @@ class CalibrationControl(StreamFeature):
     def handle(self, request: dict[str, Any]) -> dict[str, Any]:
         if self.live is None:
             return wire.error("calibration", "this gateway runs without calibration")
-        reply = self.live.handle(request)
-        if reply["type"] == "ack" and request.get("action") in ("save", "use"):
-            self.stream.pipeline.set_calibration(self.live.applied_calibration())
-            self.stream.publish_config()
-        return reply
+        return self.live.handle(request)

@@ -58,8 +58,11 @@ const covers = (c) => STEPS.filter((s) => c[s]).map((s) => STEP_WORDS[s]).join('
 
 /** Which calibration this run applies, in one line: whose, from when, what it covers (or none, and
  * whether a saved one is kept). applied: config.calibration; stored: the `calibration` message's
- * (undefined until the panel asked). */
-export function appliedText(applied, stored) {
+ * (undefined until the panel asked); unsaved: the finished steps not saved yet (applied at once). */
+export function appliedText(applied, stored, unsaved = []) {
+  if (applied && unsaved.length) {
+    return `applied to this run: device ${applied.device}, made ${when(applied)}: ${covers(applied)} (not saved yet: ${unsaved.map((s) => STEP_WORDS[s]).join(', ')})`;
+  }
   if (applied) return `applied to this run: device ${applied.device}, saved ${when(applied)}: ${covers(applied)}`;
   if (stored) return `applied to this run: none (the saved calibration of device ${stored.device} from ${when(stored)} is kept)`;
   return 'applied to this run: none (no saved calibration of this device)';
@@ -242,8 +245,9 @@ export class CalibrationPanel {
   /**
    * The top bar's calibration button says what runs even with the panel closed (Escape): while a step
    * runs it fills with the step's progress and its name and share are its title and accessible name;
-   * finished with results not saved, it says so the same way. The header reads "not saved yet: ..."
-   * over the saved calibration's line until save or discard. (Its text stays: the bar does not move.)
+   * finished with results not saved, it says so the same way. A finished step is applied at once, so
+   * the header reads "calibrated (not saved yet): gyro ✓ ..." until save or discard (or, with none
+   * for this run, "not saved yet: ... (now: uncalibrated)"). (Its text stays: the bar does not move.)
    */
   _renderBar(st) {
     this.barCalVersion = st.calVersion;
@@ -256,10 +260,13 @@ export class CalibrationPanel {
     const what = running ? `${STEP_WORDS[c.step] || c.step || ''} step running, ${Math.round(100 * c.progress)} %`
       : unsaved.length ? `finished, not saved: ${unsaved.join(', ')}` : null;
     t.setAttribute('aria-label', what ? `calibration: ${what}` : 'calibration');
-    const saved = calibrationStateText(st.config.calibration);
-    t.title = what ? `calibration: ${what}` : `calibration: ${saved}. ${appliedText(st.config.calibration, undefined)}`;
-    this.el.state.textContent = unsaved.length ? `not saved yet: ${unsaved.map((s) => `${s} ✓`).join(' ')} (now: ${saved})` : saved;
+    const applied = st.config.calibration;
+    const now = calibrationStateText(applied);
+    t.title = what ? `calibration: ${what}` : `calibration: ${now}. ${appliedText(applied, undefined)}`;
+    this.el.state.textContent = !unsaved.length ? now
+      : applied ? `calibrated (not saved yet): ${now}` : `not saved yet: ${unsaved.map((s) => `${s} ✓`).join(' ')} (now: ${now})`;
     this.el.state.dataset.unsaved = String(unsaved.length > 0);
+    this.el.applied.textContent = appliedText(applied, st.cal.stored, unsaved);
   }
 
   update() {
@@ -280,7 +287,7 @@ export class CalibrationPanel {
       this.appliedDirty = false;
       const applied = st.config.calibration;
       const stored = st.cal.stored;
-      this.el.applied.textContent = appliedText(applied, stored);
+      this.el.applied.textContent = appliedText(applied, stored, STEPS.filter((s) => st.cal.results[s]));
       const use = this.el.use;
       use.hidden = !applied && !stored;
       use.textContent = applied ? 'none for this run' : 'use the saved one';
