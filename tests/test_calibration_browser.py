@@ -239,3 +239,80 @@ def test_a_step_closed_with_escape_shows_in_the_top_bar_and_finished_means_save(
     expect(page.get_by_test_id("calibration-state")).to_have_attribute("data-unsaved", "false")
     expect(page.get_by_test_id("calibrate-save")).not_to_have_class(re.compile(r"\bprimary\b"))
     expect(toggle).to_have_attribute("data-calibration", "idle")
+
+
+SIZES = [(1280, 800), (1024, 640), (390, 844)]
+# the board flat and still for 1.2 s of sample time (the 1 s the rest detector's window needs, and some)
+FLAT_FOR_A_WHILE = """() => { const s = window.imuscope.latest(), a = s.accel_mps2, g = s.gyro_radps;
+    const flat = a[2] > 9.3 && Math.hypot(a[0], a[1]) < 1.5 && Math.hypot(...g) < 0.1;
+    window.__flatSince = flat ? (window.__flatSince ?? s.t) : null;
+    return flat && s.t - window.__flatSince >= 1.2; }"""
+
+
+@pytest.mark.parametrize("size", SIZES, ids=[f"{w}x{h}" for w, h in SIZES])
+def test_the_accelerometer_step_as_a_person_uses_it(page: Page, gateway_process, tmp_path, size):
+    """Finding 5: the face the board lies on when the step starts counts at once; the instruction names
+    the face the board is on and the next missing one; each face is a drawing of the board in its pose;
+    the panel takes the focus and gives it back; Escape leaves the running step in the top bar and the
+    bar's button brings the panel back; finished, the header says calibrated and save is primary."""
+    loop_ms = timeout_s(95) * 1000
+    path = tmp_path / "cal.json"
+    page.set_viewport_size({"width": size[0], "height": size[1]})
+    g = gateway_process("--source", "sim:calibrate@100", "--calibration", str(path))
+    page.goto(g.http_url + "/")
+    expect(page.get_by_test_id("connection")).to_have_text("connected", timeout=timeout_s(15) * 1000)
+    toggle = page.get_by_test_id("calibration-toggle")
+    toggle.focus()
+    page.keyboard.press("Enter")
+    panel = page.get_by_test_id("calibration-panel")
+    expect(panel).to_be_visible()
+    expect(page.get_by_test_id("calibrate-gyro")).to_be_focused()  # the focus went into the panel
+    # every face a drawing of the board in that pose, six different ones
+    drawings = page.locator('[data-testid^="calibration-face-"] svg[role="img"]')
+    expect(drawings).to_have_count(6)
+    assert len(set(drawings.evaluate_all("(els) => els.map((e) => e.innerHTML)"))) == 6
+    assert drawings.first.get_attribute("aria-label") == "+z up: board flat, components up"
+    # the board lies flat and still (the scenario's start, or its flat +z hold): start the step there
+    page.evaluate("""() => { window.__faces = null; const st = window.imuscope._internals.state;
+        const look = () => { if (st.cal.state === 'running' && st.cal.step === 'accel' && st.cal.faces) {
+            window.__faces = [...st.cal.faces.done]; } else requestAnimationFrame(look); }; look(); }""")
+    page.wait_for_function(FLAT_FOR_A_WHILE, timeout=loop_ms, polling=50)
+    page.get_by_test_id("calibrate-accel").click()
+    page.wait_for_function("window.__faces !== null", timeout=timeout_s(10) * 1000)
+    assert page.evaluate("window.__faces") == ["+z"], "the face the board lay on at the start did not count at once"
+    expect(page.get_by_test_id("calibration-face-+z")).to_have_attribute("data-state", "done")
+    expect(page.get_by_test_id("calibration-face-+z")).to_contain_text("✓")
+    message = page.get_by_test_id("calibration-message")
+    expect(message).to_contain_text("+z up is done; turn it to -z up")
+    page.screenshot(path=str(tmp_path / f"calibration-accel-start-{size[0]}x{size[1]}.png"))
+    # Escape: the panel closes, the focus goes back, the running step shows in the top bar
+    page.keyboard.press("Escape")
+    expect(panel).to_be_hidden()
+    expect(toggle).to_be_focused()
+    expect(toggle).to_have_attribute("data-calibration", "running")
+    expect(toggle).to_have_attribute("aria-label", re.compile(r"^calibration: accelerometer step running, \d+ %$"))
+    page.screenshot(path=str(tmp_path / f"calibration-running-closed-{size[0]}x{size[1]}.png"))
+    toggle.click()  # the bar's button brings the panel back, the focus on what can be done now
+    expect(panel).to_be_visible()
+    expect(page.get_by_test_id("calibrate-cancel")).to_be_focused()
+    # the instruction follows the face the board is on: on a face still missing, "hold it still there"
+    page.wait_for_function(f"""() => {{ const c = window.imuscope._internals.state.cal;
+        return c.faces && c.faces.on && !c.faces.done.includes(c.faces.on) && {RUN}.state === 'running'; }}""",
+                           timeout=timeout_s(30) * 1000)
+    on = page.evaluate("window.imuscope._internals.state.cal.faces.on")
+    expect(message).to_contain_text(re.compile(rf"{re.escape(on)} up \([^)]+\): hold it still there|{re.escape(on)} up is done"))
+    expect(page.get_by_test_id(f"calibration-face-{on}")).to_have_attribute("data-on", "true", timeout=timeout_s(2) * 1000)
+    page.screenshot(path=str(tmp_path / f"calibration-on-face-{size[0]}x{size[1]}.png"))
+    # finished: calibrated for this run, save the primary button
+    page.wait_for_function(f"{RUN}.state === 'done'", timeout=loop_ms)
+    state = page.get_by_test_id("calibration-state")
+    expect(state).to_have_text("calibrated (not saved yet): gyro ✗ accel ✓ mag ✗", timeout=timeout_s(5) * 1000)
+    expect(page.get_by_test_id("calibrate-save")).to_have_class(re.compile(r"\bprimary\b"))
+    assert page.evaluate("window.imuscope.config().calibration.accel") is True
+    page.screenshot(path=str(tmp_path / f"calibration-accel-finished-{size[0]}x{size[1]}.png"))
+    page.get_by_test_id("calibrate-save").click()
+    expect(page.get_by_test_id("calibration-saved")).to_have_text(f"saved to {path}", timeout=timeout_s(10) * 1000)
+    expect(state).to_have_text("gyro ✗ accel ✓ mag ✗")
+    assert json.loads(path.read_text())["accel"]["offset_mps2"]
+    box = panel.bounding_box()
+    assert box["x"] >= 0 and box["x"] + box["width"] <= size[0] + 0.5, box

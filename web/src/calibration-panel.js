@@ -11,6 +11,7 @@
 import { RAD2DEG } from './frames.js';
 import { PointCloudView } from './point-cloud.js';
 import { poseSvg } from './board-pose.js';
+import { PanelFocus } from './panel-focus.js';
 
 const STEPS = ['gyro', 'accel', 'mag'];
 const STEP_WORDS = { gyro: 'gyro', accel: 'accelerometer', mag: 'magnetometer' };
@@ -164,6 +165,9 @@ export class CalibrationPanel {
     this.appliedCalVersion = -1;
     this.appliedDirty = true;
 
+    this.panel.setAttribute('role', 'dialog');
+    this.panel.setAttribute('aria-label', 'calibration');
+    this.focus = new PanelFocus(this.panel, () => this.setOpen(false));
     this.toggle.addEventListener('click', () => this.setOpen(!this.open));
     el('calibration-close').addEventListener('click', () => this.setOpen(false));
     [...STEPS, 'all'].forEach((s, i) => this.startButtons[i].addEventListener('click', () => this.start(s)));
@@ -172,11 +176,8 @@ export class CalibrationPanel {
     this.el.finish.addEventListener('click', () => this.action('finish'));
     this.el.discard.addEventListener('click', () => this.action('discard'));
     this.el.use.addEventListener('click', () => this.send({ type: 'calibrate', action: 'use', calibration: this.el.use.dataset.use }));
-    document.addEventListener('keydown', (e) => {
-      if (e.key === 'Escape' && this.open) {
-        this.setOpen(false);
-        this.toggle.focus();
-      }
+    document.addEventListener('keydown', (e) => { // (Escape inside the panel: PanelFocus's)
+      if (e.key === 'Escape' && this.open) this.setOpen(false);
     });
   }
 
@@ -185,7 +186,13 @@ export class CalibrationPanel {
   cancel() { return this.action('cancel'); }
   save() { return this.action('save'); }
 
+  /**
+   * Opening moves the focus into the panel, to what is left to do (save when there are unsaved
+   * results, cancel while a step runs, else the first step's button); closing (Escape, ×, the
+   * toggle) gives it back to the toggle.
+   */
   setOpen(open) {
+    const was = this.open;
     this.open = Boolean(open);
     this.panel.hidden = !this.open;
     this.toggle.setAttribute('aria-expanded', String(this.open));
@@ -193,6 +200,18 @@ export class CalibrationPanel {
     this.calVersion = -1; // refresh the run section on opening
     if (this.open) this.action('status'); // the gateway's state now (unsaved results, what this source cannot do)
     if (this.cloud) this.cloud.dirty = true;
+    if (this.open && !was) {
+      this.update(); // (the buttons' states as they are now, before one takes the focus)
+      this.focus.opened();
+      const c = this.state.cal;
+      const target = STEPS.some((s) => c.results[s]) ? this.el.save
+        : c.state === 'running' ? this.el.cancel : this.startButtons.find((b) => !b.disabled);
+      if (target && !target.disabled) target.focus();
+    } else if (!this.open && was) {
+      this.focus.closed();
+      const active = document.activeElement;
+      if (!active || active === document.body || this.panel.contains(active)) this.toggle.focus();
+    }
   }
 
   /** Points drawn in the sweep view now (0 while the panel or the view is hidden). */
