@@ -294,3 +294,36 @@ def test_deleting_a_recording_whose_sidecar_is_a_symlink_removes_the_link_only(r
     sidecar_path(recordings / "run.csv").symlink_to(target)
     assert RecordingsDir(recordings).delete("run.csv")
     assert list(recordings.iterdir()) == [] and target.read_text() == "{}"
+
+
+def test_a_new_csv_recording_does_not_take_an_old_sidecar_of_its_name(tmp_path):
+    path = tmp_path / "session.csv"
+    sidecar_path(path).write_text(json.dumps({"format": "imuscope-markers", "markers": [_marker()]}))
+    recorder = MarkedRecorder(open_recorder(path))
+    recorder.write(sample(0.0), None)
+    recorder.close()
+    assert read_sidecar(path).markers == [] and not sidecar_path(path).exists()
+
+
+def test_export_carries_the_markers_csv_to_mcap_and_back(tmp_path, capsys):
+    from gateway.cli.export import run_export
+    src = tmp_path / "run.csv"
+    recorder = MarkedRecorder(open_recorder(src))
+    for i in range(300):
+        recorder.write(sample(2.0 + i / 100), (1.0, 0.0, 0.0, 0.0))
+        if i in (10, 250):
+            recorder.drop(f"m {i}", unix_s=1_766_000_000.0)
+    recorder.close()
+    assert run_export([str(src), "-o", str(tmp_path / "run.mcap")]) == 0
+    assert "2 marker(s)" in capsys.readouterr().err
+    assert read_markers(tmp_path / "run.mcap").markers == read_markers(src).markers
+    assert run_export([str(tmp_path / "run.mcap"), "-o", str(tmp_path / "back.csv")]) == 0
+    assert "2 marker(s)" in capsys.readouterr().err
+    assert read_markers(tmp_path / "back.csv").markers == read_markers(src).markers
+    assert json.loads(sidecar_path(tmp_path / "back.csv").read_text())["recording"] == "back.csv"
+    # a recording without markers exported over it with --force: the old sidecar goes
+    plain = tmp_path / "plain.mcap"
+    with open_recorder(plain) as rec:
+        rec.write(sample(0.0), None)
+    assert run_export([str(plain), "-o", str(tmp_path / "back.csv"), "--force"]) == 0
+    assert not sidecar_path(tmp_path / "back.csv").exists()

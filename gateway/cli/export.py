@@ -19,6 +19,7 @@ from typing import Callable, TextIO
 from ..outputs.mcap_reader import split_topic
 from ..outputs.mcap_recording import McapBlockWriter, is_mcap_path
 from ..outputs.csv_recording import HEADER, RecordingError, write_exact
+from ..outputs.markers import copy_markers_into, write_markers_beside
 from ..outputs.recording_columns import column_blocks
 from .errors import EXIT_RUNTIME, Parser as _Parser
 
@@ -81,8 +82,9 @@ def csv_to_mcap(src: Path, dst: Path, progress: Progress) -> str:
             for block in blocks:
                 rec.write_block(block)
                 progress.update(rec.rows / estimated_rows, rec.rows)
+        markers = copy_markers_into(rec, src)  # the sidecar's markers onto /imuscope/markers
         count = rec.rows
-    return f"{count:,} rows -> {dst.name.removesuffix('.partial')}"
+    return f"{count:,} rows -> {dst.name.removesuffix('.partial')}{markers}"
 
 
 def mcap_to_csv(src: Path, dst: Path, progress: Progress, topic: str | None = None) -> str:
@@ -161,6 +163,8 @@ def run_export(argv: list[str]) -> int:
     try:
         line = convert(src, partial, progress, topic) if convert is mcap_to_csv else convert(src, partial, progress)
         os.replace(partial, dst)
+        if convert is mcap_to_csv:  # /imuscope/markers into the CSV's sidecar
+            line += write_markers_beside(dst, src)
     except RecordingError as exc:
         return _fail(progress, partial, str(exc))
     except OSError as exc:

@@ -218,6 +218,11 @@ class MarkedRecorder:
         self.markers: list[Marker] = []
         self.first_t_s: float | None = None
         self.last_t_s: float | None = None
+        if getattr(recorder, "add_marker", None) is None:  # a CSV just created (or overwritten, --force):
+            try:  # a sidecar of its name is an old file's, whose markers are not this recording's
+                sidecar_path(self.path).unlink(missing_ok=True)
+            except OSError:
+                pass
 
     @property
     def path(self) -> Path:
@@ -269,6 +274,31 @@ class MarkedRecorder:
         except OSError as exc:
             raise MarkerError(f"the marker could not be stored: {exc.strerror or exc}") from None
         return marker
+
+
+def copy_markers_into(writer, src: Path) -> str:
+    """`gateway export` CSV -> MCAP: the source's markers onto the writer's markers channel; the
+    words for its final line ("" when there are none)."""
+    found = read_markers(src)
+    for marker in found.markers:
+        writer.add_marker(marker.to_json())
+    return _carried(found)
+
+
+def write_markers_beside(csv_path: Path, src: Path) -> str:
+    """`gateway export` MCAP -> CSV: the source's markers into the sidecar of the written CSV (an old
+    sidecar of that name goes: it belonged to the file overwritten); the words for its final line."""
+    found = read_markers(src)
+    if found.markers:
+        write_sidecar(csv_path, found.markers)
+    else:
+        sidecar_path(csv_path).unlink(missing_ok=True)
+    return _carried(found)
+
+
+def _carried(found: ReadMarkers) -> str:
+    words = f"; {len(found.markers)} marker(s)" if found.markers else ""
+    return words + (f"; {found.note}" if found.note else "")
 
 
 def markable(recorder) -> MarkedRecorder | None:

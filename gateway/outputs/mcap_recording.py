@@ -395,6 +395,17 @@ class McapBlockWriter:
                              MessageEncoding.JSON)
         self._source = source
         self._config_written = False
+        self._channel = channel
+        self._markers = None
+
+    def add_marker(self, marker: dict[str, Any]) -> None:
+        """One marker (outputs/markers.py) on `/imuscope/markers`, logged at its sensor time (as the
+        rows are); the channel is added with the first one."""
+        from .markers import MARKER_SCHEMA, MARKER_SCHEMA_NAME, TOPIC_MARKERS
+        if self._markers is None:
+            self._markers = self._channel(TOPIC_MARKERS, MARKER_SCHEMA_NAME, SchemaEncoding.JSONSchema,
+                                          _json(MARKER_SCHEMA), MessageEncoding.JSON)
+        self._markers(_json(marker), max(0, round(marker["t_s"] * 1e9)), None)
 
     def write_block(self, table) -> None:
         """k rows as up to 4k messages, in row order (each row's /imu, /mag, /tf, /imuscope), all
