@@ -198,3 +198,27 @@ def test_message_indexes_missing_or_lying_read_the_same_rows_by_walking_the_chun
     assert len(got) == len(expected) == 600
     for a, b in ((got.t_s, expected.t_s), (got.accel_mps2, expected.accel_mps2), (got.gyro_radps, expected.gyro_radps)):
         assert (a == b).all()
+
+
+def test_a_quick_look_reads_the_first_chunks_only_and_lists_the_topics_from_the_summary(tmp_path):
+    src = tmp_path / "long.mcap"
+    write_foreign(src, n=4000, topics=("/robot/imu", "/arm/imu"), chunk_size=16 * 1024)
+    whole = read_imu(src, "/robot/imu")
+    look = read_imu(src, max_rows=50)
+    assert look.messages < whole.messages / 10  # (it read the whole file before a chunk could end it)
+    assert look.imu_topics == ["/robot/imu", "/arm/imu"] and look.topic == "/robot/imu"
+    assert look.notes[0].startswith("IMU topics /robot/imu, /arm/imu: playing /robot/imu")
+
+
+def test_a_footer_pointing_at_a_huge_summary_is_not_followed(tmp_path, monkeypatch):
+    from gateway.outputs.mcap_reader import MAX_RECORD_BYTES, _summary_imu_topics
+    import mcap.reader
+    monkeypatch.setattr(mcap.reader, "make_reader", lambda f: pytest.fail("the summary was read"))
+    src = tmp_path / "far.mcap"
+    start = len(MAGIC) + len(header())
+    with open(src, "wb") as f:
+        f.write(MAGIC + header())
+        f.truncate(start + MAX_RECORD_BYTES + 1)  # (sparse) the summary would be 64 MiB long
+        f.seek(0, 2)
+        f.write(record(2, struct.pack("<QQI", start, 0, 0)) + MAGIC)
+    assert _summary_imu_topics(src) is None

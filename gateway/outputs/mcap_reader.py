@@ -36,6 +36,7 @@ from ..quaternion_np import from_xyzw
 MAGIC = b"\x89MCAP0\r\n"
 MAX_CHUNK_MIB = 64  # a chunk declaring more than this uncompressed is refused (ours are 1 MiB)
 MAX_RECORD_BYTES = MAX_CHUNK_MIB << 20  # any other record read into memory (attachments are skipped)
+BLOCK_ROWS = 65536  # rows checked at a time once read (bounds the temporaries of an hour's rows)
 IMU_TYPES = ("sensor_msgs/msg/Imu", "sensor_msgs/Imu")
 MAG_TYPES = ("sensor_msgs/msg/MagneticField", "sensor_msgs/MagneticField")
 OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK = 1, 2, 3, 4, 5, 6
@@ -93,15 +94,9 @@ def split_topic(spec: str) -> tuple[str, str | None]:
 def imu_topics(path: str | os.PathLike) -> list[str]:
     """The topics of sensor_msgs/msg/Imu channels (for a list to pick from), from the summary when
     the file has one, else by reading it; [] if unreadable."""
-    try:
-        from mcap.reader import make_reader
-        with open(path, "rb") as f:
-            summary = make_reader(f).get_summary()
-        if summary is not None:
-            return [c.topic for _, c in sorted(summary.channels.items())
-                    if getattr(summary.schemas.get(c.schema_id), "name", None) in IMU_TYPES]
-    except Exception:  # noqa: BLE001 - no summary (cut off) or a damaged one: read the file
-        pass
+    listed = _summary_imu_topics(Path(path))
+    if listed is not None:
+        return listed
     try:
         return _Walker(Path(path), want=None, max_rows=0).topics_only()
     except RecordingError:
@@ -110,16 +105,51 @@ def imu_topics(path: str | os.PathLike) -> list[str]:
 
 def read_imu(path: str | os.PathLike, topic: str | None = None, *, max_rows: int | None = None) -> ImuArrays:
     """The IMU topic `topic` (None: the only one, else `/imu`, else the first) of an MCAP as arrays.
-    `max_rows`: stop after about this many rows (a quick look at the start). Raises McapReadError."""
-    walker = _Walker(Path(path), want=topic, max_rows=max_rows)
-    return walker.read()
+    `max_rows`: stop after about this many rows (a quick look at the start: the IMU topics then come
+    from the file's summary, where it has one, as the rest of the file may define more). Raises
+    McapReadError."""
+    listed = _summary_imu_topics(Path(path)) if max_rows is not None else None
+    picked = topic is None and listed is not None and len(listed) > 1
+    if picked:
+        topic = "/imu" if "/imu" in listed else listed[0]
+    imu = _Walker(Path(path), want=topic, max_rows=max_rows).read()
+    if listed:
+        imu.imu_topics = listed
+    if picked:
+        imu.notes.insert(0, f"IMU topics {', '.join(listed)}: playing {imu.topic} (pick one with FILE.mcap#/TOPIC)")
+    return imu
+
+
+def _summary_imu_topics(path: Path) -> list[str] | None:
+    """The sensor_msgs/msg/Imu topics the file's summary lists; None without a (readable) summary,
+    or with one larger than MAX_RECORD_BYTES (its footer read first: a hostile one costs nothing)."""
+    try:
+        from mcap.reader import make_reader
+        with open(path, "rb") as f:
+            size = f.seek(0, os.SEEK_END)
+            if size < 8 + 29 + 8:
+                return None
+            f.seek(size - 8 - 29)
+            footer = f.read(29 + 8)
+            op, length, summary_start = struct.unpack_from("<BQQ", footer, 0)
+            if (op != OP_FOOTER or length != 20 or footer[29:] != MAGIC or not 8 <= summary_start < size
+                    or size - summary_start > MAX_RECORD_BYTES):
+                return None
+            f.seek(0)
+            summary = make_reader(f).get_summary()
+    except Exception:  # noqa: BLE001 - no summary (cut off) or a damaged one
+        return None
+    if summary is None:
+        return None
+    return [c.topic for _, c in sorted(summary.channels.items())
+            if getattr(summary.schemas.get(c.schema_id), "name", None) in IMU_TYPES]
 
 
 # -- the file's records -------------------------------------------------------------------------
 
 class _Channel:
     __slots__ = ("id", "topic", "schema_name", "encoding", "msgdef", "schema_encoding", "kind",
-                 "starts", "ends", "log", "table", "log_ns", "count", "times", "standard", "generic")
+                 "starts", "ends", "log", "table", "log_ns", "count", "times", "standard", "generic", "stamped")
 
     def __init__(self, cid: int, topic: str, encoding: str, schema: tuple[str, str, bytes] | None) -> None:
         self.id, self.topic, self.encoding = cid, topic, encoding
@@ -135,6 +165,7 @@ class _Channel:
         self.times: list[np.ndarray] = []  # /imuscope: exact sensor times, per chunk
         self.standard: bool | None = None
         self.generic = None
+        self.stamped = False  # a header stamp set (MagneticField: its log times no longer kept)
 
 
 class _Walker:
@@ -203,7 +234,7 @@ class _Walker:
                     offset += 9 + length
                     continue
             flush()
-            if op == OP_FOOTER:
+            if op == OP_FOOTER or stop_when():  # (a chunk right after a chunk: the check at the top never ran)
                 return
             if op == OP_ATTACHMENT or (op not in (OP_HEADER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK)):
                 # attachments, indexes, statistics...: skipped without reading them into memory
@@ -407,15 +438,24 @@ class _Walker:
         self._append(ch, rows, log.astype(np.int64))
 
     def _append(self, ch: _Channel, rows: np.ndarray, log: np.ndarray) -> None:
+        """Rows to the channel's table, with their log times; a MagneticField topic's log times only
+        until a header stamp is set (they stand in for stamps left at zero, nothing else)."""
         need = ch.count + len(rows)
+        if ch.kind == "mag" and not ch.stamped and rows[:, 0].any():
+            ch.stamped, ch.log_ns = True, None
+        keep_log = not ch.stamped
         if ch.table is None or need > len(ch.table):
             capacity = max(need * 2, self.capacity)
-            table, log_ns = np.empty((capacity, rows.shape[1])), np.empty(capacity, dtype=np.int64)
+            table = np.empty((capacity, rows.shape[1]))
+            log_ns = np.empty(capacity, dtype=np.int64) if keep_log else None
             if ch.table is not None:
-                table[:ch.count], log_ns[:ch.count] = ch.table[:ch.count], ch.log_ns[:ch.count]
+                table[:ch.count] = ch.table[:ch.count]
+                if keep_log:
+                    log_ns[:ch.count] = ch.log_ns[:ch.count]
             ch.table, ch.log_ns = table, log_ns
         ch.table[ch.count:need] = rows
-        ch.log_ns[ch.count:need] = log
+        if keep_log:
+            ch.log_ns[ch.count:need] = log
         ch.count = need
 
     def _one(self, op: int, buf: bytes, pos: int, end: int, offset: int, collect: bool) -> None:
@@ -497,13 +537,17 @@ class _Walker:
         if n > 1 and not t_s.any():  # a publisher that leaves the stamps at zero: its log times
             t_s[:] = log_ns / 1e9
             notes.append(f"{imu.topic}: header stamps all zero: the log times are used")
-        if info is not None and info.times:
-            info_t = np.concatenate(info.times)
-            if len(info_t) == n:
-                if order is not None:
-                    info_t = info_t[order]
-                close = np.abs(info_t - t_s) <= 1e-6
-                t_s[close] = info_t[close]  # the exact sensor time where it agrees with the stamp
+        if info is not None and info.times and sum(map(len, info.times)) == n:
+            times, info.times = info.times, []
+            if order is not None:
+                times = [np.concatenate(times)[order]]
+            lo = 0
+            for info_t in times:  # (chunk by chunk: no second copy of the times)
+                hi = lo + len(info_t)
+                close = np.abs(info_t - t_s[lo:hi]) <= 1e-6
+                t_s[lo:hi][close] = info_t[close]  # the exact sensor time where it agrees with the stamp
+                lo = hi
+            del times
         for what, col in (("angular velocity", 4), ("linear acceleration", 1)):
             unknown = int(np.isnan(table[:, col]).sum())
             if unknown:
@@ -513,11 +557,15 @@ class _Walker:
         table[half, 1:7] = np.nan
         if mag is not None:
             m = mag.table[:mag.count]
-            mt = m[:, 0] if m[:, 0].any() or mag.count == 1 else mag.log_ns[:mag.count] / 1e9
-            morder = np.argsort(mt, kind="stable")
-            at = np.searchsorted(t_s, mt[morder] - 5e-10, side="left")  # each reading to the first row at/after it
-            inside = at < n
-            table[at[inside], 7:10] = _microtesla(m[morder][inside, 1:4])
+            mt = m[:, 0] if mag.stamped or mag.count == 1 else mag.log_ns[:mag.count] / 1e9
+            morder = None if (mt[1:] >= mt[:-1]).all() else np.argsort(mt, kind="stable")
+            for lo in range(0, mag.count, BLOCK_ROWS):  # in time order, a block at a time (bounded temporaries)
+                pick = slice(lo, lo + BLOCK_ROWS) if morder is None else morder[lo:lo + BLOCK_ROWS]
+                at = np.searchsorted(t_s, mt[pick] - 5e-10, side="left")  # each reading to the first row at/after it
+                inside = at < n
+                table[at[inside], 7:10] = _microtesla(m[pick][inside, 1:4])
+            del m, mt, morder
+            mag.table = mag.log_ns = None  # (its memory back before the checks)
         refused = 0
         # stamps going back: the rows until time passes the last one again are skipped
         prev_max = np.maximum.accumulate(np.concatenate(([-np.inf], t_s[:-1])))
@@ -527,7 +575,11 @@ class _Walker:
             notes.append(f"{imu.topic}: header stamps go back ({int(back.sum()):,} rows skipped, the first at "
                          f"t={t_s[first]:.6f} s after {prev_max[first]:.6f} s)")
             refused += int(back.sum())
-        bad = ~back & _refused(t_s, table[:, 1:4], table[:, 4:7], table[:, 7:10], table[:, 10:14])
+        bad = np.zeros(n, dtype=bool)
+        for lo in range(0, n, BLOCK_ROWS):
+            rows = table[lo:lo + BLOCK_ROWS]
+            bad[lo:lo + BLOCK_ROWS] = refused_rows(rows[:, 0], rows[:, 1:4], rows[:, 4:7], rows[:, 7:10], rows[:, 10:14])
+        bad &= ~back
         if bad.any():
             first = int(np.flatnonzero(bad)[0])
             notes.append(f"{imu.topic}: {int(bad.sum()):,} messages refused (values not finite, beyond the "
@@ -711,9 +763,9 @@ def _microtesla(field_T: np.ndarray) -> np.ndarray:
     return out
 
 
-def _refused(t, accel, gyro, mag, q) -> np.ndarray:
+def refused_rows(t, accel, gyro, mag, q) -> np.ndarray:
     """Rows no sensor could have produced: non-finite or out-of-range values, or nothing to play."""
-    with np.errstate(invalid="ignore"):
+    with np.errstate(invalid="ignore", over="ignore"):
         bad = ~np.isfinite(t)
         for v, limit in ((accel, ACCEL_LIMIT_MPS2), (gyro, GYRO_LIMIT_RADPS), (mag, MAG_LIMIT_UT)):
             absent = np.isnan(v).all(axis=1)
