@@ -25,6 +25,7 @@ with one they wait at the end ("ended") until the operator seeks or plays again.
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import logging
 import math
 from collections.abc import AsyncIterator, Callable
@@ -32,11 +33,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ..outputs.csv_recording import RecordingError, read_recording, read_table
+from ..outputs.csv_recording import RecordingError, read_recording
 from ..outputs.mcap_reader import read_imu, split_topic
-from ..sample import first_bad_row, sample_problem
+from ..sample import sample_problem
 from .base import Source, SourceError, SourceEvent, SourceStatus, checked_file_and_speed, file_and_speed
 from .replay_arrays import ReplayArrays, is_mcap, mcap_replay_arrays
+from .replay_loading import ReplayLoad
 
 log = logging.getLogger(__name__)
 
@@ -66,39 +68,19 @@ class PauseCompressor:
 
 def load_replay_arrays(path: Path, on_reject: Callable[[str], None], topic: str | None = None,
                        on_note: Callable[[str], None] | None = None) -> ReplayArrays:
-    """The recording's usable rows. Fast (numpy) for a clean file of sensor rows; a file with bad
-    rows or fused-only rows goes through the checking reader, each refused row told to `on_reject`.
-    An MCAP: its IMU `topic` (None: the reader's pick); each note of the reader told to `on_note`."""
-    if is_mcap(path):
-        imu = read_imu(path, topic)
-        for note in imu.notes:
-            (on_note or on_reject)(note)
-        return mcap_replay_arrays(imu)
-    try:
-        table = read_table(path)
-    except RecordingError:
-        table = None
-    if table is not None and len(table) and first_bad_row(
-            table[:, 0], table[:, 1:4], table[:, 4:7], table[:, 7:10]) is None:  # rows of sensor values only
-        return ReplayArrays(table[:, 0], table[:, 1:4], table[:, 4:7], table[:, 7:10], None)
-    del table
-    return _checked_arrays(path, on_reject)
+    """The recording's usable rows, loaded whole (`ReplayLoad`, waited for): each refused row told to
+    `on_reject`; an MCAP: its IMU `topic` (None: the reader's pick), each note of the reader told to
+    `on_note`. Raises RecordingError if it cannot be read."""
+    def each(reason: str, count: int) -> None:
+        for _ in range(count):
+            on_reject(reason)
 
-
-def _checked_arrays(path: Path, on_reject: Callable[[str], None]) -> ReplayArrays:
-    rows, fused = [], False
-    nan3 = (math.nan,) * 3
-    for sample, _recorded_q in read_recording(path, on_bad_row=lambda exc: on_reject(str(exc))):
-        problem = sample_problem(sample)
-        if problem is not None:
-            on_reject(f"t={sample.t_s:g} s: {problem}")
-            continue
-        fused |= sample.quat is not None
-        rows.append((sample.t_s, *(sample.accel_mps2 or nan3), *(sample.gyro_radps or nan3),
-                     *(sample.mag_uT or nan3), *(sample.quat or (math.nan,) * 4)))
-    table = np.array(rows, dtype=float).reshape(-1, 14)
-    return ReplayArrays(table[:, 0].copy(), table[:, 1:4].copy(), table[:, 4:7].copy(), table[:, 7:10].copy(),
-                        table[:, 10:14].copy() if fused else None)
+    load = ReplayLoad(Path(path), topic, on_reject=each, on_note=on_note or on_reject, mcap=is_mcap(Path(path)))
+    load.start()
+    load.wait()
+    if load.error is not None:
+        raise load.error
+    return load.snapshot()
 
 
 class ReplaySource(Source):
@@ -125,7 +107,10 @@ class ReplaySource(Source):
         self.rate_hz, self.sends_fused_quaternions = (_inspect_mcap(self) if is_mcap(self.path)
                                                       else _inspect(self.path))
         self.description = self._describe()
-        self.arrays: ReplayArrays | None = None  # once loaded (the first events() does it)
+        self.arrays: ReplayArrays | None = None  # the whole recording, once loaded (the first events() starts it)
+        self._load: ReplayLoad | None = None  # the background load (see replay_loading.py)
+        self._rows: ReplayArrays | None = None  # what plays: the rows loaded so far, then `arrays`
+        self._generation = 0  # of the load's snapshot in _rows
         self.keep_open = False  # a controller is attached: wait at the end instead of ending
         self.listeners: list[Callable[[str], None]] = []  # told "changed", "loaded", "wrapped"
         self.state = "playing"  # playing | paused | ended
@@ -151,12 +136,49 @@ class ReplaySource(Source):
 
     # -- loading ------------------------------------------------------------------------------
     def load(self) -> ReplayArrays:
-        """Reads the whole recording (once); RecordingError if it cannot be read."""
+        """Reads the whole recording (once), waiting for it; RecordingError if it cannot be read."""
         if self.arrays is None:
-            arrays = load_replay_arrays(self.path, self._reject, self.topic, self._note)
-            self.wall_start_unix_s = wall_start(self.path, arrays, self._mcap_log_start)
-            self.arrays = arrays
+            self._start_load()
+            self._load.wait()
+            self._take_rows()
+            if self._load.error is not None:
+                raise self._load.error
         return self.arrays
+
+    def _start_load(self, on_progress: Callable[[], None] | None = None) -> None:
+        if self._load is None:
+            self._load = ReplayLoad(self.path, self.topic, on_reject=self._reject, on_note=self._note,
+                                    mcap=is_mcap(self.path))
+        self._load.start(on_progress)
+
+    def _take_rows(self) -> None:
+        """The load's latest rows become what plays; a new generation (an MCAP read whole after its
+        first rows) is found by time: the replay goes on after the last row it played. Once the
+        load is done, they are `arrays`."""
+        load = self._load
+        done = load.done  # (read before the snapshot: a done load's snapshot is its last)
+        rows = load.snapshot()
+        if rows is not None and rows is not self._rows:
+            if self._rows is not None and load.generation != self._generation:
+                self.position_index = self._index_after(rows, self.position_index)  # (no seek while loading)
+            self._rows, self._generation = rows, load.generation
+            if self.wall_start_unix_s is None and len(rows):
+                self.wall_start_unix_s = wall_start(self.path, rows, self._mcap_log_start)
+        if done and self.arrays is None and load.error is None:
+            self.arrays = self._rows if self._rows is not None else rows
+
+    def _index_after(self, rows: ReplayArrays, played: int) -> int:
+        """The index in `rows` after the rows [0, played) of what played so far (by their time)."""
+        if played <= 0 or self._rows is None or not len(self._rows):
+            return 0
+        t = float(self._rows.t_s[min(played, len(self._rows)) - 1])
+        return int(np.searchsorted(rows.t_s, t, side="right"))
+
+    def loading_progress(self) -> float | None:
+        """How much of the recording is loaded, 0..1; None once it is."""
+        if self.arrays is not None:
+            return None
+        return 0.0 if self._load is None else round(self._load.fraction, 3)
 
     # -- the operator's controls ----------------------------------------------------------------
     def pause(self) -> None:
@@ -219,19 +241,22 @@ class ReplaySource(Source):
         self._changed_now()
 
     def position(self) -> dict:
-        """Where the replay is: state, the time of the row last played (s), the range, speed, loop."""
-        arrays = self.arrays
+        """Where the replay is: state, the time of the row last played (s), the range, speed, loop
+        (while the recording loads: its end is not known yet, None)."""
+        arrays = self._rows
         if arrays is None or not len(arrays):
             return {"state": self.state, "t_s": None, "start_s": None, "end_s": None,
                     "speed": self.speed, "loop": self.loop}
         shown = min(max(self.position_index - 1, 0), len(arrays) - 1)
+        end = round(float(arrays.t_s[-1]), 6) if self.arrays is not None else None
         return {"state": self.state, "t_s": round(float(arrays.t_s[shown]), 6),
-                "start_s": round(float(arrays.t_s[0]), 6), "end_s": round(float(arrays.t_s[-1]), 6),
+                "start_s": round(float(arrays.t_s[0]), 6), "end_s": end,
                 "wall_start_unix_s": self.wall_start_unix_s, "speed": self.speed, "loop": self.loop}
 
     def _loaded(self) -> ReplayArrays:
         if self.arrays is None:
-            raise ValueError("the replay is still loading its recording")
+            progress = self.loading_progress() or 0.0
+            raise ValueError(f"the replay is still loading its recording ({progress:.0%} read); try again in a moment")
         return self.arrays
 
     def _changed_now(self) -> None:
@@ -245,15 +270,27 @@ class ReplaySource(Source):
     # -- playing ------------------------------------------------------------------------------
     async def events(self) -> AsyncIterator[SourceEvent]:
         yield SourceStatus("connected", self.description)
-        try:
-            arrays = await asyncio.to_thread(self.load) if self.arrays is None else self.arrays
-        except RecordingError as exc:
-            yield SourceStatus("ended", f"replay stopped: {self._without_path(str(exc))}")
-            return
-        self._tell("loaded")
         loop = asyncio.get_running_loop()
+        if self.arrays is None:  # the rows play as they load (the first block in milliseconds)
+            def progressed() -> None:
+                with contextlib.suppress(RuntimeError):  # the loop closed meanwhile
+                    loop.call_soon_threadsafe(self._changed.set)
+            self._start_load(progressed)
         last_announce = loop.time()
+        told_loaded = False
         while True:
+            if self.arrays is None:
+                self._take_rows()
+                if self._load.error is not None:
+                    yield SourceStatus("ended", f"replay stopped: {self._without_path(str(self._load.error))}")
+                    return
+                if self.arrays is None and (self._rows is None or self.position_index >= len(self._rows)):
+                    await self._wait_for_change(IDLE_ANNOUNCE_S)  # the next rows are loading
+                    continue
+            if not told_loaded and self.arrays is not None:
+                told_loaded = True
+                self._tell("loaded")  # (the controller starts its pass over the whole recording)
+            arrays = self._rows
             if self._ended_told and (self._emit_now is not None or self.state == "playing"):
                 self._ended_told = False
                 yield SourceStatus("connected", self.description)
@@ -296,7 +333,7 @@ class ReplaySource(Source):
 
     def _delay_of(self, i: int, now: float) -> float:
         """Seconds until row i is due at the current speed (the pace counts from the last change)."""
-        t = float(self.arrays.t_s[i])
+        t = float(self._rows.t_s[i])
         if self._anchor is None:
             self._anchor = (t, now)
         t0, wall0 = self._anchor
@@ -304,7 +341,7 @@ class ReplaySource(Source):
 
     def _compress_gap_after(self, i: int) -> None:
         """A pause longer than MAX_REPLAY_GAP_S after row i plays as MAX_REPLAY_GAP_S."""
-        t = self.arrays.t_s
+        t = self._rows.t_s
         if self._anchor is not None and i + 1 < len(t) and t[i + 1] - t[i] > MAX_REPLAY_GAP_S:
             t0, wall0 = self._anchor
             self._anchor = (t0 + float(t[i + 1] - t[i]) - MAX_REPLAY_GAP_S, wall0)
@@ -324,8 +361,11 @@ class ReplaySource(Source):
             self.notes.append(note)
             log.warning("%s: %s", self.path.name, note)
 
-    def _reject(self, reason: str) -> None:
-        self.rejected += 1
+    def _reject(self, reason: str, count: int = 1) -> None:
+        if not self.rejected:
+            log.warning("%s: rows skipped (one: %s); how many is in the link stats", self.path.name,
+                        self._without_path(reason)[:200])
+        self.rejected += count
         self.last_rejected = self._without_path(reason)[:200]
 
     def _without_path(self, text: str) -> str:
