@@ -201,7 +201,7 @@ def test_quat_true_is_unit(motion60):
     np.testing.assert_allclose(np.linalg.norm(motion60.quat_true, axis=1), 1.0, atol=1e-12)
 
 
-@pytest.mark.parametrize("scenario", SCENARIOS)
+@pytest.mark.parametrize("scenario", [s for s in SCENARIOS if s != "vibration"])  # (shaken: never at rest)
 def test_accel_at_rest_is_gravity_up(scenario):
     c = simulate(scenario, 30.0, seed=6)
     rest = c.at_rest
@@ -416,3 +416,16 @@ def test_bumps_have_linear_acceleration_also_at_rotation_rest():
     # zero net velocity change per bump: the integral of the pulse train vanishes between bumps
     v = np.cumsum(c.lin_accel_mps2, axis=0) / 100.0
     assert np.abs(v[lin == 0]).max() < 1e-9
+
+
+def test_the_vibration_scenario_is_rest_with_one_tone_in_the_accelerometer_and_gyro():
+    from scipy.signal import welch
+
+    from gateway.sources.simulator import VIBRATION_HZ
+    shaken, still = simulate("vibration", 20, rate_hz=200, seed=2), simulate("rest", 20, rate_hz=200, seed=2)
+    assert np.array_equal(shaken.quat_true, still.quat_true)  # the rocking is far too small to turn it
+    assert not shaken.at_rest.any()
+    for x in (shaken.accel_mps2[:, 2], shaken.gyro_radps[:, 0]):
+        f, p = welch(x, fs=200, nperseg=1024)
+        peak = f[np.argmax(p[4:]) + 4]
+        assert abs(peak - VIBRATION_HZ) <= f[1] and p.max() > 100 * np.median(p)

@@ -33,6 +33,9 @@ Scenarios (`SCENARIOS`):
 - ``still``: ``rest``'s motion with the noise of a real sensor lying still for a noise report:
   white noise as ``rest``, plus each gyro and accelerometer axis drifting with bias instability
   (flicker) and a random walk of known sizes (`SensorModel.still`, unless ``sensors`` is given).
+- ``vibration``: ``rest``'s orientation on a table a motor shakes: a vertical acceleration of
+  `VIBRATION_ACCEL_MPS2` and a rocking of `VIBRATION_GYRO_RADPS` (so small an angle that the true
+  orientation stays the rest's), both sinusoids at `VIBRATION_HZ`: a peak in the live spectrum.
 - ``calibrate``: what a person does for a full calibration, on a loop (~90 s): still and flat
   for 8 s (the gyro step), then each other face up in turn (-z, +x, -x, +y, -y) held 3 s,
   flat again for 3 s (+z), then a magnetometer sweep: ten 360 deg spins about the board's z
@@ -107,7 +110,12 @@ __all__ = [
 ]
 
 G_MPS2 = STANDARD_GRAVITY_M_S2  # 1 g (the name other modules import from here)
-SCENARIOS = ("rest", "motion", "bumps", "calibrate", "still")
+SCENARIOS = ("rest", "motion", "bumps", "calibrate", "still", "vibration")
+
+# The vibration scenario: a motor on the table, at one frequency (below Nyquist from 75 Hz on)
+VIBRATION_HZ = 37.0
+VIBRATION_ACCEL_MPS2 = 0.5  # amplitude of the table's vertical shaking, world frame
+VIBRATION_GYRO_RADPS = (0.02, 0.01, 0.0)  # amplitude of the rocking it brings, sensor frame
 
 # The calibrate scenario: holds (s) and the sweep's field latitudes (deg, relative to the board's z
 # axis: the centres of the ten bands of gateway/calibration/mag_ellipsoid.SphereRegions(100)).
@@ -460,7 +468,7 @@ class Simulator:
 
     def _plan(self, rng: np.random.Generator) -> Iterator[_Segment]:
         q_start = self._start_quat
-        if self.scenario in ("rest", "still"):
+        if self.scenario in ("rest", "still", "vibration"):
             while True:
                 yield _Segment(max(1, int(round(self.rate_hz))), q_start, np.zeros(3), 0.0)
         if self.scenario == "calibrate":
@@ -595,10 +603,12 @@ class Simulator:
             quat, omega = self._segment_truth(seg)
             n = seg.n
             lin = bumps.accel(seq0, seq0 + n) if bumps is not None else np.zeros((n, 3))
+            if self.scenario == "vibration":
+                lin, omega = self._vibration(seq0, n, lin, omega)
             noise = noise_rng.standard_normal((n, 9))
             accel, gyro, mag, new = self._measure(seq0, quat, omega, lin, noise, mag_hold,
                                                   drift.next(seq0, n) if drift is not None else None)
-            at_rest = np.full(n, not seg.moving) & ~np.any(lin != 0.0, axis=1)
+            at_rest = np.full(n, not seg.moving and self.scenario != "vibration") & ~np.any(lin != 0.0, axis=1)
             chunk = SimChunk(
                 t_s=np.arange(seq0, seq0 + n) / self.rate_hz,
                 accel_mps2=accel,
@@ -614,6 +624,12 @@ class Simulator:
                 chunk = _head(chunk, total - seq0)
             yield chunk
             seq0 += n
+
+    def _vibration(self, seq0: int, n: int, lin: np.ndarray, omega: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The vibration scenario's shaking added to the linear acceleration and the measured rate."""
+        phase = np.sin(2.0 * math.pi * VIBRATION_HZ * np.arange(seq0, seq0 + n) / self.rate_hz)[:, None]
+        lin = lin + phase * np.array([0.0, 0.0, VIBRATION_ACCEL_MPS2])
+        return lin, omega + phase * np.array(VIBRATION_GYRO_RADPS)
 
     def samples(self, duration_s: float | None = None) -> Iterator[ImuSample]:
         """Per-sample records (seq = 0, 1, ...; t_s = seq / rate_hz). The ground truth is
