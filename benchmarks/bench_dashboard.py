@@ -20,6 +20,8 @@ each row (the benchmark's own browser and gateway raise it by ~1 on this machine
 
     python -m benchmarks dashboard                 (rest 100 Hz, then motion 100 and 400 Hz, each with its anchor; 10 s each)
     python -m benchmarks.bench_dashboard [--seconds S] [--rate HZ ...] [--scenario NAME] [--no-anchor]
+    python -m benchmarks.bench_dashboard --spectrum [--scenario vibration] ...   (the spectrum chart on,
+        its computing and drawing as "spectrum" in the budget; the anchor: the same page with it off)
 """
 
 from __future__ import annotations
@@ -86,12 +88,15 @@ def _page_budget(url: str, seconds: float, wait_s: float = 60.0) -> dict:
             browser.wait(10)
 
 
-def measure(rate_hz: float, scenario: str, seconds: float = 10.0, render: str = "worker") -> dict:
-    """One row: the page's fps and frame budget with the stream at `rate_hz`; render 'worker' or 'page'."""
+def measure(rate_hz: float, scenario: str, seconds: float = 10.0, render: str = "worker",
+            spectrum: str | None = None) -> dict:
+    """One row: the page's fps and frame budget with the stream at `rate_hz`; render 'worker' or 'page';
+    spectrum: the sensor whose spectrum chart is shown (None: off, the default page)."""
     load_before = os.getloadavg()[0]
     gateway, http_url = _start(scenario, rate_hz)
     try:
-        query = f"?benchmark={seconds:g}" + ("&render=page" if render == "page" else "")
+        query = f"?benchmark={seconds:g}" + ("&render=page" if render == "page" else "") + \
+            (f"&spectrum={spectrum}" if spectrum else "")
         budget = _page_budget(http_url + "/" + query, seconds)
     finally:
         gateway.terminate()
@@ -100,7 +105,7 @@ def measure(rate_hz: float, scenario: str, seconds: float = 10.0, render: str = 
         raise RuntimeError(f"the page was {budget['viewport'][0]}x{budget['viewport'][1]}, not {VIEWPORT[0]}x{VIEWPORT[1]}")
     per_second = budget["fps_per_second"]
     view = budget["view_3d"]
-    row = {"rate_hz": rate_hz, "scenario": scenario, "render": view["mode"], "fps_mean": budget["fps"],
+    row = {"rate_hz": rate_hz, "scenario": scenario, "render": view["mode"], "spectrum": spectrum, "fps_mean": budget["fps"],
            "fps_worst_second": min(per_second) if per_second else 0.0,
            "frame_ms": budget["frame_interval_ms"], "js_ms": budget["js_ms_per_frame"]}
     for part in sorted(budget["ms_per_frame"]):
@@ -121,7 +126,8 @@ def budget_lines(row: dict) -> list[str]:
     """A frame-time budget: each part's ms per frame and its share of the frame interval."""
     frame = row["frame_ms"]
     where = "the render worker" if row["render"] == "worker" else "the page"
-    lines = [f"{row['scenario']} @ {row['rate_hz']:g} Hz, 3D drawn in {where}: {row['fps_mean']:.1f} fps mean, worst second "
+    spectrum = f", {row['spectrum']} spectrum chart on" if row.get("spectrum") else ""
+    lines = [f"{row['scenario']} @ {row['rate_hz']:g} Hz{spectrum}, 3D drawn in {where}: {row['fps_mean']:.1f} fps mean, worst second "
              f"{row['fps_worst_second']:.0f}; frame {frame:.2f} ms (60 fps: 16.67 ms); {row['received']} samples, "
              f"{row['dropped']} dropped; sensor time {row['sensor_from_s']:.1f}-{row['sensor_to_s']:.1f} s; "
              f"load average before {row['load_before']:.2f}, after {row['load_after']:.2f}",
@@ -151,6 +157,20 @@ def _measure_pair(rate: float, scenario: str, seconds: float, anchor: bool) -> l
     return [row, page]
 
 
+def _measure_spectrum(rate: float, scenario: str, seconds: float, anchor: bool) -> list[dict]:
+    """The spectrum chart on (gyro, three axes), and the same page with it off (the anchor)."""
+    row = measure(rate, scenario, seconds, spectrum="gyro")
+    print("\n".join(budget_lines(row)), flush=True)
+    if not anchor:
+        return [row]
+    off = measure(rate, scenario, seconds)
+    print("\n".join(budget_lines(off)), flush=True)
+    print(f"    spectrum on / off (same run): fps mean {row['fps_mean'] / off['fps_mean']:.3f}, worst second "
+          f"{row['fps_worst_second'] / max(off['fps_worst_second'], 1):.3f}; the spectrum's JavaScript "
+          f"{row.get('spectrum_ms', 0.0):.3f} ms per frame", flush=True)
+    return [row, off]
+
+
 def run(seconds: float = 10.0) -> list[dict]:
     rows = [measure(100.0, "rest", seconds)]
     print("\n".join(budget_lines(rows[0])), flush=True)
@@ -163,13 +183,16 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m benchmarks.bench_dashboard", description=__doc__.split("\n\n")[0])
     parser.add_argument("--seconds", type=float, default=10.0, help="measured window per run (default 10)")
     parser.add_argument("--rate", type=float, action="append", help="sample rate(s) in Hz (default: 100 and 400)")
-    parser.add_argument("--scenario", default="motion", choices=("rest", "motion", "bumps"))
-    parser.add_argument("--no-anchor", action="store_true", help="skip the in-page (?render=page) run beside each")
+    parser.add_argument("--scenario", default="motion", choices=("rest", "motion", "bumps", "vibration"))
+    parser.add_argument("--no-anchor", action="store_true", help="skip the anchor run beside each")
+    parser.add_argument("--spectrum", action="store_true",
+                        help="the spectrum chart on (anchor: the same page with it off, not ?render=page)")
     args = parser.parse_args(argv)
     if args.seconds < 2:
         parser.error("--seconds must be at least 2 (the worst second needs whole seconds)")
     for rate in args.rate or [100.0, 400.0]:
-        _measure_pair(rate, args.scenario, args.seconds, anchor=not args.no_anchor)
+        pair = _measure_spectrum if args.spectrum else _measure_pair
+        pair(rate, args.scenario, args.seconds, anchor=not args.no_anchor)
     return 0
 
 
