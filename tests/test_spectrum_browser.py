@@ -1,5 +1,5 @@
 """The live spectrum page (web/spectrum.html) in a real browser against a real gateway: the PSD it draws
-of the simulator's resting gyro is the simulator's noise density; the dashboard's top bar links to it."""
+of the simulator's resting gyro is the simulator's noise density; the dashboard's spectrum chart links to it."""
 
 import math
 
@@ -18,8 +18,9 @@ def test_the_live_spectrum_shows_the_gyro_noise_density(page: Page, gateway_proc
     errors = []
     page.on("pageerror", lambda e: errors.append(str(e)))
     page.goto(g.http_url + "/?token=abc&stream=main")
+    page.get_by_test_id("spectrum-toggle").click()
     link = page.get_by_test_id("spectrum-link")
-    expect(link).to_have_attribute("href", "/spectrum.html?token=abc&stream=main")
+    expect(link).to_have_attribute("href", "/spectrum.html?sensor=gyro&token=abc&stream=main")
     page.goto(g.http_url + "/spectrum.html?sensor=gyro&seconds=5")
     page.wait_for_function("window.imuscopeSpectrum && window.imuscopeSpectrum.samples >= 900",
                            timeout=timeout_s(30) * MS)

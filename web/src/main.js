@@ -16,6 +16,7 @@ import { MarkerDrop, MarkerTimeline } from './markers.js';
 import { RecordingsPanel } from './recordings-panel.js';
 import { DevicePanel } from './device-panel.js';
 import { NoiseSettingsPanel } from './noise-settings-panel.js';
+import { SpectrumChart } from './spectrum-chart.js';
 import { ObjectPanel } from './object-panel.js';
 import { setThreeQuaternionFromWire } from './frames.js';
 import { FrameProfile } from './frame-profile.js';
@@ -57,6 +58,8 @@ const markerDrop = new MarkerDrop(document.body, state, (msg) => connection.send
 const markerTimeline = new MarkerTimeline(document.querySelector('[data-testid="timeline"]'), state, timeline);
 new DevicePanel(document.body, state, connection); // draws itself on the next animation frame
 new NoiseSettingsPanel(document.body, connection); // the device's noise settings, with the operator's undo
+// the optional live spectrum chart (off until its toggle or ?spectrum=SENSOR); its ms go to the frame profile
+new SpectrumChart(document.getElementById('charts'), connection, (ms) => profile.add('spectrum', ms));
 const objectPanel = new ObjectPanel(document.getElementById('view3d'), view);
 
 // fps over the last second: timestamps of recent frames in a small ring.
