@@ -253,6 +253,9 @@ export class SpectrumChart {
     this.peakText.textContent = (peak ? `peak ${peak.hz.toFixed(1)} Hz (${peak.overFloor.toFixed(0)}× the floor)` : 'no peak')
       + ` · ${spectrum.samples} samples at ${spectrum.fs.toFixed(0)} Hz, bins ${spectrum.f[0].toFixed(2)} Hz`;
     const data = [spectrum.f, ...spectrum.density];
+    this.plotEl.setAttribute('aria-label', `spectrum chart of the ${this.sensorSelect.value} in `
+      + `${SPECTRUM_SENSORS[this.sensorSelect.value][1]}/√Hz: ${axes.map((j) => 'xyz'[j]).join(', ')}, the last `
+      + `${this.secondsSelect.value} s${peak ? `; peak at ${peak.hz.toFixed(1)} Hz` : ''}`);
     if (this.plot === null) this.plot = this._make(axes, data);
     else this.plot.setData(data);
     this._timed(t0);
