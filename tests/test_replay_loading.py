@@ -126,3 +126,23 @@ def test_a_row_no_sensor_gives_is_skipped_counted_and_said_once(tmp_path, caplog
     assert source.last_rejected == "t=5 s: gyro out of range"
     said = [r.getMessage() for r in caplog.records if "bad.csv" in r.getMessage()]
     assert len(said) == 1 and "rows skipped (one: line 2003: " in said[0]
+
+
+def test_the_columns_grow_and_take_a_fused_quaternion_first_seen_late():
+    from gateway.sources.replay_loading import _Columns
+    raw = np.column_stack([np.arange(8.0), np.ones((8, 9))])  # t, a, g, m: k x 10
+    fused = np.column_stack([np.arange(8.0, 12.0), np.full((4, 6), np.nan), np.ones((4, 3)),
+                             np.tile([1.0, 0.0, 0.0, 0.0], (4, 1))])  # accel/gyro empty, q set
+    mixed = np.column_stack([np.arange(12.0, 14.0), np.ones((2, 9)), np.tile([0.0, 1.0, 0.0, 0.0], (2, 1))])
+    columns = _Columns(4)
+    before = None
+    for block in (raw, fused, mixed):
+        columns.append(block)
+        before = before or columns.arrays()
+    arrays = columns.arrays()
+    assert len(arrays) == 14 and list(arrays.t_s) == list(range(14))
+    assert len(before) == 8 and list(before.t_s) == list(range(8))  # a snapshot taken before growing stays whole
+    assert np.isnan(arrays.quat[:8]).all() and (arrays.quat[8:12] == [1, 0, 0, 0]).all()
+    assert np.isnan(arrays.quat[12:]).all()  # a recorded orientation beside raw values is not played
+    assert arrays.sample(9).quat == (1.0, 0.0, 0.0, 0.0) and arrays.sample(9).accel_mps2 is None
+    assert arrays.sample(12).accel_mps2 == (1.0, 1.0, 1.0) and arrays.sample(12).quat is None
