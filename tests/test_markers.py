@@ -327,3 +327,26 @@ def test_export_carries_the_markers_csv_to_mcap_and_back(tmp_path, capsys):
         rec.write(sample(0.0), None)
     assert run_export([str(plain), "-o", str(tmp_path / "back.csv"), "--force"]) == 0
     assert not sidecar_path(tmp_path / "back.csv").exists()
+
+
+async def test_the_list_counts_markers_and_they_download_as_a_markers_file(recordings):
+    for suffix in (".csv", ".mcap"):
+        recorder = MarkedRecorder(open_recorder(recordings / f"run{suffix}"))
+        recorder.write(sample(0.0), None)
+        recorder.write(sample(0.5), None)
+        recorder.drop("one")
+        recorder.drop("two", 0.0)
+        recorder.close()
+    write_csv(recordings / "none.csv", [0.0, 0.1])
+    async with running_gateway(SimulatorSource("rest", 50.0), recordings_dir=recordings) as gw:
+        _, _, body = await http_request(gw.port, "GET", "/recordings")
+        listed = {e["name"]: e["markers"] for e in json.loads(body)["recordings"]}
+        assert listed == {"run.csv": 2, "run.mcap": 2, "none.csv": 0}
+        for name in ("run.csv", "run.mcap"):
+            status, headers, body = await http_request(gw.port, "GET", f"/recordings/{name}/markers")
+            assert status == 200 and headers["content-disposition"] == 'attachment; filename="run.markers.json"'
+            document = json.loads(body)
+            assert document["format"] == "imuscope-markers" and document["recording"] == name
+            assert [(m["name"], m["t_s"]) for m in document["markers"]] == [("two", 0.0), ("one", 0.5)]
+        assert (await http_request(gw.port, "GET", "/recordings/nope.csv/markers"))[0] == 404
+        assert (await http_request(gw.port, "GET", "/recordings/..%2Fx.csv/markers"))[0] == 404

@@ -82,8 +82,10 @@ def test_drop_markers_while_recording_then_jump_to_them_in_the_replay(page: Page
     assert before_t <= stored.markers[0].t_s <= after_t < enter_t - 0.3  # when M was pressed, not Enter
 
     # the replay: the markers on the timeline
-    page.evaluate(f"window.imuscope.replayControl && window.imuscope.openRecordings()")
-    page.locator(f'[data-testid="recordings-list"] tr[data-name="{name}"]').get_by_test_id("recording-replay").click()
+    page.evaluate("window.imuscope.openRecordings()")
+    row = page.locator(f'[data-testid="recordings-list"] tr[data-name="{name}"]')
+    expect(row.get_by_test_id("recording-markers")).to_have_text("markers (2)", timeout=timeout_s(10) * MS)
+    row.get_by_test_id("recording-replay").click()
     expect(page.get_by_test_id("timeline")).to_be_visible(timeout=timeout_s(15) * MS)
     wait_for(page, "window.imuscope.markers().length === 2", 15)
     page.get_by_test_id("recordings-close").click()
@@ -115,3 +117,31 @@ def test_drop_markers_while_recording_then_jump_to_them_in_the_replay(page: Page
     assert tick["x"] + tick["width"] / 2 == pytest.approx(slider["x"] + 8 + fraction * (slider["width"] - 16), abs=3)
     check_every_size(page, tmp_path, f"replay-markers-{fmt}", ("timeline-play",))
     assert not errors
+
+
+def test_a_viewer_sees_the_markers_and_follows_the_operators_jump(page: Page, gateway_process, tmp_path):
+    from gateway.outputs.markers import Marker, write_sidecar
+    from test_timeline_browser import write_recording
+    path = write_recording(tmp_path / "session.csv", 20.0)
+    write_sidecar(path, [Marker("start line", 3.0, 3.0), Marker("finish", 15.5, 15.5)])
+    g = gateway_process("--source", f"replay:{path}", "--share", "--host", "127.0.0.1")
+    viewer_link = g.wait_for_line("viewer link").split("): ", 1)[1].strip()
+    operator_link = g.wait_for_line("operator link").split("): ", 1)[1].strip()
+    page.goto(operator_link)
+    wait_for(page, "window.imuscope.markers().length === 2", 15)
+    viewer = page.context.new_page()
+    viewer.goto(viewer_link)  # after the replay loaded: its hello carries them
+    wait_for(viewer, "window.imuscope.markers().length === 2", 15)
+    expect(viewer.get_by_test_id("marker-tick")).to_have_count(2)
+    expect(viewer.get_by_test_id("marker-next")).to_be_disabled()
+    expect(viewer.get_by_test_id("marker-drop")).to_be_hidden()
+    viewer.locator("body").press("m")  # no name field for a viewer
+    expect(viewer.get_by_test_id("marker-prompt")).to_be_hidden()
+    page.evaluate("window.imuscope.replayControl({action: 'pause'})")
+    wait_for(page, "window.imuscope.timeline().state === 'paused'")
+    page.evaluate("window.imuscope.replayControl({action: 'seek', t_s: 10})")
+    wait_for(page, "window.imuscope.timeline().t_s === 10")
+    page.get_by_test_id("marker-next").click()
+    wait_for(viewer, "window.imuscope.timeline().t_s === 15.5")
+    page.get_by_test_id("marker-prev").click()
+    wait_for(viewer, "window.imuscope.timeline().t_s === 3")

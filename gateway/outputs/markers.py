@@ -200,6 +200,31 @@ def _json_or_none(data: bytes, encoding: str) -> Any:
         return None
 
 
+def marker_count(path: Path) -> int | None:
+    """How many markers a finished recording holds, cheaply: a CSV's sidecar, an MCAP's summary
+    (None for an MCAP without one: cut off, still written)."""
+    path = Path(path)
+    if path.suffix.lower() != ".mcap":
+        return len(read_sidecar(path).markers)
+    try:
+        from mcap.reader import make_reader
+        with open(path, "rb") as f:
+            summary = make_reader(f).get_summary()
+    except Exception:  # noqa: BLE001 - a cut-off or foreign file: not known
+        return None
+    if summary is None or summary.statistics is None:
+        return None
+    counts = summary.statistics.channel_message_counts
+    return sum(counts.get(cid, 0) for cid, c in summary.channels.items() if c.topic == TOPIC_MARKERS)
+
+
+def markers_document(path: Path) -> dict[str, Any]:
+    """A recording's markers as the sidecar has them (what `GET /recordings/NAME/markers` sends)."""
+    found = read_markers(path)
+    return {"format": SIDECAR_FORMAT, "version": 1, "recording": Path(path).name,
+            "markers": [m.to_json() for m in found.markers], "note": found.note}
+
+
 def read_markers(path: Path) -> ReadMarkers:
     """A recording's markers, CSV (its sidecar) or MCAP (its channel)."""
     path = Path(path)

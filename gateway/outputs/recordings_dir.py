@@ -25,7 +25,7 @@ from typing import Any
 
 from .csv_row import SENSOR_COLUMNS, CellError, parse_number
 from .csv_recording import RecordingError, RecordingExists
-from .markers import sidecar_path
+from .markers import marker_count, sidecar_path
 from ..portable_names import WINDOWS_DEVICE
 from ..user_dirs import found_dir
 
@@ -130,7 +130,7 @@ class RecordingsDir:
         else:
             rows, duration, topics = _mcap_summary(path)
         entry = {"name": name, "start": _start_of(name), "duration_s": duration, "rows": rows,
-                 "bytes": stat.st_size, "format": fmt, "running": False}
+                 "bytes": stat.st_size, "format": fmt, "running": False, "markers": marker_count(path)}
         if fmt == "mcap":
             entry["topics"] = topics  # its sensor_msgs/msg/Imu topics (None: no summary to tell)
         return entry

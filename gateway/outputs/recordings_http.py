@@ -2,7 +2,8 @@
 
 - `/recordings` (operator only: 401 without a valid token, 403 for a viewer token when shared):
   GET the list, GET / HEAD `/recordings/NAME` a download (one byte range allowed), DELETE
-  `/recordings/NAME`; GET `/recordings/NAME/noise` its noise report (recordings_noise.py). The file
+  `/recordings/NAME`; GET `/recordings/NAME/noise` its noise report (recordings_noise.py), GET
+  `/recordings/NAME/markers` its markers as a markers file (markers.py, to download). The file
   work runs in a thread: the stream goes on meanwhile.
 """
 
@@ -22,6 +23,7 @@ from ..serve.access import OPERATOR
 from ..serve.http_response import NO_STORE, make_response, text_response
 from ..serve.http_routes import byte_range, shown
 from .recordings_control import RecordingsControl
+from .markers import markers_document, sidecar_path
 from .recordings_dir import RECORDING_NAME, RecordingsDir
 
 CONTENT_TYPES = {".csv": "text/csv; charset=us-ascii", ".mcap": "application/octet-stream"}
@@ -29,6 +31,7 @@ CONTENT_TYPES = {".csv": "text/csv; charset=us-ascii", ".mcap": "application/oct
 # ~0.12 s, 298 MiB for ~1.2 s (measured). A larger file goes in byte ranges (curl -r) of this much.
 MAX_DOWNLOAD_BYTES = 64 << 20
 ROUTE = "/recordings"
+MARKERS_SUFFIX = "/markers"
 
 
 def is_recordings_path(path: str) -> bool:
@@ -50,6 +53,8 @@ async def recordings_response(access, stream, request: Request) -> Response:
     from .recordings_noise import is_noise_path, noise_response
     if is_noise_path(path) and request.method == "GET":  # GET /recordings/NAME/noise: the noise report
         return await noise_response(control, _name_in(path.removesuffix("/noise")), _response)
+    if path.endswith(MARKERS_SUFFIX) and request.method == "GET":  # GET /recordings/NAME/markers
+        return await asyncio.to_thread(_markers, control.directory, _name_in(path.removesuffix(MARKERS_SUFFIX)))
     name = _name_in(path)
     if name is None:
         return _text(http.HTTPStatus.BAD_REQUEST, f"not a recording name: {shown(path[len(ROUTE) + 1:])}\n")
@@ -137,6 +142,16 @@ def _download(directory: RecordingsDir, name: str, request: Request) -> Response
     response.headers["Accept-Ranges"] = "bytes"
     if span is not None:
         response.headers["Content-Range"] = f"bytes {first}-{last}/{size}"
+    return response
+
+
+def _markers(directory: RecordingsDir, name: str | None) -> Response:
+    """A recording's markers (its sidecar, or its MCAP's channel) as a markers file, to download."""
+    path = directory.find(name) if name is not None else None
+    if path is None:
+        return _text(http.HTTPStatus.NOT_FOUND, f"no recording named {shown(str(name))}\n")
+    response = _response(http.HTTPStatus.OK, "application/json", wire.dumps(markers_document(path)).encode())
+    response.headers["Content-Disposition"] = f'attachment; filename="{sidecar_path(path).name}"'
     return response
 
 

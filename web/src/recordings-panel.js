@@ -171,6 +171,14 @@ export class RecordingsPanel {
     link.textContent = 'download';
     link.setAttribute('aria-label', `download ${e.name}`);
     actions.append(link);
+    if (Number.isInteger(e.markers) && e.markers > 0) { // its markers, as a file (the CSV's sidecar; an MCAP holds them)
+      const markers = Object.assign(document.createElement('a'), { textContent: `markers (${e.markers})` });
+      markers.href = withToken(`/recordings/${encodeURIComponent(e.name)}/markers`);
+      markers.download = `${e.name.replace(/\.(csv|mcap)$/, '')}.markers.json`;
+      markers.dataset.testid = 'recording-markers';
+      markers.setAttribute('aria-label', `download the markers of ${e.name}`);
+      actions.append(' ', markers);
+    }
     if (e.running) {
       actions.append(' recording…');
       return tr;
