@@ -50,3 +50,16 @@ def test_filter_csv_to_csv_writes_the_batch_orientation_bit_for_bit(tmp_path):
     assert lines[0] == "t,qw,qx,qy,qz" and len(lines) == len(cols) + 1 > 2 * BLOCK_ROWS
     back = np.array([[float(c) for c in line.split(",")] for line in lines[1:]])
     assert np.array_equal(_bits(back[:, 0]), _bits(cols.t_s)) and np.array_equal(_bits(back[:, 1:]), _bits(q))
+
+
+def test_filter_to_mcap_keeps_the_recordings_markers(tmp_path):
+    from gateway.outputs.markers import Marker, read_markers, write_sidecar
+
+    src = tmp_path / "in.csv"
+    with CsvRecorder(src) as rec:
+        for s in Simulator("motion", 400.0, seed=2).samples(2.0):
+            rec.write(s, None)
+    marks = [Marker("tap", 1.0, 1.0, None)]
+    write_sidecar(src, marks)
+    assert run_filter([str(src), "-o", str(tmp_path / "f.mcap")]) == 0
+    assert read_markers(tmp_path / "f.mcap").markers == marks

@@ -61,6 +61,7 @@ def run_filter(argv: list[str]) -> int:
             raise RecordingError(f"{_where(args.input, rec, bad[0])}: {bad[1]} (beyond the sensors' limits)")
         q = np.asarray(orientation_filter.run_batch(rec.t_s, rec.gyro_radps, rec.accel_mps2, rec.mag_uT))
         if args.output.suffix.lower() == ".mcap":  # the recording again, with this filter's orientation
+            from ..outputs.markers import copy_markers_into
             from ..outputs.mcap_recording import McapBlockWriter
             with McapBlockWriter(partial, source={"kind": "recording", "spec": args.input.name,
                                                   "description": f"filtered with {args.filter}"}) as w:
@@ -68,6 +69,7 @@ def run_filter(argv: list[str]) -> int:
                     hi = lo + BLOCK_ROWS
                     w.write_block(np.column_stack([rec.t_s[lo:hi], rec.accel_mps2[lo:hi], rec.gyro_radps[lo:hi],
                                                    rec.mag_uT[lo:hi], q[lo:hi]]))
+                copy_markers_into(w, args.input)  # the recording's markers too
         else:
             with open(partial, "w", encoding="ascii", newline="") as out:
                 out.write("t," + ",".join(QUAT_COLUMNS) + "\n")
