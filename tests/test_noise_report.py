@@ -72,6 +72,26 @@ def test_allan_deviation_of_white_noise_and_of_a_random_walk_follow_their_slopes
     assert BIAS_FACTOR == pytest.approx(0.664, abs=5e-4)
 
 
+def _textbook_oadev(x, m):
+    """The overlapping Allan deviation by its definition, in plain Python: half the mean square of the
+    difference of the averages of every two adjacent windows of m samples (every start)."""
+    starts = range(len(x) - 2 * m + 1)
+    diffs = [sum(x[k + m:k + 2 * m]) / m - sum(x[k:k + m]) / m for k in starts]
+    return math.sqrt(0.5 * sum(d * d for d in diffs) / len(diffs))
+
+
+def test_the_allan_deviation_is_its_definition():
+    """An oracle with no code in common (allantools would pull Sphinx in and docutils down: see the README)."""
+    rng = np.random.default_rng(11)
+    x = rng.standard_normal((700, 2)) * [0.3, 2.0] + np.linspace(0, 1, 700)[:, None] + 5.0  # a drift and an offset
+    curve = overlapping_adev(x, 50.0)
+    assert len(curve.tau_s) >= 8
+    for i, tau in enumerate(curve.tau_s):
+        m = int(round(tau * 50.0))
+        for j in range(2):
+            assert curve.adev[i, j] == pytest.approx(_textbook_oadev(x[:, j].tolist(), m), rel=1e-9)
+
+
 @pytest.mark.slow
 def test_the_command_reads_csv_and_mcap_alike_and_writes_md_json_and_plots(tmp_path):
     c = simulate("still", 300, rate_hz=50, seed=2)
