@@ -58,15 +58,19 @@ def test_markers_are_stored_in_the_file_and_read_back(tmp_path, suffix):
     recorder = MarkedRecorder(open_recorder(path))
     with pytest.raises(MarkerError, match="no sample"):
         recorder.drop("too early")
-    for i in range(200):
-        recorder.write(sample(10.0 + i / 100), (1.0, 0.0, 0.0, 0.0))
+    for i in range(200):  # (received as the sensor clock runs: rx in step with t)
+        t = 10.0 + i / 100
+        recorder.write(sample(t), (1.0, 0.0, 0.0, 0.0), {"seq": i, "rx": 1_766_000_000.0 + t, "health": None})
         if i in (49, 150):
             recorder.drop(f"at {i}", unix_s=1_766_000_000.0 + i)
+        if i == 199:
+            recorder.drop("pressed earlier", 11.0)
     recorder.close()
     found = read_markers(path)
     assert found.note is None
     assert [(m.name, m.t_s, m.recording_s, m.unix_s) for m in found.markers] == [
-        ("at 49", 10.49, 0.49, 1_766_000_049.0), ("at 150", 11.5, 1.5, 1_766_000_150.0)]
+        ("at 49", 10.49, 0.49, 1_766_000_049.0), ("pressed earlier", 11.0, 1.0, found.markers[1].unix_s),
+        ("at 150", 11.5, 1.5, 1_766_000_150.0)]
     if suffix == ".csv":  # the sidecar, beside it; the recording itself is plain CSV v1
         assert sidecar_path(path) == tmp_path / "run.markers.json"
         assert json.loads(sidecar_path(path).read_text())["recording"] == "run.csv"
@@ -79,9 +83,10 @@ def test_markers_are_stored_in_the_file_and_read_back(tmp_path, suffix):
             [channel] = [c for c in summary.channels.values() if c.topic == TOPIC_MARKERS]
             assert channel.message_encoding == "json"
             assert summary.schemas[channel.schema_id].name == "imuscope.Marker"
-            [(_, _, first), _] = list(reader.iter_messages(topics=[TOPIC_MARKERS]))
+            logged = [m.log_time for _, _, m in reader.iter_messages(topics=[TOPIC_MARKERS])]
             imu_times = [m.log_time for _, _, m in reader.iter_messages(topics=["/imu"])]
-        assert first.log_time == imu_times[49]  # among the samples, at the last one before it
+        # among the samples: at the last one before it, or where its sensor time was
+        assert logged[0] == imu_times[49] and abs(logged[1] - imu_times[100]) < 1000
         from gateway.outputs.mcap_reader import read_imu
         assert len(read_imu(path).t_s) == 200  # the readers do not see it as IMU data
 

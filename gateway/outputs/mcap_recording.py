@@ -246,7 +246,7 @@ class McapRecorder:
         self._encode_imu = ros2_encoder(IMU_TYPE, IMU_MSGDEF)
         self._encode_mag = ros2_encoder(MAG_TYPE, MAG_MSGDEF)
         self._closed = False
-        self._last_log_time = 0
+        self._last_log_time, self._last_t_s = 0, 0.0
 
     def _register_channels(self) -> dict[str, int]:
         w = self._writer
@@ -272,7 +272,7 @@ class McapRecorder:
         rx = message.get("rx") if message else (time.time() if self._live else None)
         seq = message["seq"] if message else (sample.seq if sample.seq is not None else self.rows)
         log_time = round((rx if rx is not None else max(sample.t_s, 0.0)) * 1e9)
-        self._last_log_time = log_time
+        self._last_log_time, self._last_t_s = log_time, sample.t_s
         self._note_config(log_time)
         self._add(TOPIC_IMU, log_time, seq,
                   self._encode_imu(imu_message(sample.t_s, sample.accel_mps2, sample.gyro_radps, q)))
@@ -286,13 +286,15 @@ class McapRecorder:
         self._maybe_flush()
 
     def add_marker(self, marker: dict[str, Any]) -> None:
-        """One marker (outputs/markers.py) on `/imuscope/markers`, at the last sample's log time; the
-        channel is added with the first one."""
+        """One marker (outputs/markers.py) on `/imuscope/markers`, logged at the log time of its sensor
+        time (the last sample's, less how far before it the marker is); the channel is added with
+        the first one."""
         from .markers import MARKER_SCHEMA, MARKER_SCHEMA_NAME, TOPIC_MARKERS
         if TOPIC_MARKERS not in self._channels:
             schema = self._writer.register_schema(MARKER_SCHEMA_NAME, SchemaEncoding.JSONSchema, _json(MARKER_SCHEMA))
             self._channels[TOPIC_MARKERS] = self._writer.register_channel(TOPIC_MARKERS, MessageEncoding.JSON, schema)
-        self._add(TOPIC_MARKERS, self._last_log_time, 0, _json(marker))
+        before_ns = round((self._last_t_s - marker["t_s"]) * 1e9)
+        self._add(TOPIC_MARKERS, max(0, self._last_log_time - before_ns), 0, _json(marker))
         self._maybe_flush()
 
     def _health(self, sample: ImuSample) -> dict | None:
