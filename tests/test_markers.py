@@ -106,6 +106,22 @@ def test_a_cut_off_mcap_keeps_the_markers_before_the_cut(tmp_path):
     assert [m.name for m in found.markers] == ["kept"]
 
 
+def test_a_cut_off_mcap_of_many_chunks_keeps_every_marker_before_the_cut(tmp_path):
+    from gateway.outputs.mcap_recording import McapRecorder
+    path = tmp_path / "cut.mcap"
+    recorder = MarkedRecorder(McapRecorder(path, chunk_bytes=4096, flush_interval_s=None))
+    for i in range(3000):
+        recorder.write(sample(i / 100), None)
+        if i in (700, 1900, 2999):
+            recorder.drop(f"at {i}")
+    recorder.recorder._file.flush()
+    data = path.read_bytes()  # (the last marker's chunk is not closed yet: lost with the cut)
+    recorder.close()
+    path.write_bytes(data[:-100])  # and the last closed chunk cut short
+    found = read_markers(path)
+    assert [m.name for m in found.markers] == ["at 700", "at 1900"] and "cut off" in found.note
+
+
 def test_the_sidecar_is_rewritten_whole_after_each_marker(tmp_path):
     path = tmp_path / "run.csv"
     recorder = MarkedRecorder(open_recorder(path))

@@ -165,8 +165,9 @@ def read_sidecar(recording: Path) -> ReadMarkers:
 
 def read_mcap_markers(path: Path) -> ReadMarkers:
     """An MCAP's markers: the JSON messages of `/imuscope/markers` (through the chunk index, so only
-    the chunks that hold one are read; a file cut off is read up to its cut)."""
-    from mcap.reader import NonSeekingReader, make_reader
+    the chunks that hold one are read; a file cut off, without an index, is read up to its cut by
+    `_scan_markers`)."""
+    from mcap.reader import make_reader
 
     entries: list[Any] = []
     note = None
@@ -179,16 +180,56 @@ def read_mcap_markers(path: Path) -> ReadMarkers:
             except Exception:  # noqa: BLE001 - no usable summary (cut off): straight through, to the cut
                 entries.clear()
                 f.seek(0)
-                try:
-                    for _, channel, message in NonSeekingReader(f).iter_messages(topics=[TOPIC_MARKERS], log_time_order=False):
-                        entries.append(_json_or_none(message.data, channel.message_encoding))
-                except Exception:  # noqa: BLE001 - the cut: what was read before it is kept
+                if not _scan_markers(f, entries):
                     note = "markers read up to where the file is cut off"
     except OSError as exc:
         return ReadMarkers([], f"markers not read: {exc.strerror or exc}")
     found = _checked_entries(entries, TOPIC_MARKERS.lstrip("/"))
     found.note = "; ".join(n for n in (note, found.note) if n) or None
     return found
+
+
+def _scan_markers(f, entries: list[Any]) -> bool:
+    """The markers of an MCAP without a summary, to its end or its cut (False: cut). A chunk is
+    opened only when the message indexes after it name a channel not seen yet or the markers'
+    channel (or there are none): a recording's thousands of sample chunks are skipped unread."""
+    from mcap.reader import breakup_chunk
+    from mcap.records import Channel, Chunk, Message, MessageIndex
+    from mcap.stream_reader import StreamReader
+
+    topics: dict[int, str] = {}  # channel id -> topic, as the opened chunks tell
+    encodings: dict[int, str] = {}
+    pending: list[Any] = []  # [chunk, channel ids from its indexes]
+
+    def take(records) -> None:
+        for record in records:
+            if isinstance(record, Channel):
+                topics[record.id], encodings[record.id] = record.topic, record.message_encoding
+            elif isinstance(record, Message) and topics.get(record.channel_id) == TOPIC_MARKERS:
+                entries.append(_json_or_none(record.data, encodings[record.channel_id]))
+
+    def settle() -> None:
+        if pending:
+            chunk, ids = pending
+            pending.clear()
+            if not ids or any(i not in topics or topics[i] == TOPIC_MARKERS for i in ids):
+                take(breakup_chunk(chunk))
+
+    try:
+        for record in StreamReader(f, emit_chunks=True).records:
+            if isinstance(record, MessageIndex) and pending:
+                pending[1].add(record.channel_id)
+                continue
+            settle()
+            if isinstance(record, Chunk):
+                pending[:] = [record, set()]
+            else:
+                take([record])
+    except Exception:  # noqa: BLE001 - the cut: what was read before it is kept
+        settle()
+        return False
+    settle()
+    return True
 
 
 def _json_or_none(data: bytes, encoding: str) -> Any:
