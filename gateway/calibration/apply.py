@@ -23,12 +23,14 @@ JSON (version 1)::
      "gyro_offset_radps": [x, y, z] | null,
      "accel": {"offset_mps2": [3], "scale": [3]  (or "matrix": 3x3), "quality": {...}} | null,
      "mag": {"hard_iron_uT": [3], "soft_iron": 3x3, "field_uT": B, "quality": {...}} | null,
-     "mounting": {"alignment": "+x+y+z", "heading_offset_deg": 0.0}}
+     "mounting": {"alignment": "+x+y+z", "heading_offset_deg": 0.0},
+     "board": {"chips": "a33-gd7-m48"}  (optional: the sensors' ids from the INFO of the board it was made on)}
 """
 
 from __future__ import annotations
 
 import math
+import re
 import time
 from dataclasses import dataclass, field
 
@@ -114,6 +116,9 @@ def _mat(value, what: str) -> tuple[tuple[float, float, float], ...]:
     return rows
 
 
+CHIPS_PATTERN = re.compile(r"a[0-9a-f]{2}-g[0-9a-f]{2}-m[0-9a-f]{2}")  # store.chips_of
+
+
 @dataclass
 class Calibration:
     device: str
@@ -130,6 +135,7 @@ class Calibration:
     mag_quality: dict | None = None
     alignment: str = _m.IDENTITY
     heading_offset_deg: float = 0.0
+    chips: str | None = None  # the board's sensors when it was made (store.chips_of an INFO); None: not known
 
     def __post_init__(self) -> None:
         self.alignment = _m.normalize_name(self.alignment)
@@ -255,6 +261,7 @@ class Calibration:
             "accel": accel,
             "mag": mag,
             "mounting": {"alignment": self.alignment, "heading_offset_deg": self.heading_offset_deg},
+            **({"board": {"chips": self.chips}} if self.chips else {}),
         }
 
     @classmethod
@@ -324,6 +331,13 @@ class Calibration:
         align = mnt.get("alignment", _m.IDENTITY)
         kw["alignment"] = _m.alignment_name(align) if isinstance(align, list) else align
         kw["heading_offset_deg"] = mnt.get("heading_offset_deg", 0.0)
+        board = d.get("board")
+        if board is not None:
+            chips = board.get("chips") if isinstance(board, dict) else None
+            if not isinstance(chips, str) or not CHIPS_PATTERN.fullmatch(chips):
+                raise CalibrationError(f"board.chips must read like a33-gd7-m48 (the board's sensor ids), got "
+                                       f"{str(chips)[:40]!r}")
+            kw["chips"] = chips
         return cls(**kw)
 
     def summary(self) -> dict:

@@ -112,6 +112,10 @@ class LiveCalibration:
         self.clock = clock  # paces the broadcasts (tests feed faster than real time)
         self._last_status = self._last_cloud = -1e9
         self._recent: deque[ImuSample] = deque()  # the last RECENT_S of raw samples, while no step runs
+        self.source = None  # the source, for its board's INFO (the sensors' ids: store.chips_of)
+        self._seen_info = None
+        self._checked_chips: str | None = None  # the sensors last checked against the calibration
+        self.say: Callable[[str], None] | None = None  # a line for the console (the command line's)
 
     @classmethod
     def load(cls, device: str, path: Path | None, publish, source=None) -> "LiveCalibration":
@@ -126,7 +130,7 @@ class LiveCalibration:
                     cal, adopted = found
                     break
         live = cls(device, path, cal, publish, steps_unavailable(source))
-        live.adopted = adopted
+        live.adopted, live.source = adopted, source
         return live
 
     def applied_calibration(self) -> Calibration | None:
@@ -151,6 +155,12 @@ class LiveCalibration:
 
     # -- the pipeline side: every raw sample ----------------------------------------------------
     def observe(self, raw: ImuSample) -> None:
+        if self.source is not None:
+            info = self.source.device_info()
+            if info is not self._seen_info:  # a (new) INFO: the board said which sensors it has
+                self._seen_info = info
+                if info is not None:
+                    self._check_board(store.chips_of(info))
         if not raw.has_raw:
             return
         if self.session is None or self.state != "running":
@@ -176,6 +186,25 @@ class LiveCalibration:
             if cloud:
                 self._last_cloud = now
             self.publish(self.message(status, cloud=cloud))
+
+    def _check_board(self, chips: str) -> None:
+        """A calibration made on a board with other sensors is not this board's: not applied (the file
+        stays; `use` `saved` applies it all the same)."""
+        cal = self.calibration
+        checked, self._checked_chips = self._checked_chips, chips
+        if cal is None or cal.chips is None or cal.chips == chips or not self.applied or checked == chips:
+            return  # (the same board again, after every INFO: what the user chose since stands)
+        self.applied = False
+        self._refresh_applied()
+        self.note = (f"the saved calibration of device {self.device!r} was made on a board with other sensors "
+                     f"({cal.chips}; this board: {chips}): not applied to this run; calibrate this board")
+        if self.say is not None:
+            self.say(f"calibration: {self.note}")
+        self.publish(self.message(self.session.report() if self.session else None))
+
+    def _board_chips(self) -> str | None:
+        info = self.source.device_info() if self.source is not None else None
+        return None if info is None else store.chips_of(info)
 
     def _harvest(self) -> bool:
         """Moves the steps the session has just finished into `finished`; True if there was one."""
@@ -293,6 +322,7 @@ class LiveCalibration:
         if not self.finished:
             return _error("nothing to save: no calibration step has finished since the last save")
         cal = self._with_finished(self._copy_without(()))
+        cal.chips = self._board_chips() or cal.chips  # the board it was made on (unknown: as it was)
         try:
             saved_to = store.save(cal, path=self.path) if self.path else store.save(cal)
         except (CalibrationError, OSError) as exc:

@@ -67,9 +67,16 @@ def device_path(device_id: str, directory: str | os.PathLike | None = None) -> P
     return Path(directory if directory is not None else default_dir()) / file_name(device_id)
 
 
+def chips_of(info) -> str:
+    """The sensors' ids in a serial protocol InfoFrame (duck-typed: .accel.id, .gyro.whoami, .mag.id), e.g.
+    `a33-gd7-m48` (LSM303DLHC accelerometer and magnetometer, L3GD20H gyro; a sensor not found: 00).
+    Boards of one make share them; a board with other sensors (an L3GD20, gd4) differs."""
+    return f"a{info.accel.id & 0xFF:02x}-g{info.gyro.whoami & 0xFF:02x}-m{info.mag.id & 0xFF:02x}"
+
+
 def device_id_from_info(info, usb_serial: str | None = None) -> str:
     """An id from a serial protocol InfoFrame (duck-typed: .accel.id, .gyro.whoami, .mag.id)."""
-    parts = [f"imu-a{info.accel.id:02x}-g{info.gyro.whoami:02x}-m{info.mag.id:02x}"]
+    parts = ["imu-" + chips_of(info)]
     if usb_serial:
         parts.append("sn" + re.sub(r"[^A-Za-z0-9]", "", str(usb_serial)))
     return "-".join(parts)

@@ -60,6 +60,7 @@ def _assemble(options: GatewayOptions, name: str, source, stream_device: str | N
     except CalibrationError as exc:
         raise UsageError(f"calibration: {exc}") from None
     console.say(calibration.describe())
+    calibration.say = console.say  # (later lines: a board whose sensors are not the calibration's)
     return assemble_stream(source, name=name, filter_name=options.filter, hub=hub, calibration=calibration,
                            recordings_dir=options.recordings_dir,
                            noise_settings=noise_settings(calibration.device) if options.noise_settings else None)

@@ -9,7 +9,7 @@
     firmware-sim[:SCENARIO[,OPT...]][@BAUD]
                                   the real firmware on a simulated UNO (simavr) fed by the simulator;
                                   OPT: legacy, no-accel, no-gyro, no-mag, accel-late=S, gyro-late=S,
-                                  mag-late=S, fast; BAUD 115200 or 1000000
+                                  mag-late=S, fast, l3gd20; BAUD 115200 or 1000000
 """
 
 from __future__ import annotations

@@ -6,7 +6,7 @@ L3GD20H models convert, and reads the pty like any serial port. OPTIONs: `legacy
 `w x y z` build), `no-accel`, `no-gyro`, `no-mag` (a sensor that never answers), `accel-late=S`,
 `gyro-late=S`, `mag-late=S` (a sensor missing at boot that joins the bus after S simulated seconds:
 the firmware finds it within ~3 s), `fast` (simulated time as fast as the harness runs, not paced
-to the wall clock). BAUD: 115200 (default) or 1000000.
+to the wall clock), `l3gd20` (the older L3GD20 gyro, WHO_AM_I 0xD4, in place of the L3GD20H). BAUD: 115200 (default) or 1000000.
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ from .simulated import simulator_for
 FIRMWARE = Path(__file__).resolve().parents[2] / "firmware"
 BUILD = FIRMWARE / "build"
 HARNESS = BUILD / "imuscope_sim"
-OPTIONS = ("legacy", "no-accel", "no-gyro", "no-mag", "fast")
+OPTIONS = ("legacy", "no-accel", "no-gyro", "no-mag", "fast", "l3gd20")
 LATE_OPTIONS = ("accel-late", "gyro-late", "mag-late")  # NAME=SECONDS
 BAUDS = (115200, 1000000)
 MOTION_RATE_HZ = 400.0  # the sensors' output data rate: one ground-truth row per conversion
@@ -108,6 +108,7 @@ class FirmwareSimSource(SerialSource):
         args = [str(HARNESS), "--pty", "--pty-link", str(link), "--baud", str(baud), "--elf", str(elf), "--quiet"]
         args += [f"--{o}" for o in options if o.startswith("no-")]
         args += ["--fast"] if "fast" in options else []
+        args += ["--gyro-whoami", "0xD4"] if "l3gd20" in options else []  # the older gyro (WHO_AM_I 0xD4)
         for name, seconds in late.items():
             args += [f"--{name}", f"{seconds:g}"]
         self.harness = subprocess.Popen(args + ["-"], stdin=subprocess.PIPE, stderr=subprocess.PIPE,
