@@ -68,6 +68,8 @@ ROW = "0.{i:02d},0,0,9.8,0,0,0,20,0,-40,,,,\n"
     ("0.50,0,0,9.8,0,0,0,20,0,-40,1,2,,,,\n0.51,0,0,9.8,0,0,0,20,,,,\n", "expected 14 columns, got 16"),
     ("0.05,0,0,9.8,0,0,0,20,0,-40,,,,\n", "time goes backwards"),
     ("0.50,0,0,nan,0,0,0,20,0,-40,,,,\n", "column az"),
+    ("0.50,0,0,1e999,0,0,0,20,0,-40,,,,\n", "column az: not finite"),
+    ("0.50,0,0,1e999,0,0,0,20,0,-40,1,0,0,0\n", "column az: not finite"),
 ])
 def test_a_bad_row_raises_naming_its_line_or_is_skipped_and_told(tmp_path, bad, why):
     path = tmp_path / "bad.csv"

@@ -313,13 +313,14 @@ def _fast_block(body: bytes, width: int, last_t: float, lines: int):
         return None
     if b"\r" in body:
         body = body.replace(b"\r", b"")
-    columns = None
+    columns, empty_cells = None, False
     if width == 14 and body.count(EMPTY_Q_END) == lines and body.count(b",,") == 2 * lines and (
             body.count(b",") == 13 * lines):
         # every line is 10 numbers and four empty cells (the first ten are parsed: no line is shorter)
         filled, columns = body, range(10)
     elif b",," in body or b",\n" in body:
         filled = body.replace(b",,", b",nan,").replace(b",,", b",nan,").replace(b",\n", b",nan\n")
+        empty_cells = True
     else:
         filled = body
     try:
@@ -330,6 +331,10 @@ def _fast_block(body: bytes, width: int, last_t: float, lines: int):
         return None
     t = table[:, 0]
     if t[0] < last_t or (np.diff(t) < 0).any():
+        return None
+    if not empty_cells:  # every cell is a number ("nan" and "inf" were kept out above; "1e999" is not)
+        return table if np.isfinite(table).all() else None
+    if np.isinf(table).any():
         return None
     a_nan, g_nan = np.isnan(table[:, 1:4]), np.isnan(table[:, 4:7])
     if (a_nan.any(axis=1) != a_nan.all(axis=1)).any() or (g_nan.any(axis=1) != g_nan.all(axis=1)).any():
