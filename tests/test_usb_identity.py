@@ -140,3 +140,54 @@ def test_a_file_saved_under_the_port_name_is_adopted_by_the_first_board_only(tmp
         plain.close()
     finally:
         pty.close()
+
+
+async def test_another_board_replugged_on_the_port_does_not_get_the_calibration(tmp_path, monkeypatch):
+    """The port (a stable link, like /dev/serial/by-id... or ttyACM0) comes back with another board on
+    it: its calibration is not applied to that one; the first board back, it is again."""
+    import asyncio
+
+    from gateway.sample import ImuSample
+    from gateway.sources.base import SourceStatus
+
+    from conftest import timeout_s
+
+    monkeypatch.setenv("IMUSCOPE_CONFIG_DIR", str(tmp_path))
+    boards = ["BOARD-A"]  # what list_ports says is on the port now
+    pty = PtyPort(link=tmp_path / "ttyACM0")
+    source = SerialSource(pty.path, 115200, port_lookup=lambda url: Port(url, serial_number=boards[-1]))
+    cal = Calibration(device=source.device_name())
+    cal.set_gyro_offset((0.01, 0.02, 0.03))
+    store.save(cal)
+    said: list[str] = []
+    live = LiveCalibration.load(source.device_name(), None, lambda m: None, source=source)
+    live.say = said.append
+    sample = ImuSample(t_s=0.0, accel_mps2=(0.0, 0.0, 9.8), gyro_radps=(0.0, 0.0, 0.0), mag_uT=(20.0, 0.0, -40.0))
+    events = source.events()
+
+    async def replug(board: str) -> None:
+        pty.unplug()
+        boards.append(board)
+        pty.plug()
+        async with asyncio.timeout(timeout_s(10)):
+            async for event in events:
+                if isinstance(event, SourceStatus) and event.state == "reconnected":
+                    return
+
+    try:
+        live.observe(sample)
+        assert live.applied_calibration() is live.calibration and live.calibration.gyro_offset_radps == (0.01, 0.02, 0.03)
+        await replug("BOARD-B")
+        assert source.board_identity() == "usb-2341-0043-BOARDB" and source.device_name() == "usb-2341-0043-BOARDA"
+        live.observe(sample)
+        assert live.applied_calibration() is None
+        assert said == ["calibration: another board (usb-2341-0043-BOARDB) is on the port: the calibration of "
+                        "'usb-2341-0043-BOARDA' is not applied to it"]
+        await replug("BOARD-A")
+        live.observe(sample)
+        assert live.applied_calibration() is live.calibration and live.calibration.gyro_offset_radps == (0.01, 0.02, 0.03)
+        assert said[-1] == "calibration: board 'usb-2341-0043-BOARDA' is back: its calibration is applied again"
+    finally:
+        await events.aclose()
+        source.close()
+        pty.close()

@@ -114,6 +114,8 @@ class LiveCalibration:
         self._recent: deque[ImuSample] = deque()  # the last RECENT_S of raw samples, while no step runs
         self.source = None  # the source, for its board's INFO (the sensors' ids: store.chips_of)
         self._seen_info = None
+        self._seen_board: str | None = None  # the source's board identity last seen
+        self._other_board = False  # not applied because another board came up on the port
         self._checked_chips: str | None = None  # the sensors last checked against the calibration
         self.say: Callable[[str], None] | None = None  # a line for the console (the command line's)
 
@@ -156,6 +158,10 @@ class LiveCalibration:
     # -- the pipeline side: every raw sample ----------------------------------------------------
     def observe(self, raw: ImuSample) -> None:
         if self.source is not None:
+            board = self.source.board_identity()
+            if board != self._seen_board:  # a replug: the same board, or another one on the port
+                self._seen_board = board
+                self._board_changed(board)
             info = self.source.device_info()
             if info is not self._seen_info:  # a (new) INFO: the board said which sensors it has
                 self._seen_info = info
@@ -198,6 +204,25 @@ class LiveCalibration:
         self._refresh_applied()
         self.note = (f"the saved calibration of device {self.device!r} was made on a board with other sensors "
                      f"({cal.chips}; this board: {chips}): not applied to this run; calibrate this board")
+        if self.say is not None:
+            self.say(f"calibration: {self.note}")
+        self.publish(self.message(self.session.report() if self.session else None))
+
+    def _board_changed(self, board: str | None) -> None:
+        """This device is a board's USB identity (`usb-...`): another board on the port does not get its
+        calibration; the board coming back gets it again."""
+        if board is None or not self.device.startswith("usb-"):
+            return
+        if board != self.device and self.applied and self.calibration is not None:
+            self.applied, self._other_board = False, True
+            self.note = (f"another board ({board}) is on the port: the calibration of {self.device!r} is not "
+                         "applied to it")
+        elif board == self.device and self._other_board:
+            self.applied, self._other_board = True, False
+            self.note = f"board {self.device!r} is back: its calibration is applied again"
+        else:
+            return
+        self._refresh_applied()
         if self.say is not None:
             self.say(f"calibration: {self.note}")
         self.publish(self.message(self.session.report() if self.session else None))

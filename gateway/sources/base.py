@@ -83,6 +83,10 @@ class Source(abc.ABC):
         """The calibration device this source implies when none is named (`--device`)."""
         return self.kind
 
+    def board_identity(self) -> str | None:
+        """What identifies the board behind the source now (a USB identity), None: nothing does."""
+        return None
+
     def former_device_names(self) -> list[str]:
         """Names this source's calibration may have been saved under before (oldest rule last)."""
         return []

@@ -161,6 +161,8 @@ class SerialSource(Source):
             raise SourceError(f"serial: cannot open {url}: {why_not_opened(url, exc)}") from None
         # the board's USB identity, read once the port is open (port_lookup: injectable, as for tests' ptys)
         self.usb_device_id = lookup_device_id(url, port_lookup)
+        self._port_lookup = port_lookup
+        self._board_now = self.usb_device_id  # read again after each replug: another board may be there
         self._reader_stop: threading.Event | None = None  # set while a reader thread runs
 
     @classmethod
@@ -176,6 +178,10 @@ class SerialSource(Source):
         board on another port keeps its calibration, another board on this port gets none of it), else
         the port's name (`ttyACM0`, `COM3`, `cu.usbmodem1101`, a by-id link's name; a pty has no USB)."""
         return self.usb_device_id or self.port_name()
+
+    def board_identity(self) -> str | None:
+        """The USB identity of the board on the port now (after a replug: the one plugged in)."""
+        return self._board_now
 
     def former_device_names(self) -> list[str]:
         """The port's name, under which this board's calibration was saved before boards were known
@@ -282,6 +288,7 @@ class SerialSource(Source):
                     backoff = min(BACKOFF_MAX_S, backoff * 2)
                     continue
                 backoff = BACKOFF_START_S
+                self._board_now = lookup_device_id(self.url, self._port_lookup)
                 self.reconnects += 1
                 self.device_link.on_reconnect()
             emit(SourceStatus(state, self.description))
