@@ -4,9 +4,11 @@
 // over linear frequency, redrawn twice a second; the highest peak well above the noise floor (a
 // vibration, mains interference) is marked and named in the header.
 //
-// Computed in the page, not the gateway: the samples are already here, and the PSD of 10 s at 400 Hz
-// (three axes) takes about a millisecond twice a second (python -m benchmarks dashboard --spectrum
-// prints its share of the frame). It keeps every sample of the picked sensor itself (the charts' ring is
+// Computed in the page, not the gateway: the samples are already here (a gateway-side PSD would be one
+// more message per viewer twice a second, encoded, sent and checked). Measured on this 2-core machine
+// (load ~17): the PSD of 5 s at 400 Hz, three axes, 1.8 ms here in Node (scipy.signal.welch: 1.1 ms),
+// 10 s 2.8 ms, 10 s at 1 kHz 8.6 ms, twice a second; in the dashboard 0.2-0.3 ms of JavaScript per
+// frame at 400 Hz (python -m benchmarks.bench_dashboard --spectrum, beside the page with it off). It keeps every sample of the picked sensor itself (the charts' ring is
 // subsampled to 200 points a second, which would alias), only while it is shown. Its draw time goes to
 // the page's frame profile as "spectrum".
 
