@@ -7,7 +7,7 @@
 // Computed in the page, not the gateway: the samples are already here (a gateway-side PSD would be one
 // more message per viewer twice a second, encoded, sent and checked). Measured on this 2-core machine
 // (load ~17): the PSD of 5 s at 400 Hz, three axes, 1.8 ms here in Node (scipy.signal.welch: 1.1 ms),
-// 10 s 2.8 ms, 10 s at 1 kHz 8.6 ms, twice a second; in the dashboard 0.2-0.3 ms of JavaScript per
+// 10 s 2.8 ms, 10 s at 1 kHz 8.6 ms, twice a second; in the dashboard 0.1-0.4 ms of JavaScript per
 // frame at 400 Hz (python -m benchmarks.bench_dashboard --spectrum, beside the page with it off). It keeps every sample of the picked sensor itself (the charts' ring is
 // subsampled to 200 points a second, which would alias), only while it is shown. Its draw time goes to
 // the page's frame profile as "spectrum".
