@@ -12,6 +12,7 @@ const CHART_FRAME_DIVIDER = 3;
 import uPlot from 'uplot';
 import { CHART_COLUMNS, CHART_WINDOW_S } from './state.js';
 import { AXIS_COLOURS as C } from './axis-colours.js';
+import { displayEulerFromEnuEuler } from './display-frame.js';
 
 // °/s (the page's unit of every angular rate; the wire's is rad/s): up to the chips' largest full scale
 const GYRO_STEPS = [30, 60, 125, 250, 500, 1000, 2000, 2500];
@@ -62,6 +63,19 @@ function formatValue(v, unit) {
   if (!Number.isFinite(v)) return '—';
   const digits = Math.abs(v) >= 100 ? 1 : Math.abs(v) >= 10 ? 2 : 3;
   return `${v.toFixed(digits)}${unit ? ` ${unit}` : ''}`;
+}
+
+/** A recording's Euler curves ({roll, pitch, yaw} arrays, ENU) in display frame `frame` (or null). */
+function inDisplayFrame(curves, frame) {
+  if (!curves || frame === 'ENU') return curves;
+  const n = Math.min(curves.roll?.length ?? 0, curves.pitch?.length ?? 0, curves.yaw?.length ?? 0);
+  const out = { roll: new Array(n), pitch: new Array(n), yaw: new Array(n) };
+  const e = { roll: 0, pitch: 0, yaw: 0 };
+  for (let i = 0; i < n; i++) {
+    displayEulerFromEnuEuler(frame, curves.roll[i], curves.pitch[i], curves.yaw[i], e);
+    out.roll[i] = e.roll; out.pitch[i] = e.pitch; out.yaw[i] = e.yaw;
+  }
+  return out;
 }
 
 /** The index of the value in the ascending `ts` nearest to t. */
@@ -340,12 +354,13 @@ export class Charts {
       this.recording.zoomVersion = this.zoomVersion;
       this.recording.plot.setData(this.recording.plot.data);
     }
-    if (!show || this.curvesVersion === st.replay.curvesVersion) return;
+    if (!show || (this.curvesVersion === st.replay.curvesVersion && this.curvesFrame === st.displayFrame)) return;
     this.curvesVersion = st.replay.curvesVersion;
+    this.curvesFrame = st.displayFrame;
     const col = (a) => Float64Array.from(a ?? [], (v) => (Number.isFinite(v) ? v : NaN));
     const nan = () => new Float64Array(curves.t_s.length).fill(NaN);
-    const e = curves.euler_deg;
-    const e2 = curves.compare_euler_deg;
+    const e = inDisplayFrame(curves.euler_deg, st.displayFrame);
+    const e2 = inDisplayFrame(curves.compare_euler_deg, st.displayFrame);
     this.recording.plot.setData([col(curves.t_s), col(e.roll), col(e.pitch), col(e.yaw),
       e2 ? col(e2.roll) : nan(), e2 ? col(e2.pitch) : nan(), e2 ? col(e2.yaw) : nan()]);
   }

@@ -18,6 +18,7 @@ import { DevicePanel } from './device-panel.js';
 import { NoiseSettingsPanel } from './noise-settings-panel.js';
 import { SpectrumChart } from './spectrum-chart.js';
 import { ObjectPanel } from './object-panel.js';
+import { FrameChoice } from './frame-choice.js';
 import { setThreeQuaternionFromWire } from './frames.js';
 import { FrameProfile } from './frame-profile.js';
 import { Toasts } from './toasts.js';
@@ -61,6 +62,7 @@ new NoiseSettingsPanel(document.body, connection); // the device's noise setting
 // the optional live spectrum chart (off until its toggle or ?spectrum=SENSOR); its ms go to the frame profile
 new SpectrumChart(document.getElementById('charts'), connection, (ms) => profile.add('spectrum', ms));
 const objectPanel = new ObjectPanel(document.getElementById('view3d'), view);
+new FrameChoice(document, state, view); // ENU / NED / NWU for what a person reads
 
 // fps over the last second: timestamps of recent frames in a small ring.
 const FRAME_SLOTS = 256;

@@ -2,6 +2,10 @@
 // gateway is out of reach (state.stale) the orientation, rate and source state show "—", not old values.
 
 import { applyAxisColourVars } from './axis-colours.js';
+import { displayQuaternion, eulerDeg } from './display-frame.js';
+
+const shownQ = [1, 0, 0, 0];
+const shownEuler = { roll: 0, pitch: 0, yaw: 0 };
 
 const RATE_EVERY_MS = 250; // the rate readout: steadier than per frame, still fresh
 
@@ -88,9 +92,11 @@ export class Readouts {
   update(nowMs) {
     const st = this.state;
     const stale = st.stale; // the gateway is out of reach (or refused the link): nothing here is current
-    const q = st.q;
+    // in the display frame (display-frame.js; ENU: as the wire has them)
+    const enu = st.displayFrame === 'ENU';
+    const q = enu ? st.q : displayQuaternion(st.displayFrame, st.q[0], st.q[1], st.q[2], st.q[3], shownQ);
     this._set('quaternion', stale ? '—' : `${fmt(q[0], 4)} ${fmt(q[1], 4)} ${fmt(q[2], 4)} ${fmt(q[3], 4)}`);
-    const e = st.euler;
+    const e = enu ? st.euler : eulerDeg(q[0], q[1], q[2], q[3], shownEuler);
     this._set('euler', stale ? '—' : `${fmt(e.roll, 1)} ${fmt(e.pitch, 1)} ${fmt(e.yaw, 1)}`);
     this._set('dropped', String(st.dropped));
     this._set('received', String(st.samplesReceived));

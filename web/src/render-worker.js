@@ -10,12 +10,13 @@
 // flat, no labels), so the view shows something before the page has loaded or any data has come.
 //
 // Messages in: {type: 'init', width, height, devicePixelRatio, renderScale}, {type: 'size', width,
-// height}, {type: 'draw', id, pose, labels?}, {type: 'object', parts, orientation} (custom-object.js; parts null: the board). Out: {type: 'ready', software, renderScale, pixelRatio}, {type:
-// 'picture', id (of the pose; 0: the first picture, of the default view, drawn before any pose came), bitmap, shows (view-content.js shownContent), frames, draw_ms}, {type:
+// height}, {type: 'draw', id, pose, labels?}, {type: 'object', parts, orientation} (custom-object.js; parts null: the board), {type: 'frame', frame} (the
+// display frame's world axes: ENU, NED, NWU). Out: {type: 'ready', software, renderScale, pixelRatio}, {type:
+// 'picture', id (of the pose; 0: the first picture, of the default view, drawn before any pose came), bitmap, shows (view-content.js shownContent), frames, draw_ms, world_frame}, {type:
 // 'failed', why}.
 
-import { createViewCamera, createViewRenderer, createWorld, drawWorld, isSoftwareRenderer, placeDefaultCamera, SOFTWARE_RENDER_SCALE,
-  viewPixelRatio } from './view-world.js';
+import { createViewCamera, createViewRenderer, createWorld, drawWorld, isSoftwareRenderer, placeDefaultCamera, setWorldFrame,
+  SOFTWARE_RENDER_SCALE, viewPixelRatio } from './view-world.js';
 import { applyPose, buildViewContent, setLabelTexts, shownContent } from './view-content.js';
 import { Vector3 } from './three.js';
 import { buildCustomObject, setCustomObject } from './custom-object.js';
@@ -65,8 +66,8 @@ function draw() {
   const bitmap = view.canvas.transferToImageBitmap();
   view.frames++;
   view.drawMs += performance.now() - t0;
-  self.postMessage({ type: 'picture', id, bitmap, shows: shownContent(view.content), frames: view.frames, draw_ms: view.drawMs },
-    [bitmap]);
+  self.postMessage({ type: 'picture', id, bitmap, shows: shownContent(view.content), frames: view.frames, draw_ms: view.drawMs,
+    world_frame: view.world.frame }, [bitmap]);
 }
 
 self.onmessage = ({ data: m }) => {
@@ -77,6 +78,7 @@ self.onmessage = ({ data: m }) => {
       setCustomObject(view.content, m.parts ? buildCustomObject(m.parts, m.orientation) : null);
       view.content.customName = m.parts ? m.parts.name : null;
     }
+    else if (m.type === 'frame') setWorldFrame(view.world, m.frame); // the display frame's axes (drawn with the next pose)
     else if (m.type === 'draw') {
       // Poses that arrive while a picture is being drawn queue up behind it: only the newest is drawn
       // (the labels are sent only when they change: kept across the poses skipped).

@@ -13,7 +13,7 @@ import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
 import { Spherical, TOUCH, Vector3 } from './three.js';
 import { enuToThree } from './frames.js';
 import { createViewCamera, createViewRenderer, createWorld, DEFAULT_CAMERA_ENU, DEFAULT_TARGET_ENU, drawWorld, isSoftwareRenderer,
-  SOFTWARE_RENDER_SCALE, viewPixelRatio } from './view-world.js';
+  setWorldFrame, SOFTWARE_RENDER_SCALE, viewPixelRatio } from './view-world.js';
 import { buildCustomObject, setCustomObject } from './custom-object.js';
 import { canRenderInWorker, startRenderWorker, takeEarlyRenderWorker } from './render-worker-start.js';
 import { buildViewContent, labelTexts, POSE_LENGTH, shownContent, writePose } from './view-content.js';
@@ -46,6 +46,8 @@ class PageOutput {
 
   setObject() {} // (the page draws the view's own content)
 
+  setFrame() {} // (and its own world)
+
   draw(inputMs) {
     const t0 = performance.now();
     drawWorld(this.renderer, this.view.world, this.view.camera, this.view.controls.target);
@@ -58,6 +60,7 @@ class PageOutput {
   report() {
     return { mode: 'page', ready: true, software: this.software, render_scale: this.renderScale, pixel_ratio: this.pixelRatio, frames: this.frames,
       draw_ms: this.drawMs, sent_id: this.frames, shown_id: this.frames, picture_size: [this.view.canvas.width, this.view.canvas.height],
+      world_frame: this.view.world.frame,
       ...shownContent(this.view.content) };
   }
 }
@@ -99,8 +102,8 @@ class WorkerOutput {
     }
   }
 
-  _show({ id, bitmap, shows, frames, draw_ms: drawMs }) {
-    const picture = { id, size: [bitmap.width, bitmap.height], ...shows };
+  _show({ id, bitmap, shows, frames, draw_ms: drawMs, world_frame: worldFrame }) {
+    const picture = { id, size: [bitmap.width, bitmap.height], ...shows, world_frame: worldFrame };
     this.latest = { frames, drawMs };
     this.bitmaps.transferFromImageBitmap(bitmap); // committed with the page's next frame
     const answered = [];
@@ -124,6 +127,10 @@ class WorkerOutput {
     this.worker.postMessage({ type: 'object', parts, orientation });
   }
 
+  setFrame(frame) {
+    this.worker.postMessage({ type: 'frame', frame });
+  }
+
   draw(inputMs) {
     const v = this.view;
     writePose(v.content, v.camera, v.controls.target, this.pose);
@@ -140,7 +147,8 @@ class WorkerOutput {
     return { mode: 'worker', ready: this.ready !== null && !this.failed, software: this.ready?.software ?? null,
       render_scale: this.ready?.renderScale ?? null, pixel_ratio: this.ready?.pixelRatio ?? null, frames: this.latest?.frames ?? 0, draw_ms: this.latest?.drawMs ?? 0,
       sent_id: this.nextId - 1, shown_id: p ? p.id : 0, worker_started_ms: this.startedMs, picture_size: p ? p.size : null,
-      board_q: p ? p.board_q : null, ghost_q: p ? p.ghost_q : null, labels: p ? p.labels : NO_LABELS, object: p ? p.object : null };
+      board_q: p ? p.board_q : null, ghost_q: p ? p.ghost_q : null, labels: p ? p.labels : NO_LABELS, object: p ? p.object : null,
+      world_frame: p ? p.world_frame : null };
   }
 }
 
@@ -318,6 +326,13 @@ export class Scene3D {
     this.content.customName = parts ? parts.name : null;
     this.output.setObject(parts, orientation);
     this._object = parts ? { parts, orientation } : null;
+    this._needsRender = true;
+  }
+
+  /** The world's axes and compass letters in display frame `frame` (ENU, NED, NWU), here and where it draws. */
+  setDisplayFrame(frame) {
+    setWorldFrame(this.world, frame);
+    this.output.setFrame(this.world.frame);
     this._needsRender = true;
   }
 

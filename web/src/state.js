@@ -46,6 +46,10 @@ export class DashboardState {
     Object.assign(this, initialLatest()); // q, euler, accel, gyro, mag, t, rx, seq; samplesReceived, dropped, lastSeq
     Object.assign(this, initialChart()); // ring
 
+    // The world frame the page shows its readouts, charts and world axes in (display-frame.js; the wire's
+    // is ENU): set by frame-choice.js, read by the chart reducer, readouts.js and charts.js.
+    this.displayFrame = 'ENU';
+    this.displayFrameVersion = 0;
     this.messages = []; // {kind: 'error'|'info', text, topic, atMs}: the toasts (toasts.js); one per topic
     this.uiVersion = 0; // bumps when connection/source/tare text may have changed
     // Messages not shown (refused by the protocol's rules, or a part of the page failed on them).
@@ -67,6 +71,16 @@ export class DashboardState {
     this._rateFilled = 0;
     this._rateCountAtReset = this.samplesReceived;
     this.rateHz = NaN;
+  }
+
+  /** Readouts and charts in display frame `name` (ENU, NED, NWU): the charts start afresh in it. */
+  setDisplayFrame(name) {
+    if (this.displayFrame === name) return;
+    this.displayFrame = name;
+    this.displayFrameVersion++;
+    this.ring.clear();
+    this.chartLastT = -Infinity;
+    this.uiVersion++;
   }
 
   setConnection(c) {

@@ -1,11 +1,13 @@
 // The 3D view's world, built and drawn the same way in the page and in the render worker: lights, the
 // ground grid with compass letters, the ENU root the board lives in (units: millimetres), and the
-// world axes (E, N, Up) in a corner of the view. No DOM here.
+// world axes (E, N, Up; or those of the display frame chosen, setWorldFrame) in a corner of the view.
+// No DOM here.
 
 import * as THREE from './three.js';
 import { makeEnuRoot, enuToThree } from './frames.js';
 import { makeArrow, makeTextSprite } from './primitives.js';
 import { axisColourHex } from './axis-colours.js';
+import { DEFAULT_DISPLAY_FRAME, DISPLAY_FRAMES, displayFrameName } from './display-frame.js';
 
 const GROUND_UP_MM = -45; // the grid sits below the board, which rotates about the sensor
 const GRID_SIZE_MM = 400;
@@ -48,23 +50,71 @@ export function createViewRenderer(canvas) {
   return renderer;
 }
 
+/** The world axes of display frame `frame` (display-frame.js: their labels and ENU directions, coloured
+ * x y z) into `enu` (an ENU root), in place of what it held. */
+function fillAxes(enu, frame) {
+  disposeChildren(enu);
+  const len = 34;
+  const names = ['x', 'y', 'z'];
+  // the axes' middle, not their origin, in the middle of the corner (whichever way they point)
+  const sum = DISPLAY_FRAMES[displayFrameName(frame)].axes.reduce((a, [, d]) => a.map((v, i) => v + d[i]), [0, 0, 0]);
+  enu.position.set(-20 * sum[0], -20 * sum[1], -20 * sum[2]);
+  DISPLAY_FRAMES[displayFrameName(frame)].axes.forEach(([label, dir], i) => {
+    const d = new THREE.Vector3(...dir);
+    enu.add(makeArrow(d, len, axisColourHex(names[i]), 2.6));
+    const s = makeTextSprite(label, { color: axisColourHex(names[i]), size: label.length > 1 ? 30 : 26, onTop: false });
+    s.position.copy(d).multiplyScalar(len + 12);
+    enu.add(s);
+  });
+}
+
+function disposeChildren(group) {
+  for (const child of [...group.children]) {
+    group.remove(child);
+    child.traverse((o) => {
+      if (o.geometry) o.geometry.dispose();
+      if (o.material) {
+        if (o.material.map) o.material.map.dispose();
+        o.material.dispose();
+      }
+    });
+  }
+}
+
 function makeAxesInset() {
   const scene = new THREE.Scene();
   scene.add(new THREE.HemisphereLight(0xdde6ff, 0x202020, 2.2));
   const enu = makeEnuRoot(new THREE.Object3D());
   scene.add(enu);
-  const len = 34;
-  enuToThree(-20, -20, -20, enu.position); // the axes' middle, not their origin, in the middle
-  for (const [dir, axis, label] of [[[1, 0, 0], 'x', 'E'], [[0, 1, 0], 'y', 'N'], [[0, 0, 1], 'z', 'Up']]) {
-    const d = new THREE.Vector3(...dir);
-    enu.add(makeArrow(d, len, axisColourHex(axis), 2.6));
-    const s = makeTextSprite(label, { color: axisColourHex(axis), size: label.length > 1 ? 30 : 26, onTop: false });
-    s.position.copy(d).multiplyScalar(len + 12);
-    enu.add(s);
-  }
+  const axes = new THREE.Group(); // (placed by fillAxes)
+  enu.add(axes);
+  fillAxes(axes, DEFAULT_DISPLAY_FRAME);
   const h = AXES_INSET_HALF_MM;
   const camera = new THREE.OrthographicCamera(-h, h, h, -h, 1, 1000);
-  return { scene, camera, size: new THREE.Vector2() };
+  return { scene, camera, size: new THREE.Vector2(), axes };
+}
+
+/** The compass letters at the grid's edges; the two the display frame's x and y point to in their colours. */
+function fillCompass(group, frame) {
+  disposeChildren(group);
+  const colourOf = {};
+  DISPLAY_FRAMES[displayFrameName(frame)].axes.slice(0, 2).forEach(([label], i) => { colourOf[label] = axisColourHex(i ? 'y' : 'x'); });
+  const edge = GRID_SIZE_MM / 2 + 16;
+  for (const [txt, e, n] of [['N', 0, edge], ['E', edge, 0], ['S', 0, -edge], ['W', -edge, 0]]) {
+    const s = makeTextSprite(txt, { color: colourOf[txt] ?? 0x8b96a8, size: 20, background: false, onTop: false });
+    s.position.set(e, n, 1);
+    group.add(s);
+  }
+}
+
+/** The world's axes and compass letters in display frame `frame` (ENU, NED, NWU); the ground and the
+ * board stay as they are (the frame is how they are read, not where they are). */
+export function setWorldFrame(world, frame) {
+  const name = displayFrameName(frame);
+  if (world.frame === name) return;
+  world.frame = name;
+  fillAxes(world.inset.axes, name);
+  fillCompass(world.compass, name);
 }
 
 function makeGround(enu) {
@@ -77,12 +127,10 @@ function makeGround(enu) {
   grid.rotation.x = Math.PI / 2;
   world.add(grid);
   // compass letters at the grid edges (the world axes have their own corner)
-  const edge = GRID_SIZE_MM / 2 + 16;
-  for (const [txt, e, n] of [['N', 0, edge], ['E', edge, 0], ['S', 0, -edge], ['W', -edge, 0]]) {
-    const s = makeTextSprite(txt, { color: txt === 'N' ? axisColourHex('y') : txt === 'E' ? axisColourHex('x') : 0x8b96a8, size: 20, background: false, onTop: false });
-    s.position.set(e, n, 1);
-    world.add(s);
-  }
+  const compass = new THREE.Group();
+  world.add(compass);
+  fillCompass(compass, DEFAULT_DISPLAY_FRAME);
+  return compass;
 }
 
 /** The world: {scene, enu (the ENU root: put the board in it), inset (the corner axes' own scene)}. */
@@ -94,8 +142,8 @@ export function createWorld() {
   scene.add(sun);
   const enu = makeEnuRoot(new THREE.Object3D());
   scene.add(enu);
-  makeGround(enu);
-  return { scene, enu, inset: makeAxesInset() };
+  const compass = makeGround(enu);
+  return { scene, enu, inset: makeAxesInset(), compass, frame: DEFAULT_DISPLAY_FRAME };
 }
 
 /** Draws the world seen by `camera` (looking at `target`), then the world axes in the bottom-left corner. */

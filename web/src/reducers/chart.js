@@ -4,10 +4,11 @@
 
 import { ColumnRing } from '../column-ring.js';
 import { RAD2DEG } from '../frames.js';
+import { displayQuaternion, eulerDeg } from '../display-frame.js';
 
 /** Chart columns, in ring order after the time column. One source of truth for charts.js. */
 export const CHART_COLUMNS = [
-  'qw', 'qx', 'qy', 'qz',
+  'qw', 'qx', 'qy', 'qz', // the orientation in the display frame (st.displayFrame; the wire's is ENU)
   'roll', 'pitch', 'yaw',
   'ax', 'ay', 'az',
   'gx', 'gy', 'gz', // °/s (the wire's rad/s, converted)
@@ -32,6 +33,9 @@ export function initialChart() {
   };
 }
 
+const shownQ = [1, 0, 0, 0];
+const shownEuler = { roll: 0, pitch: 0, yaw: 0 };
+
 function restart(st) {
   st.ring.clear();
   st.chartLastT = -Infinity;
@@ -53,8 +57,15 @@ export const chartReducer = {
     st.chartLastT = t;
     const r = st.chartRow;
     r[0] = t;
-    r[1] = st.q[0]; r[2] = st.q[1]; r[3] = st.q[2]; r[4] = st.q[3];
-    r[5] = st.euler.roll; r[6] = st.euler.pitch; r[7] = st.euler.yaw;
+    if (st.displayFrame === 'ENU') { // (the wire's frame: as they came)
+      r[1] = st.q[0]; r[2] = st.q[1]; r[3] = st.q[2]; r[4] = st.q[3];
+      r[5] = st.euler.roll; r[6] = st.euler.pitch; r[7] = st.euler.yaw;
+    } else {
+      const q = displayQuaternion(st.displayFrame, st.q[0], st.q[1], st.q[2], st.q[3], shownQ);
+      r[1] = q[0]; r[2] = q[1]; r[3] = q[2]; r[4] = q[3];
+      const e = eulerDeg(q[0], q[1], q[2], q[3], shownEuler);
+      r[5] = e.roll; r[6] = e.pitch; r[7] = e.yaw;
+    }
     r[8] = st.accel[0]; r[9] = st.accel[1]; r[10] = st.accel[2];
     r[11] = st.gyro[0] * RAD2DEG; r[12] = st.gyro[1] * RAD2DEG; r[13] = st.gyro[2] * RAD2DEG; // °/s on the page
     r[14] = st.mag[0]; r[15] = st.mag[1]; r[16] = st.mag[2];
