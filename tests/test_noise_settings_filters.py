@@ -79,6 +79,9 @@ def test_the_report_gives_what_the_filters_take_beside_the_current_value():
     assert {k for k, p in rows.items() if p["applies"]} == set(APPLIED)
     assert rows["vqf.rest_th_gyro_dps"]["current"] == 2.0 and 0 < rows["vqf.rest_th_gyro_dps"]["implied"] < 2.0
     assert rows["complementary.bias_time_constant_s"]["applies"] is False
+    from gateway.analysis.noise_markdown import markdown
+    text = markdown(report)
+    assert "| `vqf.rest_th_gyro_dps` | 2 | " in text and "| with --apply |" in text and "| advice only |" in text
     saved = noise_settings.from_report("sim", report)
     taken = noise_settings.applied({**saved, "parameters": saved["parameters"]})
     assert set(taken) == set(APPLIED) and all(v == rows[k]["implied"] for k, v in taken.items())

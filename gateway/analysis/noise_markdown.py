@@ -70,10 +70,12 @@ def markdown(report: dict) -> str:
             f"{k.replace('_', ' ')} {_minutes(v)} ({'have it' if enough[k] else 'not reached: longer'})"
             for k, v in needs.items()), ""]
     if report["filter_parameters"]:
-        lines += ["## Filter parameters the noise implies", "", "| parameter | current | implied | why |",
-                  "| --- | --- | --- | --- |"]
+        lines += ["## Filter parameters the noise implies", "",
+                  "`--apply --device NAME` makes the gateway's filters take those marked so (`--no-noise-settings`: not).", "",
+                  "| parameter | current | implied | taken | why |", "| --- | --- | --- | --- | --- |"]
         for p in report["filter_parameters"]:
-            lines.append(f"| `{p['parameter']}` | {_v(p['current'])} | {_v(p['implied'])} | {p['why']} |")
+            taken = "with --apply" if p.get("applies") else "advice only"
+            lines.append(f"| `{p['parameter']}` | {_v(p['current'])} | {_v(p['implied'])} | {taken} | {p['why']} |")
         lines.append("")
     lines += [f"Conventions: {report['conventions']}.", ""]
     return "\n".join(lines)
