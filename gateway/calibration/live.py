@@ -461,6 +461,11 @@ class CalibrationControl(StreamFeature):
     def controls(self):
         return {"calibrate": self.handle}
 
+    def source_replaced(self, source) -> None:
+        """A replay, or live again: the board checks (INFO, USB identity) follow the new source."""
+        if self.live is not None:
+            self.live.source, self.live._seen_info, self.live._seen_board = source, None, None
+
     def handle(self, request: dict[str, Any]) -> dict[str, Any]:
         if self.live is None:
             return wire.error("calibration", "this gateway runs without calibration")
