@@ -2,7 +2,7 @@
 
     python scripts/bundle_package_data.py [--check] [--out DIR]
 
-- dashboard/: the pages (web/index.html, web/side-by-side.html) and exactly the files they load,
+- dashboard/: the pages (web/index.html, side-by-side.html, noise.html, spectrum.html) and exactly the files they load,
   found by following their references: the stylesheets and module scripts in the HTML, the import
   map, and in every module reached its static imports, re-exports, dynamic `import('...')` and
   `new URL('...', import.meta.url)` (the render worker). Each URL is resolved as the browser does
@@ -35,7 +35,7 @@ sys.path.insert(0, str(ROOT))
 from gateway.serve.http_routes import allowed_files  # noqa: E402  (the gateway's allowlist, one truth)
 
 WEB = ROOT / "web"
-PAGES = ("/index.html", "/side-by-side.html")
+PAGES = ("/index.html", "/side-by-side.html", "/noise.html", "/spectrum.html")  # and the pages they link to
 OUT = ROOT / "gateway" / "package_data"
 FIRMWARE_BUILD = ROOT / "firmware" / "build"
 # (built file, name in the package): the protocol v1 and legacy builds at the two shipped baud rates

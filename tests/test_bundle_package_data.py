@@ -62,3 +62,11 @@ def test_the_dashboards_model_loaders_and_their_imports_are_carried():
                 "/vendor/three/examples/jsm/utils/SkeletonUtils.js", "/src/custom-object.js", "/src/render-worker-start.js"):
         assert url in files, url
         assert files[url].is_file()
+
+
+def test_the_pages_the_dashboard_links_to_are_carried():
+    """The recordings' noise report and the spectrum chart's own page, with their modules."""
+    files = bundle.loaded_files()
+    for url in ("/noise.html", "/src/noise-page.js", "/spectrum.html", "/src/spectrum-page.js", "/src/spectrum.js",
+                "/src/spectrum-chart.js", "/src/noise-settings-panel.js", "/vendor/uplot/dist/uPlot.min.css"):
+        assert url in files and files[url].is_file(), url
