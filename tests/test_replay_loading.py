@@ -146,3 +146,23 @@ def test_the_columns_grow_and_take_a_fused_quaternion_first_seen_late():
     assert np.isnan(arrays.quat[12:]).all()  # a recorded orientation beside raw values is not played
     assert arrays.sample(9).quat == (1.0, 0.0, 0.0, 0.0) and arrays.sample(9).accel_mps2 is None
     assert arrays.sample(12).accel_mps2 == (1.0, 1.0, 1.0) and arrays.sample(12).quat is None
+
+
+def test_a_closed_replay_stops_loading(long_csv, monkeypatch):
+    gate, real = Gate(), replay_loading.read_narrow_blocks
+    blocks = []
+
+    def counted(*args, **kwargs):
+        for i, block in enumerate(real(*args, **kwargs)):
+            blocks.append(len(block))
+            yield block
+            if i == 0:
+                gate.hold()
+    monkeypatch.setattr(replay_loading, "read_narrow_blocks", counted)
+    source = ReplaySource(str(long_csv))
+    source._start_load()
+    assert gate.reached.wait(timeout_s(10))
+    source.close()
+    gate.open()
+    assert source._load.wait(timeout_s(10))
+    assert len(blocks) <= 2 and "loading stopped" in str(source._load.error)

@@ -368,6 +368,11 @@ class ReplaySource(Source):
         self.rejected += count
         self.last_rejected = self._without_path(reason)[:200]
 
+    def close(self) -> None:
+        """The background load, if one runs, stops at its next block."""
+        if self._load is not None:
+            self._load.cancel()
+
     def _without_path(self, text: str) -> str:
         return text.replace(f"{self.path}:", "line ").replace(str(self.path), self.path.name)
 

@@ -50,6 +50,7 @@ class ReplayLoad:
         self.fraction = 0.0  # of the file read (a CSV's bytes; an MCAP: 0 until whole)
         self._snapshot: ReplayArrays | None = None
         self._finished = threading.Event()
+        self._cancelled = threading.Event()
         self._thread: threading.Thread | None = None
         self._listeners: list[Callable[[], None]] = []
 
@@ -64,6 +65,14 @@ class ReplayLoad:
 
     def snapshot(self) -> ReplayArrays | None:
         return self._snapshot
+
+    def cancel(self) -> None:
+        """Stops the load at its next block (the replay was closed: nothing more is read)."""
+        self._cancelled.set()
+
+    def _check_cancelled(self) -> None:
+        if self._cancelled.is_set():
+            raise RecordingError(f"{self.path}: loading stopped (the replay was closed)")
 
     def wait(self, timeout_s: float | None = None) -> bool:
         """Waits for the end of the load; False after timeout_s."""
@@ -101,6 +110,7 @@ class ReplayLoad:
             raise RecordingError(f"{self.path}: cannot open: {exc.strerror}") from None
         if large:
             self._publish(mcap_replay_arrays(read_imu(self.path, self.topic, max_rows=PREFIX_ROWS)))
+            self._check_cancelled()
         imu = read_imu(self.path, self.topic)
         for note in imu.notes:
             self.on_note(note)
@@ -114,6 +124,7 @@ class ReplayLoad:
         columns: _Columns | None = None
         blocks = 0
         for block in read_narrow_blocks(self.path, on_bad_row=lambda exc: self.on_reject(str(exc), 1)):
+            self._check_cancelled()
             block = self._usable(block)
             if columns is None:
                 columns = _Columns(_estimated_rows(size, len(block)))
