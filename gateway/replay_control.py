@@ -17,8 +17,9 @@ kept is bounded; a filter whose state cannot be copied at a mark, Fusion between
 can be re-created, is kept at the next row where it can). A seek copies the nearest kept state
 before the cursor and runs on to it; the rows of the last CONTEXT_S seconds before the cursor go to
 every viewer as a `history` (a late joiner's message: the charts show the recording's window there,
-not a blank one), the same rows a straight run gives. The same pass gives `replay_curves`: the filters' Euler angles
-over the whole recording (CURVE_POINTS points), sent when it ends.
+not a blank one), the same rows a straight run gives. The same pass gives `replay_curves`: the
+filters' Euler angles and quaternions over the whole recording, and the sensors' vectors
+(CURVE_POINTS points), sent when it ends.
 Switching filter or comparison starts a new pass; when it ends the filters are put in step with the
 position again, in the worker thread (`_resync`): the kept state before the cursor, then the rows
 played meanwhile, until fewer than CATCH_UP_ROWS are left, which the event loop feeds before the
@@ -169,7 +170,7 @@ class Checkpoints:
             if kept is not None and hi < n:
                 self.kept.append((hi, kept))
             lo = hi
-        self.curves = _curves(arrays.t_s[picks], q1, q2)
+        self.curves = _curves(arrays, picks, q1, q2, self.calibration)
         self.done = True
 
     def context_before(self, k: int, seconds: float) -> tuple[FilterPair, int, np.ndarray, np.ndarray | None]:
@@ -210,14 +211,34 @@ def _copies(pair: FilterPair) -> FilterPair | None:
     return p, c
 
 
-def _curves(t_s: np.ndarray, q1: np.ndarray, q2: np.ndarray | None) -> dict[str, Any]:
+def _curves(arrays: ReplayArrays, picks: np.ndarray, q1: np.ndarray, q2: np.ndarray | None,
+            calibration=None) -> dict[str, Any]:
+    """The whole recording at the picked rows: the filters' orientations (Euler angles, quaternions,
+    the angle between them) and the sensors' vectors as the live charts show them (calibrated)."""
     def euler(qs):
         angles = [to_euler_deg(tuple(q)) for q in qs.tolist()]
         return {name: [round(a[i], 3) for a in angles] for i, name in enumerate(("roll", "pitch", "yaw"))}
-    curves = {"t_s": [round(t, 4) for t in t_s.tolist()], "euler_deg": euler(q1), "compare_euler_deg": None,
-              "angle_deg": None}
+
+    def quaternion(qs):
+        return {name: [round(v, 6) for v in qs[:, i].tolist()] for i, name in enumerate("wxyz")}
+
+    rows = [arrays.sample(i) for i in picks.tolist()]
+    if calibration is not None:
+        rows = [calibration.apply(s) for s in rows]
+
+    def vectors(field: str, digits: int):
+        def axis(v, i):  # an absent or non-finite vector: null
+            return round(v[i], digits) if v is not None and math.isfinite(v[0] + v[1] + v[2]) else None
+        got = [getattr(s, field) for s in rows]
+        return {name: [axis(v, i) for v in got] for i, name in enumerate("xyz")}
+
+    curves = {"t_s": [round(t, 4) for t in arrays.t_s[picks].tolist()], "euler_deg": euler(q1), "q": quaternion(q1),
+              "compare_euler_deg": None, "compare_q": None, "angle_deg": None,
+              "accel_mps2": vectors("accel_mps2", 4), "gyro_radps": vectors("gyro_radps", 6),
+              "mag_uT": vectors("mag_uT", 3)}
     if q2 is not None:
         curves["compare_euler_deg"] = euler(q2)
+        curves["compare_q"] = quaternion(q2)
         curves["angle_deg"] = [round(angle_between_deg(tuple(a), tuple(b)), 3) for a, b in zip(q1.tolist(), q2.tolist())]
     return curves
 
@@ -244,6 +265,18 @@ class ReplayControl(StreamFeature):
 
     def source_replaced(self, source) -> None:
         self.attach(source)  # a replay picked later waits at its end, tells its changes
+
+    def greeting(self) -> list[dict[str, Any]]:
+        """A viewer that joins a replay: where it is, and the whole recording's curves once the pass is
+        done (they went out to the viewers there were then)."""
+        source = self.replay()
+        if source is None or source.arrays is None:
+            return []
+        out = [self._timeline_message(source)]
+        checkpoints = self.checkpoints
+        if checkpoints is not None and checkpoints.done and checkpoints.curves is not None:
+            out.append(self._curves_message(checkpoints))
+        return out
 
     # -- sources ------------------------------------------------------------------------------
     def replay(self) -> ReplaySource | None:
@@ -272,8 +305,16 @@ class ReplayControl(StreamFeature):
         self.publish_timeline(source)
 
     def publish_timeline(self, source: ReplaySource) -> None:
+        self.gateway.hub.publish(self._timeline_message(source))
+
+    def _timeline_message(self, source: ReplaySource) -> dict[str, Any]:
         progress = self.checkpoints.progress if self.checkpoints is not None else None
-        self.gateway.hub.publish(wire.timeline({**source.position(), "filters_progress": progress}))
+        return wire.timeline({**source.position(), "filters_progress": progress})
+
+    @staticmethod
+    def _curves_message(checkpoints: Checkpoints) -> dict[str, Any]:
+        primary, compare = checkpoints.names
+        return wire.replay_curves(filter=primary, compare=compare, curves=checkpoints.curves)
 
     # -- kept states -----------------------------------------------------------------------
     def ensure_checkpoints(self, source: ReplaySource) -> Checkpoints:
@@ -318,8 +359,7 @@ class ReplayControl(StreamFeature):
             task = asyncio.ensure_future(self._resync(source, checkpoints))
             self._resyncs.add(task)
             task.add_done_callback(self._resyncs.discard)
-        primary, compare = checkpoints.names
-        self.gateway.hub.publish(wire.replay_curves(filter=primary, compare=compare, curves=checkpoints.curves))
+        self.gateway.hub.publish(self._curves_message(checkpoints))
         self.publish_timeline(source)  # (its filters_progress: done)
 
     def _current(self, source: ReplaySource, checkpoints: Checkpoints, jumps: int) -> bool:
@@ -329,13 +369,17 @@ class ReplayControl(StreamFeature):
     async def _resync(self, source: ReplaySource, checkpoints: Checkpoints) -> None:
         """The switched filters put where a straight run is at the cursor (see the module docstring):
         the work in the worker thread, the last few rows on the event loop. Playing, it chases the
-        cursor; paused or ended, the row at the cursor is played again with them (the board shows
-        the new filter's orientation there at once)."""
+        cursor; paused or ended, the row at the cursor is played again with them, after the context
+        before it (the board and the charts show the new filter's orientations there at once)."""
         async with self._seek_lock:
             jumps = self._jumps
             playing = source.state == "playing"
             k = source.position_index if playing else max(source.position_index - 1, 0)
-            pair = await asyncio.to_thread(checkpoints.filters_before, k)
+            if playing:
+                pair, jump = await asyncio.to_thread(checkpoints.filters_before, k), None
+            else:
+                jump = await asyncio.to_thread(checkpoints.context_before, k, CONTEXT_S)
+                pair = jump[0]
             for _ in range(MAX_CATCH_UPS):
                 if not self._current(source, checkpoints, jumps):
                     return
@@ -352,11 +396,8 @@ class ReplayControl(StreamFeature):
                     return  # the cursor ran away (a machine too busy to catch up): the next pass's
                 checkpoints.advance_pair(pair, k, now)
                 self.gateway.pipeline.restore_filters(*pair)
-            else:
-                self.gateway.pipeline.restore_filters(*pair)
-                self.gateway.history.clear()
-                self._jumps += 1
-                source.seek_index(k)
+            else:  # (paused meanwhile: the context from the kept states, a bounded run)
+                self._jump(source, k, *(jump or checkpoints.context_before(k, CONTEXT_S)))
 
     def seek_index(self, source: ReplaySource, k: int) -> int:
         """Filters in the state before row k, the context before it, then row k is played (whatever

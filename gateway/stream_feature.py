@@ -9,7 +9,8 @@ stream from outside:
   awaitable of one); read once, when the feature is added. Two features may not claim one type.
 - `source_replaced(source)`: told first when the stream's source is swapped (a recording picked
   for replay, back to live), before the old source is closed.
-- `hello()`: fields it adds to every viewer's hello.
+- `hello()`: fields it adds to every viewer's hello; `greeting()`: messages a viewer gets once,
+  right after its hello and history (what was broadcast once and is still true: a replay's curves).
 - `health()`: fields it adds to the operator's /healthz; `link_stats()`: to the `link` counters
   of stats and /healthz.
 - `open()`: once the port is bound, inside the running event loop (a file to create, a server or
@@ -38,6 +39,9 @@ class StreamFeature:
 
     def hello(self) -> dict[str, Any]:
         return {}
+
+    def greeting(self) -> list[dict[str, Any]]:
+        return []
 
     def health(self) -> dict[str, Any]:
         return {}

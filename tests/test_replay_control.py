@@ -175,6 +175,32 @@ async def test_a_seek_sends_the_window_before_it_as_a_straight_run_gives_it(reco
             assert [s["t"] for s in joined["samples"]][:len(got)] == [s["t"] for s in got]
 
 
+async def test_a_late_joiner_gets_the_whole_recordings_curves_of_every_quantity(recording):
+    """The curves go out once, when the pass ends; a viewer that joins later gets them (and where the
+    replay is) right after its hello and history: the orientations, and the rows' vectors."""
+    rows = {round(s.t_s, 4): s for s, _ in read_recording(recording)}
+    async with running_gateway(ReplaySource(str(recording))) as gw:
+        first, first_ws = await open_client(gw.url)
+        async with first_ws:
+            await first.until(lambda m: m["type"] == "replay_curves", timeout=20)
+        late, late_ws = await open_client(gw.url, replay=False)
+        async with late_ws:
+            history = await late.until(lambda m: m["type"] == "history")
+            curves = await late.until(lambda m: m["type"] == "replay_curves", timeout=5)
+        assert late.messages.index(history) == 1  # hello, history, then (samples may come between) these
+        assert any(m["type"] == "timeline" and m["end_s"] > 19.9 for m in late.messages)
+        assert curves["compare"] is None and curves["compare_q"] is None
+        n = len(curves["t_s"])
+        assert 500 < n <= 1000 and curves["t_s"][0] == 0.0
+        q = np.array([curves["q"][k] for k in "wxyz"]).T
+        assert np.linalg.norm(q, axis=1) == pytest.approx(np.ones(n), abs=1e-5)
+        for j in range(0, n, 53):
+            row = rows[round(curves["t_s"][j], 4)]
+            for field in ("accel_mps2", "gyro_radps", "mag_uT"):
+                got = [curves[field][k][j] for k in "xyz"]
+                assert got == pytest.approx(list(getattr(row, field)), abs=1e-3), (field, j)
+
+
 @pytest.mark.slow
 async def test_the_speed_changes_the_pace(recording):
     async with running_gateway(ReplaySource(str(recording))) as gw:

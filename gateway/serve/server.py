@@ -76,6 +76,9 @@ class Server:
             history = [subscription.shape(m) for m in stream.history if waiting is None or m["seq"] < waiting]
             stream.hub.add(connection, subscription, role)
             await connection.send(wire.dumps(wire.history(history)))
+            for feature in list(stream.features.values()):  # what was broadcast once (a replay's curves)
+                for greeting in feature.greeting():
+                    await connection.send(wire.dumps(greeting))
             async for message in connection:
                 if not limiter.allow(time.monotonic()):
                     if limiter.refused > CONTROL_ABUSE_LIMIT:

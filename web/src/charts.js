@@ -12,7 +12,8 @@ const CHART_FRAME_DIVIDER = 3;
 import uPlot from 'uplot';
 import { CHART_COLUMNS, CHART_WINDOW_S } from './state.js';
 import { AXIS_COLOURS as C } from './axis-colours.js';
-import { displayEulerFromEnuEuler } from './display-frame.js';
+import { displayEulerFromEnuEuler, displayQuaternion } from './display-frame.js';
+import { RAD2DEG } from './frames.js';
 
 // °/s (the page's unit of every angular rate; the wire's is rad/s): up to the chips' largest full scale
 const GYRO_STEPS = [30, 60, 125, 250, 500, 1000, 2000, 2500];
@@ -43,12 +44,32 @@ export const CHART_SPECS = [
 const CURSOR_SYNC_KEY = 'imuscope-charts';
 const MIN_ZOOM_PX = 4; // a drag narrower than this is a click, not a range
 
-// The whole recording (a paused replay): the filter's Euler angles, and the comparison's (dashed).
-export const RECORDING_SPEC = {
-  id: 'recording', title: 'whole recording', unit: '°', range: [-180, 180],
-  series: [['roll', 'roll', C.x], ['pitch', 'pitch', C.y], ['yaw', 'yaw', C.z],
-    ['roll₂', 'roll2', C.x, [4, 3]], ['pitch₂', 'pitch2', C.y, [4, 3]], ['yaw₂', 'yaw2', C.z, [4, 3]]],
-};
+// The whole recording (a replay, from the gateway's `replay_curves`): the quantity the user picks, as
+// its live chart shows it (series, unit, range); the comparison filter's (dashed, "roll₂") only while
+// one runs. columns(curves): its series' values, one array each; compare(curves): the comparison's.
+const xyz = (v) => v && [v.x, v.y, v.z];
+const wxyz = (q) => q && [q.w, q.x, q.y, q.z];
+const rpy = (e) => e && [e.roll, e.pitch, e.yaw];
+export const RECORDING_QUANTITIES = [
+  { id: 'euler', label: 'Euler angles', columns: (c, frame) => rpy(inDisplayFrame(c.euler_deg, frame)),
+    compare: (c, frame) => rpy(inDisplayFrame(c.compare_euler_deg, frame)) },
+  { id: 'quat', label: 'quaternion', columns: (c, frame) => wxyz(quaternionsInDisplayFrame(c.q, frame)),
+    compare: (c, frame) => wxyz(quaternionsInDisplayFrame(c.compare_q, frame)) },
+  { id: 'gyro', label: 'gyro', columns: (c) => xyz(c.gyro_radps)?.map((a) => (Array.isArray(a) ? a.map((v) => (Number.isFinite(v) ? v * RAD2DEG : NaN)) : a)) },
+  { id: 'accel', label: 'accel', columns: (c) => xyz(c.accel_mps2) },
+  { id: 'mag', label: 'mag', columns: (c) => xyz(c.mag_uT) },
+  { id: 'compare', label: 'filter difference', columns: (c) => c.angle_deg && [c.angle_deg], onlyWhileComparing: true },
+];
+const DASH = [4, 3];
+
+/** The whole-recording chart's spec for a quantity, with the comparison's series or without. */
+export function recordingSpec(quantityId, comparing) {
+  const live = CHART_SPECS.find((s) => s.id === quantityId);
+  const q = RECORDING_QUANTITIES.find((r) => r.id === quantityId);
+  const compared = comparing && q.compare ? live.series.map(([label, col, color]) => [`${label}₂`, `${col}2`, color, DASH]) : [];
+  return { id: 'recording', title: 'whole recording', unit: live.unit, range: live.range, quantity: quantityId,
+    series: [...live.series, ...compared] };
+}
 
 /** The difference chart's note while a filter starts up (its estimate is still converging), or ''. */
 export function warmupNote(state) {
@@ -74,6 +95,19 @@ function inDisplayFrame(curves, frame) {
   for (let i = 0; i < n; i++) {
     displayEulerFromEnuEuler(frame, curves.roll[i], curves.pitch[i], curves.yaw[i], e);
     out.roll[i] = e.roll; out.pitch[i] = e.pitch; out.yaw[i] = e.yaw;
+  }
+  return out;
+}
+
+/** A recording's quaternion curves ({w, x, y, z} arrays, ENU) in display frame `frame` (or null). */
+function quaternionsInDisplayFrame(curves, frame) {
+  if (!curves || frame === 'ENU') return curves;
+  const n = Math.min(...['w', 'x', 'y', 'z'].map((k) => curves[k]?.length ?? 0));
+  const out = { w: new Array(n), x: new Array(n), y: new Array(n), z: new Array(n) };
+  const q = [1, 0, 0, 0];
+  for (let i = 0; i < n; i++) {
+    displayQuaternion(frame, curves.w[i], curves.x[i], curves.y[i], curves.z[i], q);
+    out.w[i] = q[0]; out.x[i] = q[1]; out.y[i] = q[2]; out.z[i] = q[3];
   }
   return out;
 }
@@ -116,8 +150,15 @@ export class Charts {
     this.frame = 0;
     this.setDataCalls = 0;
     this._byPlot = new Map();
-    this.recording = null; // the whole-recording chart (made with the first replay_curves)
+    this.recording = null; // the whole-recording chart (made with the first replay_curves, again for another quantity)
+    this.recordingKey = null; // its quantity and whether it shows a comparison
     this.curvesVersion = -1;
+    this.recordingVersion = -1; // the timeline's version its position line was drawn for
+    this.quantity = document.createElement('select'); // what it shows (the user picks)
+    this.quantity.dataset.testid = 'recording-quantity';
+    this.quantity.setAttribute('aria-label', 'what the whole-recording chart shows');
+    this.quantity.innerHTML = RECORDING_QUANTITIES.map((q) => `<option value="${q.id}">${q.label}</option>`).join('');
+    this.quantity.addEventListener('change', () => { this.recordingKey = null; });
     this.zoom = null; // [min, max] s of a dragged range, or null (the live window)
     this.zoomVersion = 0;
 
@@ -158,7 +199,7 @@ export class Charts {
     // for a screen reader: a picture, named by what it plots (the values are in the readouts)
     plotEl.setAttribute('role', 'img');
     plotEl.setAttribute('aria-label', `${spec.title} chart${spec.unit ? ` in ${spec.unit}` : ''}: `
-      + `${spec.series.map(([label]) => label).join(', ')}, ${spec === RECORDING_SPEC ? 'the whole recording' : `the last ${CHART_WINDOW_S} s`}`);
+      + `${spec.series.map(([label]) => label).join(', ')}, ${spec.id === 'recording' ? 'the whole recording' : `the last ${CHART_WINDOW_S} s`}`);
     plotEl.setAttribute('aria-description', 'the arrow keys move the cursor and read out its values');
     // the keyboard reaches the chart (Tab) and moves its cursor: arrows by a hundredth of the window
     // (with Shift a tenth), Home / End to the oldest / newest sample, Escape hides it; what the cursor
@@ -170,8 +211,7 @@ export class Charts {
     said.dataset.testid = `chart-${spec.id}-said`;
     said.setAttribute('aria-live', 'polite');
     box.append(head, plotEl, said);
-    if (spec === RECORDING_SPEC) container.prepend(box);
-    else container.appendChild(box);
+    container.appendChild(box);
 
     const cols = spec.series.map(([, col]) => 1 + CHART_COLUMNS.indexOf(col));
     // time spent drawing (uPlot draws in a microtask after setData, between drawClear and draw)
@@ -206,14 +246,15 @@ export class Charts {
     plotEl.addEventListener('dblclick', () => this.resetZoom());
     plotEl.addEventListener('keydown', (e) => this._onKey(chart, e));
     // focused (Tab scrolled it into sight, perhaps from off screen): its data now, not in a frame or two
-    plotEl.addEventListener('focus', () => { if (spec !== RECORDING_SPEC) this._setData(chart, this.ring.views()); });
+    plotEl.addEventListener('focus', () => { if (spec.id !== 'recording') this._setData(chart, this.ring.views()); });
     // off screen (the chart column scrolled, a phone's page): no redraws until it comes back
     chart.onScreen = true;
-    new IntersectionObserver(([entry]) => {
+    chart.observers = [new IntersectionObserver(([entry]) => {
       chart.onScreen = entry.isIntersecting;
       if (entry.isIntersecting) chart.version = -1;
-    }).observe(box);
-    new ResizeObserver(() => this._fit(chart)).observe(plotEl);
+    }), new ResizeObserver(() => this._fit(chart))];
+    chart.observers[0].observe(box);
+    chart.observers[1].observe(plotEl);
     return chart;
   }
 
@@ -342,31 +383,77 @@ export class Charts {
     return { values, cursorT: box.querySelector(`[data-testid="cursor-${spec.id}-t"]`) };
   }
 
-  /** The whole-recording chart: shown while a replay is not playing and its curves are known. */
+  /** The whole-recording chart: shown during a replay once its curves are known, in its own strip
+   * under the 3D view (the live charts keep their column), with a line at the replay's position. */
   _updateRecording() {
     const st = this.state;
     const curves = st.replay.curves;
-    const show = curves !== null && st.replay.timeline !== null && st.replay.timeline.state !== 'playing';
-    if (!this.recording && show) this.recording = this._makeChart(RECORDING_SPEC, this.recordingContainer());
-    if (!this.recording) return;
-    this.recording.box.hidden = !show;
-    if (show && this.recording.zoomVersion !== this.zoomVersion && this.curvesVersion === st.replay.curvesVersion) {
-      this.recording.zoomVersion = this.zoomVersion;
-      this.recording.plot.setData(this.recording.plot.data);
+    const tl = st.replay.timeline;
+    const show = curves !== null && tl !== null && Number.isFinite(tl.end_s);
+    const strip = this.recordingContainer();
+    if (!strip) return;
+    if (strip.hidden === show) strip.hidden = !show;
+    if (!show) return;
+    // the comparison only while one runs (and the curves have it: a new pass follows a switch)
+    const comparing = st.config.compare !== null && Array.isArray(curves.angle_deg);
+    const differenceOption = this.quantity.querySelector('option[value="compare"]');
+    if (differenceOption.disabled === comparing) differenceOption.disabled = !comparing;
+    if (this.quantity.value === 'compare' && !comparing) this.quantity.value = 'euler';
+    const key = `${this.quantity.value}:${comparing}`;
+    if (this.recordingKey !== key) {
+      this.recordingKey = key;
+      this._dropRecording();
+      this.recording = this._makeChart(recordingSpec(this.quantity.value, comparing), strip);
+      this.recording.head.querySelector('.chart-title').after(this.quantity);
+      this.recording.position = document.createElement('div');
+      this.recording.position.className = 'recording-position';
+      this.recording.position.dataset.testid = 'recording-position';
+      this.recording.plot.over.appendChild(this.recording.position);
+      this.curvesVersion = -1;
+      this.recordingVersion = -1;
     }
-    if (!show || (this.curvesVersion === st.replay.curvesVersion && this.curvesFrame === st.displayFrame)) return;
-    this.curvesVersion = st.replay.curvesVersion;
-    this.curvesFrame = st.displayFrame;
-    const col = (a) => Float64Array.from(a ?? [], (v) => (Number.isFinite(v) ? v : NaN));
-    const nan = () => new Float64Array(curves.t_s.length).fill(NaN);
-    const e = inDisplayFrame(curves.euler_deg, st.displayFrame);
-    const e2 = inDisplayFrame(curves.compare_euler_deg, st.displayFrame);
-    this.recording.plot.setData([col(curves.t_s), col(e.roll), col(e.pitch), col(e.yaw),
-      e2 ? col(e2.roll) : nan(), e2 ? col(e2.pitch) : nan(), e2 ? col(e2.yaw) : nan()]);
+    const chart = this.recording;
+    if (chart.zoomVersion !== this.zoomVersion && this.curvesVersion === st.replay.curvesVersion) {
+      chart.zoomVersion = this.zoomVersion;
+      chart.plot.setData(chart.plot.data);
+      this.recordingVersion = -1;
+    }
+    if (this.curvesVersion !== st.replay.curvesVersion || this.curvesFrame !== st.displayFrame) {
+      this.curvesVersion = st.replay.curvesVersion;
+      this.curvesFrame = st.displayFrame;
+      const n = curves.t_s.length;
+      const col = (a) => (Array.isArray(a) && a.length === n ? Float64Array.from(a, (v) => (Number.isFinite(v) ? v : NaN))
+        : new Float64Array(n).fill(NaN));
+      const q = RECORDING_QUANTITIES.find((r) => r.id === chart.spec.quantity);
+      const frame = st.displayFrame;
+      const columns = [...(q.columns(curves, frame) ?? []), ...(comparing && q.compare ? q.compare(curves, frame) ?? [] : [])];
+      chart.plot.setData([col(curves.t_s), ...chart.spec.series.map((_, i) => col(columns[i]))]);
+      this.recordingVersion = -1;
+    }
+    // where the replay is: a line at its position (moved when the timeline or the plot's size changed)
+    const w = chart.plot.over.clientWidth;
+    const version = `${st.replay.version}:${w}`;
+    if (this.recordingVersion !== version) {
+      this.recordingVersion = version;
+      const x = Number.isFinite(tl.t_s) ? chart.plot.valToPos(tl.t_s, 'x') : NaN;
+      chart.position.hidden = !(x >= 0 && x <= w);
+      if (!chart.position.hidden) chart.position.style.left = `${x}px`;
+      chart.position.dataset.tS = String(tl.t_s);
+    }
+  }
+
+  _dropRecording() {
+    const chart = this.recording;
+    if (!chart) return;
+    for (const o of chart.observers) o.disconnect();
+    this._byPlot.delete(chart.plot);
+    chart.plot.destroy();
+    chart.box.remove();
+    this.recording = null;
   }
 
   recordingContainer() {
-    return this.charts[0].box.parentElement;
+    return document.querySelector('[data-testid="recording-strip"]');
   }
 
   /** Frame loop: at most one setData per chart, only for charts whose data changed. */

@@ -572,6 +572,87 @@ export const WIRE_DEFS = {
   ],
   "additionalProperties": false
  },
+ "QuaternionSeries": {
+  "type": "object",
+  "properties": {
+   "w": {
+    "type": "array",
+    "items": {
+     "type": "number"
+    },
+    "maxItems": 1000
+   },
+   "x": {
+    "type": "array",
+    "items": {
+     "type": "number"
+    },
+    "maxItems": 1000
+   },
+   "y": {
+    "type": "array",
+    "items": {
+     "type": "number"
+    },
+    "maxItems": 1000
+   },
+   "z": {
+    "type": "array",
+    "items": {
+     "type": "number"
+    },
+    "maxItems": 1000
+   }
+  },
+  "required": [
+   "w",
+   "x",
+   "y",
+   "z"
+  ],
+  "additionalProperties": false
+ },
+ "Vector3Series": {
+  "type": "object",
+  "properties": {
+   "x": {
+    "type": "array",
+    "items": {
+     "type": [
+      "number",
+      "null"
+     ]
+    },
+    "maxItems": 1000
+   },
+   "y": {
+    "type": "array",
+    "items": {
+     "type": [
+      "number",
+      "null"
+     ]
+    },
+    "maxItems": 1000
+   },
+   "z": {
+    "type": "array",
+    "items": {
+     "type": [
+      "number",
+      "null"
+     ]
+    },
+    "maxItems": 1000
+   }
+  },
+  "required": [
+   "x",
+   "y",
+   "z"
+  ],
+  "additionalProperties": false
+ },
  "hello": {
   "type": "object",
   "properties": {
@@ -1832,10 +1913,23 @@ export const WIRE_DEFS = {
    "euler_deg": {
     "$ref": "#/$defs/EulerSeries"
    },
+   "q": {
+    "$ref": "#/$defs/QuaternionSeries"
+   },
    "compare_euler_deg": {
     "anyOf": [
      {
       "$ref": "#/$defs/EulerSeries"
+     },
+     {
+      "type": "null"
+     }
+    ]
+   },
+   "compare_q": {
+    "anyOf": [
+     {
+      "$ref": "#/$defs/QuaternionSeries"
      },
      {
       "type": "null"
@@ -1851,6 +1945,15 @@ export const WIRE_DEFS = {
      "type": "number"
     },
     "maxItems": 1000
+   },
+   "accel_mps2": {
+    "$ref": "#/$defs/Vector3Series"
+   },
+   "gyro_radps": {
+    "$ref": "#/$defs/Vector3Series"
+   },
+   "mag_uT": {
+    "$ref": "#/$defs/Vector3Series"
    }
   },
   "required": [
@@ -1859,7 +1962,12 @@ export const WIRE_DEFS = {
    "compare",
    "t_s",
    "euler_deg",
-   "compare_euler_deg"
+   "q",
+   "compare_euler_deg",
+   "compare_q",
+   "accel_mps2",
+   "gyro_radps",
+   "mag_uT"
   ],
   "additionalProperties": false
  },
