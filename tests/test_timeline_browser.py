@@ -103,7 +103,8 @@ def test_a_viewer_follows_the_operators_seek_and_cannot_control(page: Page, gate
     page.evaluate("window.imuscope.replayControl({action: 'seek', t_s: 12.0})")
     wait_for_timeline(viewer, "tl.state === 'paused' && tl.t_s === 12")
     viewer.wait_for_function("window.imuscope.latest().t === 12", timeout=timeout_s(10) * MS)
-    assert viewer.get_by_test_id("timeline-position").inner_text() == "00:12.000 / 00:19.990"  # last row of 20 s at 100 Hz
+    expect(viewer.get_by_test_id("timeline-position")).to_have_text(  # (drawn in the next frame) last row of 20 s at 100 Hz
+        "00:12.000 / 00:19.990", timeout=timeout_s(10) * MS)
     # what the viewer sends is refused (its controls are off; the message itself too)
     viewer.evaluate("window.imuscope.replayControl({action: 'play'})")
     expect(viewer.get_by_test_id("messages")).to_contain_text("forbidden", timeout=timeout_s(10) * MS)
