@@ -123,10 +123,18 @@ def frame_transforms(ns: np.ndarray, quat: np.ndarray) -> list[bytes]:
     lengths = 20 + has_sec * (1 + sec_len) + has_nsec * (1 + nsec_len) + m[:, 31]
     flat = m[used]  # every message's bytes, back to back
     if (lengths == lengths[0]).all():
-        return flat.reshape(k, int(lengths[0])).view(f"V{int(lengths[0])}").ravel().tolist()
-    ends = np.cumsum(lengths).tolist()
-    buf = flat.tobytes()
-    return [buf[a:b] for a, b in zip([0] + ends[:-1], ends)]
+        return _cut(flat.reshape(k, int(lengths[0])))
+    starts = np.cumsum(lengths) - lengths
+    out = np.empty(k, dtype=object)
+    for length in np.unique(lengths).tolist():  # (two or three lengths: the stamps' varints)
+        rows = np.flatnonzero(lengths == length)
+        out[rows] = _cut(flat[starts[rows, None] + np.arange(length)])
+    return out.tolist()
+
+
+def _cut(rows: np.ndarray) -> list[bytes]:
+    """The rows of a k x n byte matrix as k bytes objects."""
+    return np.ascontiguousarray(rows).view(f"V{rows.shape[1]}").ravel().tolist()
 
 
 def info_samples(seq: np.ndarray, t_s: np.ndarray) -> list[bytes]:
