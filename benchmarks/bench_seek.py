@@ -30,6 +30,7 @@ from pathlib import Path
 from benchmarks.measured_child import ROOT
 from gateway.assemble import assemble_stream
 from gateway.filters import DEFAULT_FILTER
+from gateway.serve import wire
 from gateway.stream import Stream
 from gateway.sources.replay import ReplaySource
 
@@ -63,7 +64,18 @@ def _one_filter(path: Path, name: str, end_s: float, seed: int = 7) -> dict:
     control.checkpoints.build()  # the background pass (run here, in the foreground)
     pass_s = time.perf_counter() - started
     rng = random.Random(seed)
-    latencies = [_seek_ms(gateway, rng.uniform(0, end_s)) for _ in range(SEEKS)]
+    targets = [rng.uniform(0, end_s) for _ in range(SEEKS)]
+    latencies = [_seek_ms(gateway, t) for t in targets]
+    # the anchor: the filter state alone at the same rows (what a seek cost before it sent the 10 s
+    # before the cursor as a `history`), and that history's JSON (written once per viewer subscription)
+    anchor = []
+    for t in targets:
+        started = time.perf_counter()
+        control.checkpoints.filters_before(source.index_at(t))
+        anchor.append((time.perf_counter() - started) * 1000)
+    started = time.perf_counter()
+    text = wire.dumps(wire.history(list(gateway.history)))
+    json_ms = (time.perf_counter() - started) * 1000
     return {
         f"{name}: load the recording whole (s, in this process)": round(load_s, 2),
         f"{name}: seek before any kept state (ms)": round(first_ms, 1),
@@ -71,6 +83,9 @@ def _one_filter(path: Path, name: str, end_s: float, seed: int = 7) -> dict:
         f"{name}: kept states": len(control.checkpoints.kept),
         f"{name}: seek median (ms, {SEEKS} random)": round(statistics.median(latencies), 1),
         f"{name}: seek worst (ms)": round(max(latencies), 1),
+        f"{name}: anchor, the filter state alone (ms, median)": round(statistics.median(anchor), 2),
+        f"{name}: seek / anchor (medians)": round(statistics.median(latencies) / max(statistics.median(anchor), 1e-6), 1),
+        f"{name}: the seek's history, JSON (ms, bytes)": (round(json_ms, 1), len(text)),
     }
 
 

@@ -198,19 +198,24 @@ class Pipeline:
             message["health2"] = health2
         return message
 
-    def past_message(self, sample: ImuSample, q: Quaternion, q2: Quaternion | None, rx: float) -> dict[str, Any]:
+    def past_message(self, seq: int, sample: ImuSample, q: Quaternion, q2: Quaternion | None,
+                     rx: float) -> dict[str, Any]:
         """The `sample` message of a row played before, sent in a `history` (a replay's context after
         a seek): the orientations given (a straight run's, the mounting's heading offset applied), the
-        vectors calibrated as live, the heading zero applied and the next seq (it goes out before
-        the samples after it); no health flags (they are the live filters'). Nothing else changes."""
+        vectors calibrated as live, the heading zero applied; no health flags (they are the live
+        filters'). Changes nothing (it may be built in a worker thread); `seq` from `reserve_seqs`."""
         if self.calibration is not None:
             sample = self.calibration.apply(sample)
-        seq = self.next_seq
-        self.next_seq = seq + 1
         if self.tare_yaw_rad:
             q = self._tared(q)
             q2 = None if q2 is None else self._tared(q2)
         return _message(seq, sample.t_s if math.isfinite(sample.t_s) else self._last_t_s, rx, q, q2, sample)
+
+    def reserve_seqs(self, n: int) -> int:
+        """n seqs for messages that go out before the next sample (a replay's context): the first."""
+        first = self.next_seq
+        self.next_seq = first + n
+        return first
 
     def _tared(self, q: Quaternion) -> Quaternion:
         return normalize(multiply(yaw_rotation(-self.tare_yaw_rad), q))

@@ -378,7 +378,7 @@ class ReplayControl(StreamFeature):
             if playing:
                 pair, jump = await asyncio.to_thread(checkpoints.filters_before, k), None
             else:
-                jump = await asyncio.to_thread(checkpoints.context_before, k, CONTEXT_S)
+                jump = await asyncio.to_thread(self._prepare_jump, source, checkpoints, k)
                 pair = jump[0]
             for _ in range(MAX_CATCH_UPS):
                 if not self._current(source, checkpoints, jumps):
@@ -397,23 +397,33 @@ class ReplayControl(StreamFeature):
                 checkpoints.advance_pair(pair, k, now)
                 self.gateway.pipeline.restore_filters(*pair)
             else:  # (paused meanwhile: the context from the kept states, a bounded run)
-                self._jump(source, k, *(jump or checkpoints.context_before(k, CONTEXT_S)))
+                self._jump(source, k, *(jump or self._prepare_jump(source, checkpoints, k)))
 
     def seek_index(self, source: ReplaySource, k: int) -> int:
         """Filters in the state before row k, the context before it, then row k is played (whatever
         the state)."""
         k = min(max(k, 0), len(source.arrays) - 1)
-        return self._jump(source, k, *self.ensure_checkpoints(source).context_before(k, CONTEXT_S))
+        return self._jump(source, k, *self._prepare_jump(source, self.ensure_checkpoints(source), k))
 
-    def _jump(self, source: ReplaySource, k: int, pair: FilterPair, lo: int, out1: np.ndarray,
-              out2: np.ndarray | None) -> int:
+    def _prepare_jump(self, source: ReplaySource, checkpoints: Checkpoints, k: int) -> tuple[FilterPair, list]:
+        """The work of a jump to row k, off the event loop: the filters before it, and the sample
+        messages of the CONTEXT_S seconds before it (their seqs given in `_jump`)."""
+        pair, lo, out1, out2 = checkpoints.context_before(k, CONTEXT_S)
+        compared = out2 if self.gateway.pipeline.compare_filter is not None else None
+        return pair, self._context(source.arrays, k, lo, out1, compared)
+
+    def _jump(self, source: ReplaySource, k: int, pair: FilterPair, context: list[dict[str, Any]]) -> int:
         """On the event loop: the filters in the state before row k; every viewer (and a late joiner)
-        gets the rows [lo, k) as a `history` (decimated to CONTEXT_SAMPLES), the charts' window before
-        the new position; then row k is played."""
+        gets the context as a `history` (the charts' window before the new position, with the seqs
+        before the next sample's); then row k is played."""
         self._jumps += 1
         pipeline = self.gateway.pipeline
         pipeline.restore_filters(*pair)
-        context = self._context(source.arrays, k, lo, out1, out2 if pipeline.compare_filter is not None else None)
+        if context and context[0].get("q2") is not None and pipeline.compare_filter is None:
+            context = [{key: v for key, v in m.items() if key not in ("q2", "angle_deg")} for m in context]
+        first = pipeline.reserve_seqs(len(context))
+        for i, message in enumerate(context):
+            message["seq"] = first + i
         self.gateway.history.clear()
         self.gateway.history.extend(context)
         self.gateway.hub.publish_history(context)
@@ -421,7 +431,8 @@ class ReplayControl(StreamFeature):
 
     def _context(self, arrays: ReplayArrays, k: int, lo: int, out1: np.ndarray,
                  out2: np.ndarray | None) -> list[dict[str, Any]]:
-        """The `sample` messages of rows [lo, k), every step-th row back from k - 1."""
+        """The `sample` messages of rows [lo, k), every step-th row back from k - 1 (seq 0 until
+        `_jump` numbers them)."""
         n = k - lo
         if n <= 0:
             return []
@@ -430,7 +441,7 @@ class ReplayControl(StreamFeature):
         q2 = None if out2 is None else out2.tolist()
         rx = time.time()
         past = self.gateway.pipeline.past_message
-        return [past(arrays.sample(i), tuple(q1[i - lo]), None if q2 is None else tuple(q2[i - lo]), rx)
+        return [past(0, arrays.sample(i), tuple(q1[i - lo]), None if q2 is None else tuple(q2[i - lo]), rx)
                 for i in range(k - 1 - (n - 1) // step * step, k, step)]
 
     # -- the message ---------------------------------------------------------------------------
@@ -473,7 +484,7 @@ class ReplayControl(StreamFeature):
         async with self._seek_lock:
             k = min(max(source.index_at(float(t)), 0), len(source.arrays) - 1)
             checkpoints = self.ensure_checkpoints(source)
-            jump = await asyncio.to_thread(checkpoints.context_before, k, CONTEXT_S)
+            jump = await asyncio.to_thread(self._prepare_jump, source, checkpoints, k)
             if source is not self.gateway.source:
                 return _error("the stream's source changed during the seek")
             self._jump(source, k, *jump)
