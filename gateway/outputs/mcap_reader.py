@@ -204,6 +204,12 @@ class _Walker:
         return [c.topic for c in self.channels.values() if c.kind == "imu"]
 
     def _walk(self, f, stop_when: Callable[[], bool], collect: bool = True) -> None:
+        for _ in self._walk_steps(f, stop_when, collect):
+            pass
+
+    def _walk_steps(self, f, stop_when: Callable[[], bool], collect: bool = True):
+        """The walk through the file's records, yielding after each chunk's rows are taken (and before
+        `stop_when` is asked)."""
         offset = 8
         pending: list = []  # a chunk (body, offset) and the message index records after it
 
@@ -214,9 +220,10 @@ class _Walker:
                 self._chunk(body, at, collect, indexes)
 
         while True:
-            flush() if not pending else None
-            if not pending and stop_when():
-                return
+            if not pending:
+                yield
+                if stop_when():
+                    return
             head = f.read(9)
             if not head:
                 flush()
@@ -234,7 +241,10 @@ class _Walker:
                     offset += 9 + length
                     continue
             flush()
-            if op == OP_FOOTER or stop_when():  # (a chunk right after a chunk: the check at the top never ran)
+            if op == OP_FOOTER:
+                return
+            yield
+            if stop_when():  # (a chunk right after a chunk: the check at the top never ran)
                 return
             if op == OP_ATTACHMENT or (op not in (OP_HEADER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK)):
                 # attachments, indexes, statistics...: skipped without reading them into memory

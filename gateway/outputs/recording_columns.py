@@ -13,8 +13,9 @@ error goes to it and the row is skipped); an MCAP is read by `mcap_reader.read_i
 bounded chunks, rows no sensor could give refused and counted in `notes`). Values beyond the
 sensors' limits in a CSV are left to the caller (`gateway.sample.first_bad_row`).
 
-`column_blocks` of a CSV reads a block of lines at a time (bounded memory); of an MCAP, the topic is
-read whole (~160 MB for an hour at 400 Hz) and handed out in blocks.
+`column_blocks` reads a block at a time (bounded memory): a CSV's lines; an MCAP's chunks (two walks
+through the file, `mcap_blocks.py`; a file whose chunks are out of order or whose stamps go back is
+read whole and handed out in blocks).
 """
 
 from __future__ import annotations
@@ -27,9 +28,6 @@ from pathlib import Path
 import numpy as np
 
 from .csv_recording import RecordingError, read_blocks, read_table
-
-BLOCK_ROWS = 65536  # column_blocks of an MCAP: rows per block
-
 
 def is_mcap(path: str | os.PathLike) -> bool:
     return Path(path).suffix.lower() == ".mcap"
@@ -76,13 +74,12 @@ def read_columns(path: str | os.PathLike, topic: str | None = None,
 def column_blocks(path: str | os.PathLike, topic: str | None = None,
                   on_bad_row: Callable[[RecordingError], None] | None = None,
                   on_notes: Callable[[list[str]], None] | None = None) -> Iterator[np.ndarray]:
-    """The recording as k x 14 blocks (t, a, g, m, q), in order. A CSV's header is checked at the
-    first `next()`; an MCAP's notes go to `on_notes` before its first block."""
+    """The recording as k x 14 blocks (t, a, g, m, q), in order, in bounded memory. A CSV's header is
+    checked at the first `next()`; an MCAP (`mcap_blocks.imu_blocks`: the rows and notes of
+    `read_imu`, a chunk at a time) raises its errors there too, and its notes go to `on_notes` after
+    its last block."""
     if not is_mcap(path):
         yield from read_blocks(path, on_bad_row=on_bad_row)
         return
-    cols = read_columns(path, topic)
-    if on_notes is not None:
-        on_notes(list(cols.notes))
-    for lo in range(0, len(cols), BLOCK_ROWS):
-        yield cols.table(lo, lo + BLOCK_ROWS)
+    from .mcap_blocks import imu_blocks
+    yield from imu_blocks(path, topic, on_notes=on_notes)
