@@ -25,12 +25,17 @@ def test_write_exact_reads_back_the_very_floats_and_nan_as_empty():
     rng = np.random.default_rng(11)
     table = np.concatenate([np.array(HARD * 4).reshape(-1, 4),
                             rng.normal(size=(5000, 4)) * 10.0 ** rng.integers(-12, 12, size=(5000, 4))])
+    # a quantized sensor's column: few distinct values (each formatted once), 0.0 and -0.0 among them
+    quantized = rng.integers(-40, 40, size=len(table)) * 0.00980665
+    quantized[::5], quantized[1::5] = 0.0, -0.0
+    table = np.column_stack([table, quantized, np.where(quantized > 0.2, np.nan, quantized)])
     table[3, 2] = table[7] = np.nan
     out = io.StringIO()
     write_exact(out, table, block_rows=1000)
     lines = out.getvalue().splitlines()
     assert len(lines) == len(table)
-    assert lines[7] == ",,," and lines[3].split(",")[2] == ""
+    assert lines[7] == ",,,,," and lines[3].split(",")[2] == ""
+    assert [line.split(",")[4] for line in lines[:2]] == ["0.0", "-0.0"]
     back = np.array([[float(c) if c else np.nan for c in line.split(",")] for line in lines])
     assert np.array_equal(_bits(np.nan_to_num(back, nan=7.0)), _bits(np.nan_to_num(table, nan=7.0)))
     assert np.array_equal(np.isnan(back), np.isnan(table))

@@ -433,11 +433,30 @@ def read_table(path: str | os.PathLike, on_bad_row: Callable[[RecordingError], N
     return table[:n]
 
 
+REPEATS_PROBE = 256  # write_exact: the first values of a column looked at for repeats
+
+
 def write_exact(out, table: "np.ndarray", block_rows: int = 8192) -> None:
     """Rows of floats as CSV text with Python's shortest round-trip repr (a reader gets the very
-    floats back), NaN as an empty cell; formatted a block at a time in one `%` operation."""
+    floats back), NaN as an empty cell; formatted a block at a time in one `%` operation. A column
+    whose values repeat (a sensor's quantized readings) has each distinct value formatted once (told
+    apart by their bits, so 0.0 and -0.0 stay apart)."""
+    import numpy as np
+
     width = table.shape[1]
-    row = ",".join(["%r"] * width) + "\n"
     for start in range(0, len(table), block_rows):
         block = table[start:start + block_rows]
-        out.write(((row * len(block)) % tuple(block.ravel().tolist())).replace("nan", ""))
+        cells = block.ravel().tolist()
+        formats = []
+        for j in range(width):
+            column = np.ascontiguousarray(block[:, j]).view(np.int64)
+            probe = column[:REPEATS_PROBE]
+            if len(np.unique(probe)) * 2 > len(probe):  # mostly distinct: repr each, in the `%`
+                formats.append("%r")
+                continue
+            distinct, which = np.unique(column, return_inverse=True)
+            texts = np.array(list(map(float.__repr__, distinct.view(np.float64).tolist())), dtype=object)
+            cells[j::width] = texts[which].tolist()
+            formats.append("%s")
+        row = ",".join(formats) + "\n"
+        out.write(((row * len(block)) % tuple(cells)).replace("nan", ""))
