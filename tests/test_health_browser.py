@@ -99,7 +99,7 @@ def test_every_filter_has_a_description_and_the_axis_colours_are_one_set(page: P
       };
       const sensor = board.getObjectByName('sensor axes');
       const sensorArrows = sensor.children.filter((o) => !o.isSprite);
-      const worldArrows = view.world.inset.scene.getObjectByName('ENU root').children.filter((o) => !o.isSprite);
+      const worldArrows = view.world.inset.axes.children.filter((o) => !o.isSprite); // (the display frame's axes)
       const css = getComputedStyle(document.documentElement);
       const accel = charts.charts.find((c) => c.spec.id === 'accel').spec.series.map((s) => s[2]);
       const legend = [...document.querySelectorAll('.legend3d .cx, .legend3d .cy, .legend3d .cz')].slice(0, 3)
