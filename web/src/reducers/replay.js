@@ -16,6 +16,14 @@ export const replayReducer = {
     st.replay.curves = null;
     st.replay.version++;
   },
+  /** The source was swapped: a live one has no timeline (a replay's own `timeline` follows it). */
+  source(st, m) {
+    const kind = m.source && typeof m.source === 'object' ? m.source.kind : null;
+    if (kind === 'replay') return;
+    st.replay.timeline = null;
+    st.replay.curves = null;
+    st.replay.version++;
+  },
   timeline(st, m) {
     const state = ['playing', 'paused', 'ended'].includes(m.state) ? m.state : 'paused';
     const wall = num(m.wall_start_unix_s);
