@@ -6,6 +6,8 @@ nor overlays inside the 3D view). Screenshots of each screen stay in the test's 
 
 from __future__ import annotations
 
+import re
+
 import pytest
 from playwright.sync_api import Page, expect
 
@@ -144,3 +146,140 @@ def test_the_screenshots_are_kept(page: Page, gateway_process, tmp_path):
     shots = sorted(p.name for p in tmp_path.glob("plain-*.png"))
     assert shots == ["plain-1024x640.png", "plain-1280x800.png", "plain-390x844.png"]
     assert all((tmp_path / s).stat().st_size > 10_000 for s in shots)
+
+
+# --- issue 20, finding 3: a layout that does not move, chips that read whole ---------------------------
+
+LONGEST_FLAGS = {"mode": "9D", "heading": "disturbed", "accel_rejected": True, "mag_disturbed": True, "at_rest": True,
+                 "warming_up": False, "pushed": True}
+FORCE_FLAGS = """(f) => {  // every sample from now on carries these flags, for both filters
+  const c = window.imuscope._internals.connection;
+  const handle = c.handleMessage.bind(c);
+  const set = (s) => { if (s && typeof s === 'object') { s.health = f; s.health2 = f; } };
+  c.handleMessage = (m) => {
+    if (m && m.type === 'sample') set(m);
+    if (m && m.type === 'samples' && Array.isArray(m.samples)) m.samples.forEach(set);
+    handle(m);
+  };
+}"""
+CHIPS = """() => {
+  const health = document.querySelector('[data-testid="health"]');
+  const box = health.closest('.health-field').getBoundingClientRect();
+  return { fit: health.dataset.fit, title: health.title, label: health.getAttribute('aria-label'),
+    chips: [...health.querySelectorAll('.chip')].filter((c) => c.getClientRects().length).map((c) => {
+      const r = c.getBoundingClientRect();
+      const after = getComputedStyle(c, '::after').content;
+      return { text: c.textContent, shown: after && after !== 'none' && after !== 'normal' ? after : c.textContent,
+        title: c.title, cut: c.scrollWidth > c.clientWidth + 1, inside: r.left >= box.left - 0.5 && r.right <= box.right + 0.5 };
+    }) };
+}"""
+
+
+@pytest.mark.parametrize("size", SIZES[:2], ids=[f"{w}x{h}" for w, h in SIZES[:2]])
+def test_the_longest_health_chips_read_whole_or_by_a_short_name(page: Page, gateway_process, tmp_path, size):
+    page.set_viewport_size({"width": size[0], "height": size[1]})
+    g = gateway_process("--source", "sim:motion@100")
+    page.goto(g.http_url + "/")
+    wait_connected(page)
+    for flags, compare, label in ((None, None, "plain"), (LONGEST_FLAGS, None, "longest"),
+                                  (LONGEST_FLAGS, "complementary", "longest-comparing")):
+        if compare:
+            page.get_by_test_id("compare-select").select_option(compare)
+            expect(page.get_by_test_id("health")).to_contain_text(f"vs {compare}", timeout=timeout_s(10) * MS)
+        if flags:
+            page.evaluate(FORCE_FLAGS, flags)
+            expect(page.get_by_test_id("health")).to_contain_text("magnetic disturbance", timeout=timeout_s(10) * MS)
+        page.wait_for_function("() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(() => r(true))))")
+        found = page.evaluate(CHIPS)
+        page.screenshot(path=str(tmp_path / f"health-{label}-{size[0]}x{size[1]}.png"))
+        assert found["chips"], found
+        for chip in found["chips"]:
+            # what the chip shows reads whole, inside the row; its whole text is its title's start
+            assert not chip["cut"] and chip["inside"], (label, size, found)
+            assert chip["title"].startswith(chip["text"].rstrip(":")), chip
+        # the row's whole text for hover and screen readers, whatever the chips show
+        assert found["label"] == f"health: {found['title']}" and "—" not in found["title"]
+        if label == "longest-comparing":
+            assert "vs complementary" in found["title"] and "magnetic disturbance" in found["title"]
+        if size[0] == 1024 and flags:
+            assert found["fit"] in ("short", "fold", "tight"), found  # 1024 px has no room for the whole texts
+
+
+ROWS = """() => {
+  const rect = (el) => { const r = el.getBoundingClientRect(); return [Math.round(r.top), Math.round(r.height)]; };
+  const shown = (el) => el.getClientRects().length > 0;
+  return {
+    topbar: rect(document.querySelector('.topbar')),
+    rows: [...document.querySelectorAll('.readout-row')].map(rect),
+    readouts: rect(document.querySelector('.readouts')),
+    view: rect(document.querySelector('[data-testid="view3d"]')),
+    charts: [...document.querySelectorAll('.chart:not([hidden]) header')].filter(shown).map(rect),
+    // each select: its chosen option's text, and whether the select is wide enough to show it whole
+    selects: [...document.querySelectorAll('.topbar select')].filter(shown).map((s) => {
+      const o = s.selectedOptions[0];
+      const probe = document.createElement('span');
+      probe.style.cssText = `position:absolute;visibility:hidden;white-space:nowrap;font:${getComputedStyle(s).font}`;
+      probe.textContent = o ? o.textContent : '';
+      document.body.append(probe);
+      const need = probe.getBoundingClientRect().width;
+      probe.remove();
+      return { id: s.dataset.testid, text: o ? o.textContent : '', whole: need <= s.clientWidth - 4 };
+    }),
+  };
+}"""
+
+
+@pytest.mark.parametrize("size", SIZES[:2], ids=[f"{w}x{h}" for w, h in SIZES[:2]])
+def test_no_row_moves_when_recording_starts_the_source_changes_or_the_health_text_changes(
+        page: Page, gateway_process, tmp_path, size):
+    page.set_viewport_size({"width": size[0], "height": size[1]})
+    g = gateway_process("--source", "sim:motion@100", "--recordings-dir", str(tmp_path / "rec"))
+    page.goto(g.http_url + "/")
+    wait_connected(page)
+    settle = "() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(() => r(true))))"
+    page.wait_for_function(settle)
+    before = page.evaluate(ROWS)
+    assert all(s["whole"] for s in before["selects"]), before["selects"]
+
+    def same(label: str, *, selects: bool = True) -> None:
+        page.wait_for_function(settle)
+        now = page.evaluate(ROWS)
+        page.screenshot(path=str(tmp_path / f"rows-{label}-{size[0]}x{size[1]}.png"))
+        for part in ("topbar", "rows", "readouts", "view", "charts"):
+            assert now[part] == before[part], f"{label} at {size}: {part} moved: {before[part]} -> {now[part]}"
+        assert all(s["whole"] for s in now["selects"]), (label, now["selects"])
+        if selects:
+            assert now["selects"] == before["selects"], (label, before["selects"], now["selects"])
+
+    page.get_by_test_id("record-toggle").click()
+    expect(page.get_by_test_id("recording-status")).to_contain_text("REC", timeout=timeout_s(10) * MS)
+    page.wait_for_function("document.querySelector('[data-testid=recording-status]').textContent.includes('rows')",
+                           timeout=timeout_s(10) * MS)
+    same("recording")
+    page.evaluate(FORCE_FLAGS, LONGEST_FLAGS)  # the longest health text of one filter
+    expect(page.get_by_test_id("health")).to_contain_text("magnetic disturbance", timeout=timeout_s(10) * MS)
+    same("recording-longest-health")
+    page.get_by_test_id("record-toggle").click()
+    expect(page.get_by_test_id("recording-status")).to_be_hidden(timeout=timeout_s(10) * MS)
+    same("stopped")
+    # another source: a replay of that recording (its timeline row comes with it, by design: the top bar
+    # and the readouts stay), then the live source again (everything as before)
+    page.get_by_test_id("recordings-toggle").click()
+    replay = page.get_by_test_id("recording-replay")
+    expect(replay.first).to_be_visible(timeout=timeout_s(10) * MS)
+    replay.first.click()
+    page.wait_for_function("window.imuscope._internals.state.source.kind === 'replay'", timeout=timeout_s(10) * MS)
+    page.get_by_test_id("recordings-close").click()
+    expect(page.get_by_test_id("timeline")).to_be_visible(timeout=timeout_s(10) * MS)
+    page.wait_for_function(settle)
+    during = page.evaluate(ROWS)
+    page.screenshot(path=str(tmp_path / f"rows-replay-{size[0]}x{size[1]}.png"))
+    assert during["topbar"] == before["topbar"] and during["rows"] == before["rows"], (before, during)
+    assert during["readouts"] == before["readouts"] and all(s["whole"] for s in during["selects"]), during
+    page.get_by_test_id("recordings-toggle").click()
+    page.get_by_test_id("recordings-live").click()
+    page.wait_for_function("window.imuscope._internals.state.source.kind !== 'replay'", timeout=timeout_s(10) * MS)
+    page.get_by_test_id("recordings-close").click()
+    expect(page.get_by_test_id("recordings-panel")).to_be_hidden()
+    expect(page.get_by_test_id("timeline")).to_be_hidden(timeout=timeout_s(10) * MS)
+    same("live-again", selects=False)  # (the filter select names the live source's filter again)

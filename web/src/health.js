@@ -34,10 +34,29 @@ const TITLES = {
   bias: 'the gyro offset the filter estimated and removes from every reading',
 };
 
+/** A chip's short name, for a health row too narrow for the whole texts (style.css container query). */
+export const SHORT = Object.freeze({
+  'gyro only: drifts': 'gyro only',
+  'compass heading': 'compass',
+  'compass heading, not yet trusted': 'compass settling',
+  'magnetic disturbance: heading from gyro': 'mag. disturbance',
+  'no compass: heading drifts slowly': 'no compass',
+  'starting up': 'starting up',
+  'pushed: tilt from gyro': 'pushed',
+  'pushed: accel ≠ g': 'pushed',
+  'at rest': 'at rest',
+});
+
 function fmtBias(v) {
   if (!Number.isFinite(v)) return '—';
   const s = v.toFixed(2);
   return s === '-0.00' ? '0.00' : s;
+}
+
+function fmtBias1(v) {
+  if (!Number.isFinite(v)) return '—';
+  const s = v.toFixed(1);
+  return s === '-0.0' ? '0.0' : s;
 }
 
 /** The chips for one filter's health (readFilterHealth in state.js), as [{cls, text, title}].
@@ -46,7 +65,8 @@ function fmtBias(v) {
 export function healthChips(h, rejectedRecently, pushedRecently = false) {
   const chips = [];
   if (!h) return chips;
-  const add = (cls, text, title) => chips.push({ cls, text, title });
+  // each chip's short name (SHORT) is what a narrow health row shows, whole; its text stays in its title
+  const add = (cls, text, title) => chips.push({ cls, text, title, short: SHORT[text] });
   if (h.mode === 'gyro') add('chip-mode', 'gyro only: drifts', TITLES.gyro);
   else if (h.heading === 'ok') add('chip-mode', 'compass heading', TITLES.ok);
   else if (h.heading === 'settling' || (h.heading === 'disturbed' && h.warmingUp)) {
@@ -73,6 +93,27 @@ export class Health {
     this.version = -1;
     this.text = null;
     this.rejectedInPush = false;
+    this.el.setAttribute('role', 'note');
+    // the row's width changes (a resize, the readouts beside it): fit the chips again
+    this.width = -1;
+    new ResizeObserver(() => {
+      if (this.el.clientWidth !== this.width) this.fit();
+    }).observe(this.el.parentElement ?? this.el);
+  }
+
+  /** The chips as whole as the row allows: their texts, else their short names, else those with the
+   * bias and the comparison folded into titles ('vs NAME …', at the tightest 'vs …'; data-fit; style.css). A layout read per try, only when
+   * the text or the row's width changed. */
+  fit() {
+    const el = this.el;
+    // (the chips shrink before the row overflows: a chip cut is one whose text is wider than its box)
+    const cut = () => el.scrollWidth > el.clientWidth + 1
+      || [...el.children].some((c) => c.classList.contains('chip') && c.scrollWidth > c.clientWidth + 1);
+    for (const level of ['whole', 'short', 'fold', 'tight']) {
+      el.dataset.fit = level;
+      if (!cut()) break;
+    }
+    this.width = el.clientWidth;
   }
 
   /** Chips of the main filter, then "vs NAME:" and the comparison filter's. */
@@ -92,11 +133,11 @@ export class Health {
     const b = st.health.gyroBiasDps; // deg/s
     if (Number.isFinite(b[0]) || Number.isFinite(b[1]) || Number.isFinite(b[2])) {
       chips.push({ cls: 'chip-bias', text: `gyro bias ${fmtBias(b[0])} ${fmtBias(b[1])} ${fmtBias(b[2])} °/s`,
-        title: TITLES.bias });
+        title: TITLES.bias, short: `bias ${fmtBias1(b[0])} ${fmtBias1(b[1])} ${fmtBias1(b[2])}` });
     }
     const c = st.health.compare;
     if (st.config.compare !== null && c) {
-      chips.push({ cls: 'chip-cmp', text: `vs ${st.config.compare.name}:`, cmp: true });
+      chips.push({ cls: 'chip-cmp', text: `vs ${st.config.compare.name}:`, short: `vs ${st.config.compare.name}:`, cmp: true });
       const recent = c.accelRejected === true || st.t - st.health.compareAccelRejectedAtT <= HOLD_S;
       // (a push is the sample's, not a filter's: shown once, with the main filter)
       for (const chip of healthChips(c, recent)) chips.push({ ...chip, cmp: true });
@@ -116,25 +157,41 @@ export class Health {
     this.version = st.health.version;
     if (!chips.length) {
       this.el.replaceChildren('—');
+      this.el.removeAttribute('aria-label');
+      this.el.dataset.fit = 'whole';
       return;
     }
     const nodes = [];
+    const compared = chips.filter((c) => c.cmp && !c.text.startsWith('vs ')).map((c) => c.text);
     chips.forEach((c, i) => {
+      // folded away where even the short names do not fit (fit()): the bias, the comparison's chips
+      const folds = c.cls === 'chip-bias' || (c.cmp && !c.text.startsWith('vs '));
       if (i) {
         const sep = document.createElement('span');
         sep.className = 'chip-sep';
         sep.textContent = seps[i];
+        if (folds) sep.dataset.fold = 'hide';
         nodes.push(sep);
       }
       const s = document.createElement('span');
       s.className = `chip ${c.cls}`;
+      if (folds) s.dataset.fold = 'hide';
+      if (c.cmp && c.text.startsWith('vs ') && compared.length) {
+        s.dataset.folded = `${c.text.replace(/:$/, '')} …`;
+        s.dataset.tight = 'vs …';
+        s.title = `${c.text} ${compared.join(' · ')}`;
+      }
       if (c.cmp) s.dataset.compare = 'true';
-      if (c.title) s.title = c.title;
+      // the title: the whole text, then what it means (a short name may be all the row shows)
+      if (!s.title) s.title = c.title ? `${c.text}: ${c.title}` : c.text;
+      if (c.short) s.dataset.short = c.short;
       s.textContent = c.text;
       nodes.push(s);
     });
     this.el.replaceChildren(...nodes);
     this.el.title = text; // whole, where the row cuts a long one
+    this.el.setAttribute('aria-label', `health: ${text}`);
+    this.fit();
     this.el.dataset.accelRejected = String(text.includes('pushed: tilt from gyro'));
     this.el.dataset.pushed = String(text.includes('pushed'));
     this.el.dataset.magDisturbed = String(st.health.magDisturbed);
