@@ -19,7 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .mcap_reader import BLOCK_ROWS, _closest_topic, _microtesla, _Walker, read_imu, refused_rows
+from .mcap_reader import (BLOCK_ROWS, IMU_SHAPE, MAG_SHAPE, _closest_topic, _fixed_layout, _microtesla,
+                          _standard_shape, _Walker, read_imu, refused_rows)
 
 STREAM_ROWS = 1 << 16  # the second walk's tables start this large (a few chunks' rows)
 
@@ -29,8 +30,8 @@ def imu_blocks(path: str | os.PathLike, topic: str | None = None,
     """The IMU topic's rows (as `read_imu`: log-time order, refused rows left out) as k x 14 blocks
     (t, a, g, m, q); its notes go to `on_notes` after the last block. Raises McapReadError."""
     path = Path(path)
-    plan = _survey(path, topic)
-    if plan is None:
+    stream = imu_stream(path, topic)
+    if stream is None:
         imu = read_imu(path, topic)
         for lo in range(0, len(imu), BLOCK_ROWS):
             hi = lo + BLOCK_ROWS
@@ -39,10 +40,16 @@ def imu_blocks(path: str | os.PathLike, topic: str | None = None,
         if on_notes is not None:
             on_notes(list(imu.notes))
         return
-    stream = _Stream(path, *plan)
     yield from stream.blocks()
     if on_notes is not None:
         on_notes(stream.notes())
+
+
+def imu_stream(path: str | os.PathLike, topic: str | None = None) -> "_Stream | None":
+    """The second walk, ready (`blocks()` the rows, then `notes()`; `ours`, `imu_total` the topic's
+    messages), after the first; None when the file needs the whole-file read."""
+    plan = _survey(Path(path), topic)
+    return None if plan is None else _Stream(Path(path), *plan)
 
 
 class _Survey(_Walker):
@@ -51,6 +58,26 @@ class _Survey(_Walker):
     def __init__(self, path: Path, want: str | None) -> None:
         super().__init__(path, want=want, max_rows=None)
         self.facts: dict[int, dict] = {}
+
+    def _take(self, ch, buf: bytes, starts=None, ends=None, log=None) -> None:
+        """The stamps alone where the standard layout gives them (every message of the chunk), else
+        the reader's whole decoding (and its errors)."""
+        if starts is None:
+            if not ch.starts:
+                return
+            starts, ends = np.array(ch.starts, dtype=np.int64), np.array(ch.ends, dtype=np.int64)
+            log = np.array(ch.log, dtype=np.uint64)
+            ch.starts, ch.ends, ch.log = [], [], []
+        if ch.kind in ("imu", "mag"):
+            width = 37 if ch.kind == "imu" else 12
+            if ch.standard is None:
+                ch.standard = _standard_shape(ch, IMU_SHAPE if width == 37 else MAG_SHAPE)
+            if ch.standard:
+                stamp = np.empty(len(starts))
+                if _fixed_layout(buf, starts, ends, width, None, stamp).all():
+                    self._append(ch, stamp[:, None], log.astype(np.int64))
+                    return
+        super()._take(ch, buf, starts, ends, log)
 
     def _append(self, ch, rows: np.ndarray, log: np.ndarray) -> None:
         fact = self.facts.setdefault(ch.id, {"count": 0, "log": None, "stamp": None, "stamped": False,
@@ -108,18 +135,19 @@ def _survey(path: Path, want: str | None):
     ours = info is not None and imu.topic == "/imu"
     apply_info = ours and info.count == fact["count"]
     return (imu.topic, None if mag is None else mag.topic, apply_info, note, None if mag is None else mag.count,
-            fact["count"], mag is not None and walker.facts[mag.id]["stamped"])
+            fact["count"], mag is not None and walker.facts[mag.id]["stamped"], ours)
 
 
 class _Stream(_Walker):
     """The second walk: each chunk's rows out once final (see the module docstring)."""
 
     def __init__(self, path: Path, topic: str, mag_topic: str | None, apply_info: bool, note: str | None,
-                 mag_total: int | None, imu_total: int, mag_stamped: bool) -> None:
+                 mag_total: int | None, imu_total: int, mag_stamped: bool, ours: bool) -> None:
         super().__init__(path, want=topic, max_rows=None)
         self.capacity = STREAM_ROWS
         self.topic, self.mag_topic, self.apply_info = topic, mag_topic, apply_info
         self.note, self.mag_total, self.imu_total, self.mag_stamped = note, mag_total, imu_total, mag_stamped
+        self.ours = ours  # written by imuscope (its orientation is a filter's output)
         self.adjusted = 0  # pending rows whose /imuscope time is already applied
         self.mag_seen = 0
         self.prev_max = -np.inf

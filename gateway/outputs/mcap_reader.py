@@ -684,9 +684,10 @@ _USED_IMU = np.array([0, 1, 2, 3, 4, 13, 14, 15, 16, 25, 26, 27, 28])  # orienta
 _USED_MAG = np.array([0, 1, 2])
 
 
-def _fixed_layout(buf: bytes, s: np.ndarray, e: np.ndarray, width: int, out: np.ndarray, stamp: np.ndarray
+def _fixed_layout(buf: bytes, s: np.ndarray, e: np.ndarray, width: int, out: np.ndarray | None, stamp: np.ndarray
                   ) -> np.ndarray:
-    """Decodes little-endian CDR of the standard layout in place; False where a message is not."""
+    """Decodes little-endian CDR of the standard layout in place (`out` None: the stamps only);
+    False where a message is not."""
     b = np.frombuffer(buf, dtype=np.uint8)
     size = len(b)
     ok = (e - s >= 16) & (e <= size)
@@ -701,6 +702,9 @@ def _fixed_layout(buf: bytes, s: np.ndarray, e: np.ndarray, width: int, out: np.
     ok &= (name_len <= 4096) & (base + width * 8 <= e)
     base = np.where(ok, base, 0)
     used = _USED_IMU if width == 37 else _USED_MAG  # the doubles the rows are made of (the others unread)
+    if out is None:
+        stamp[ok] = (sec[ok] * 1_000_000_000 + nsec[ok]) / 1e9
+        return ok
     for r in np.unique(base[ok] % 8).tolist():  # doubles read through a float64 view of the buffer
         rows = ok & (base % 8 == r)
         words = np.frombuffer(buf, dtype="<f8", count=(size - r) // 8, offset=r)
