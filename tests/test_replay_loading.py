@@ -13,7 +13,7 @@ from gateway.cli.export import run_export
 from gateway.outputs.csv_recording import HEADER, BLOCK_BYTES, CsvRecorder, read_recording
 from gateway.sample import ImuSample
 from gateway.sources import replay_loading
-from gateway.sources.replay import ReplaySource
+from gateway.sources.replay import ReplaySource, load_replay_arrays
 from gateway.sources.simulator import Simulator
 
 from conftest import timeout_s
@@ -92,13 +92,12 @@ async def test_an_mcap_plays_its_first_rows_then_goes_on_in_the_whole_file(long_
     assert run_export([str(long_csv), "-o", str(mcap)]) == 0
     monkeypatch.setattr(replay_loading, "PREFIX_FILE_BYTES", 0)
     monkeypatch.setattr(replay_loading, "PREFIX_ROWS", 200)
-    gate, real = Gate(), replay_loading.read_imu
+    gate, real = Gate(), replay_loading.imu_stream
 
-    def held_before_the_whole(path, topic=None, *, max_rows=None):
-        if max_rows is None:
-            gate.hold()
-        return real(path, topic, max_rows=max_rows)
-    monkeypatch.setattr(replay_loading, "read_imu", held_before_the_whole)
+    def held_before_the_whole(path, topic=None):
+        gate.hold()
+        return real(path, topic)
+    monkeypatch.setattr(replay_loading, "imu_stream", held_before_the_whole)
     rows = [s.t_s for s, _ in read_recording(long_csv)]
     source = ReplaySource(str(mcap), speed=10.0)
     events = source.events()
@@ -107,9 +106,26 @@ async def test_an_mcap_plays_its_first_rows_then_goes_on_in_the_whole_file(long_
     gate.open()
     seen += await _samples(events, 1, until=lambda: source.arrays is not None)
     seen += await _samples(events, 10)
-    assert len(source.arrays) == len(rows)
+    assert len(source.arrays) == len(rows) and source.arrays.quat is None  # ours: raw rows, re-filtered
     assert [s.t_s for s in seen] == rows[:len(seen)]  # in order across the swap to the whole file
+    whole = load_replay_arrays(mcap, on_reject=pytest.fail)  # (small: read whole at once)
+    assert np.array_equal(source.arrays.t_s, whole.t_s) and np.array_equal(source.arrays.mag_uT, whole.mag_uT)
+    assert np.array_equal(source.arrays.gyro_radps, whole.gyro_radps)
     await events.aclose()
+
+
+async def test_a_foreign_mcap_with_orientation_streams_as_fused_rows(tmp_path, monkeypatch):
+    from test_mcap_foreign import write_foreign
+    path = tmp_path / "robot.mcap"
+    write_foreign(path, n=3000, orientation=True, chunk_size=4096)
+    whole = load_replay_arrays(path, on_reject=pytest.fail)
+    monkeypatch.setattr(replay_loading, "PREFIX_FILE_BYTES", 0)
+    monkeypatch.setattr(replay_loading, "PREFIX_ROWS", 100)
+    streamed = load_replay_arrays(path, on_reject=pytest.fail)
+    assert whole.quat is not None and np.isnan(whole.accel_mps2).all()
+    for a, b in ((whole.t_s, streamed.t_s), (whole.accel_mps2, streamed.accel_mps2), (whole.quat, streamed.quat),
+                 (whole.mag_uT, streamed.mag_uT), (whole.gyro_radps, streamed.gyro_radps)):
+        assert np.array_equal(a, b, equal_nan=True)
 
 
 def test_a_row_no_sensor_gives_is_skipped_counted_and_said_once(tmp_path, caplog):

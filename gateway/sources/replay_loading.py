@@ -6,9 +6,10 @@ column arrays sized from the file (t, accel, gyro, mag; the quaternion only once
 fused one): no list of rows, no copy of the whole file. Each published part is a prefix of the
 whole. Rows the recording cannot hold (malformed, time not finite or going back, values no
 sensor gives: `gateway.sample`) are skipped and counted (`on_reject(reason, count)`).
-An MCAP (`mcap_reader.read_imu`) is read twice: its first PREFIX_ROWS rows (to play at once), then
-whole; the whole one replaces the prefix (its rows may differ in a file whose chunks are out of
-order: the replay then finds its place by time, never by index).
+An MCAP: its first PREFIX_ROWS rows (`mcap_reader.read_imu`, to play at once), then the whole
+topic a chunk at a time (`mcap_blocks`) into the same column arrays as a CSV's, or read whole when
+the file needs it (chunks out of order, stamps going back); the whole replaces the first rows (they
+may differ at their end: the replay then finds its place by time, never by index).
 
 `snapshot()` is what is loaded so far (a ReplayArrays, views of the arrays being filled, or None),
 `generation` counts replacements (a new generation is not a prefix of the last), `done` and
@@ -25,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from ..outputs.csv_recording import BLOCK_BYTES, RecordingError, read_narrow_blocks
+from ..outputs.mcap_blocks import imu_stream
 from ..outputs.mcap_reader import read_imu, refused_rows
 from ..sample import ImuSample, sample_problem
 from .replay_arrays import ReplayArrays, mcap_replay_arrays
@@ -108,13 +110,36 @@ class ReplayLoad:
             large = self.path.stat().st_size > PREFIX_FILE_BYTES
         except OSError as exc:
             raise RecordingError(f"{self.path}: cannot open: {exc.strerror}") from None
+        prefix = 0
         if large:
-            self._publish(mcap_replay_arrays(read_imu(self.path, self.topic, max_rows=PREFIX_ROWS)))
+            first = mcap_replay_arrays(read_imu(self.path, self.topic, max_rows=PREFIX_ROWS))
+            prefix = len(first)
+            self._publish(first)
             self._check_cancelled()
-        imu = read_imu(self.path, self.topic)
-        for note in imu.notes:
+        stream = imu_stream(self.path, self.topic) if large else None
+        if stream is None:  # (a small file, or one that needs the whole read: chunks out of order...)
+            imu = read_imu(self.path, self.topic)
+            for note in imu.notes:
+                self.on_note(note)
+            self._publish(mcap_replay_arrays(imu), new_generation=True)
+            return
+        # a chunk at a time into column arrays (no table of every field): played once past the first rows
+        columns = _Columns(stream.imu_total)
+        published = False
+        for block in stream.blocks():
+            self._check_cancelled()
+            raw = ~np.isnan(block[:, 1]) & ~np.isnan(block[:, 4])
+            fused = ~raw if stream.ours else ~np.isnan(block[:, 10]) | ~raw
+            if fused.any():
+                block[fused, 1:7] = np.nan  # played as the orientation the file gives
+            columns.append(block)
+            self.fraction = min(columns.n / max(stream.imu_total, 1), 0.999)
+            if columns.n > prefix or published:
+                self._publish(columns.arrays(), new_generation=not published)
+                published = True
+        for note in stream.notes():
             self.on_note(note)
-        self._publish(mcap_replay_arrays(imu), new_generation=True)
+        self._publish(columns.arrays(), new_generation=not published)
 
     def _load_csv(self) -> None:
         try:
