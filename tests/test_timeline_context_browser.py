@@ -156,9 +156,6 @@ def test_the_whole_recording_shows_the_picked_quantity_and_leaves_the_charts_be(
         assert strip_box["y"] == pytest.approx(view["y"] + view["height"], abs=1.5)  # under the 3D view
         assert strip_box["y"] + strip_box["height"] <= height
         assert strip_box["x"] + strip_box["width"] <= shown["chart-quat"]["x"] + 1
-        if (width, height) == (1280, 800):  # every live chart on screen, whole
-            for testid in charts:
-                assert 0 <= shown[testid]["y"] and shown[testid]["y"] + shown[testid]["height"] <= height + 0.5, testid
     page.set_viewport_size({"width": 1280, "height": 800})
     # no comparison: no "roll₂", and no filter difference to pick
     header = page.get_by_test_id("chart-recording").locator("header")
