@@ -59,6 +59,7 @@ class Other(Probe):
 def test_the_defaults_add_nothing_and_do_nothing():
     feature = StreamFeature()
     assert (feature.controls(), feature.hello(), feature.health(), feature.link_stats()) == ({}, {}, {}, {})
+    assert feature.greeting() == []
     assert feature.source_replaced(None) is None and feature.open() is None and feature.close() is None
 
 
