@@ -1,6 +1,6 @@
 """`make bench` / `python -m benchmarks`: prints every benchmark's figures.
 
-    python -m benchmarks [gateway|decoder|serial|simulator|offline|export|seek|replay-switch|fanout|mqtt|dashboard|view-drag|firmware|noise|gain|accuracy] ...
+    python -m benchmarks [gateway|decoder|serial|simulator|offline|export|seek|replay-switch|fanout|mqtt|dashboard|view-drag|first-picture|firmware|noise|gain|accuracy] ...
                                                     (default: all but gain and accuracy)
 The gain sweep (`gain`) runs the complementary filter over BROAD and the simulator for several
 gains; it takes several minutes.
@@ -59,6 +59,10 @@ def main(names: list[str]) -> None:
         elif name == "view-drag":
             from benchmarks import bench_view_drag
             _print_table("3D view under a drag in headless Chromium (sim@100)", bench_view_drag.run())
+        elif name == "first-picture":
+            from benchmarks import bench_first_picture
+            _print_table("first picture after opening, headless Chromium (sim@100, 5 fresh profiles per mode)",
+                         bench_first_picture.run())
         elif name == "offline":
             from benchmarks import bench_offline
             _print_table("gateway filter on 1 h at 400 Hz (CSV and MCAP; anchor: the batch update on the arrays)",

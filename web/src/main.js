@@ -25,6 +25,7 @@ import { Toasts } from './toasts.js';
 import { LinkStatus } from './link-status.js';
 import { installTestHooks } from './test-hooks.js';
 
+const MAIN_MODULE_MS = performance.now(); // this module's graph loaded (the first-picture figures)
 const params = new URLSearchParams(window.location.search);
 // 3D render resolution: the device's pixel ratio (at most 3; view-world.js viewPixelRatio) times the
 // render scale. ?scale=0.25..1 forces the scale; by default it is 1, or 0.5 when WebGL runs in software
@@ -177,7 +178,11 @@ function frame(nowMs) {
   profile.frame(nowMs);
 }
 
-connection.onMessageTimed = (ms) => profile.add('messages', ms);
+let firstMessageMs = null; // page time the first message from the gateway was handled (the first-picture figures)
+connection.onMessageTimed = (ms) => {
+  firstMessageMs ??= performance.now();
+  profile.add('messages', ms);
+};
 const chartDrawTotals = () => Object.fromEntries(charts.charts.map((c) => [`chart ${c.spec.id}`, c.timing.ms]));
 let framesDrawn3dAtReset = 0;
 let drawnAtReset = { frames: 0, draw_ms: 0 };
@@ -197,7 +202,10 @@ function frameBudget() {
   budget.view_3d = { mode: now.mode, software: now.software, render_scale: now.render_scale, frames,
     fps: budget.seconds > 0 ? frames / budget.seconds : 0,
     ms_per_drawn_frame: frames > 0 ? (now.draw_ms - drawnAtReset.draw_ms) / frames : 0,
-    first_picture_ms: now.first_picture_ms, worker_started_ms: now.worker_started_ms ?? null, ...view.dragStats() };
+    first_picture_ms: now.first_picture_ms, worker_started_ms: now.worker_started_ms ?? null,
+    worker_loaded_ms: now.worker_loaded_ms ?? null, worker_ready_ms: now.worker_ready_ms ?? null,
+    first_draw_ms: now.first_draw_ms ?? null, first_message_ms: firstMessageMs, main_module_ms: MAIN_MODULE_MS,
+    ...view.dragStats() };
   return budget;
 }
 function loop(nowMs) {

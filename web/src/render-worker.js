@@ -11,8 +11,8 @@
 //
 // Messages in: {type: 'init', width, height, devicePixelRatio, renderScale}, {type: 'size', width,
 // height}, {type: 'draw', id, pose, labels?}, {type: 'object', parts, orientation} (custom-object.js; parts null: the board), {type: 'frame', frame} (the
-// display frame's world axes: ENU, NED, NWU). Out: {type: 'ready', software, renderScale, pixelRatio}, {type:
-// 'picture', id (of the pose; 0: the first picture, of the default view, drawn before any pose came), bitmap, shows (view-content.js shownContent), frames, draw_ms, world_frame}, {type:
+// display frame's world axes: ENU, NED, NWU). Out: {type: 'ready', software, renderScale, pixelRatio, loaded_at_ms, ready_at_ms (wall clock)}, {type:
+// 'picture', id (of the pose; 0: the first picture, of the default view, drawn before any pose came), bitmap, shows (view-content.js shownContent), frames, draw_ms, first_draw_ms, world_frame}, {type:
 // 'failed', why}.
 
 import { createViewCamera, createViewRenderer, createWorld, drawWorld, isSoftwareRenderer, placeDefaultCamera, setWorldFrame,
@@ -21,6 +21,9 @@ import { applyPose, buildViewContent, setLabelTexts, shownContent } from './view
 import { Vector3 } from './three.js';
 import { buildCustomObject, setCustomObject } from './custom-object.js';
 
+// when this module and its imports (three.js, the board) had loaded, on the wall clock (ms): the page
+// turns it into its own time (performance.timeOrigin differs per thread) for the first-picture figures
+const LOADED_AT_MS = performance.timeOrigin + performance.now();
 let view = null;
 let pending = null; // the newest pose not drawn yet
 let scheduled = false;
@@ -36,7 +39,8 @@ function init({ width, height, devicePixelRatio, renderScale }) {
   const world = createWorld();
   const content = buildViewContent(world.enu, { anisotropy: software ? 1 : 4 });
   view = { canvas, renderer, world, content, camera: createViewCamera(), target: new Vector3(), frames: 0, drawMs: 0, software, scale };
-  self.postMessage({ type: 'ready', software, renderScale: scale, pixelRatio });
+  self.postMessage({ type: 'ready', software, renderScale: scale, pixelRatio, loaded_at_ms: LOADED_AT_MS,
+    ready_at_ms: performance.timeOrigin + performance.now() });
   if (!pending) { // the first picture: the default view (a pose from the page replaces it)
     view.camera.aspect = width / height;
     view.camera.updateProjectionMatrix();
@@ -66,8 +70,9 @@ function draw() {
   const bitmap = view.canvas.transferToImageBitmap();
   view.frames++;
   view.drawMs += performance.now() - t0;
+  if (view.frames === 1) view.firstDrawMs = performance.now() - t0; // (the shaders compile here)
   self.postMessage({ type: 'picture', id, bitmap, shows: shownContent(view.content), frames: view.frames, draw_ms: view.drawMs,
-    world_frame: view.world.frame }, [bitmap]);
+    first_draw_ms: view.firstDrawMs, world_frame: view.world.frame }, [bitmap]);
 }
 
 self.onmessage = ({ data: m }) => {

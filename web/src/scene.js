@@ -53,6 +53,7 @@ class PageOutput {
     drawWorld(this.renderer, this.view.world, this.view.camera, this.view.controls.target);
     this.frames++;
     this.drawMs += performance.now() - t0;
+    if (this.frames === 1) this.firstDrawMs = performance.now() - t0; // (the shaders compile here)
     // shown once the next frame has begun (this one, holding the picture, is done)
     requestAnimationFrame((t) => this.view._pictureShown(t, inputMs === null ? [] : [inputMs]));
   }
@@ -60,7 +61,7 @@ class PageOutput {
   report() {
     return { mode: 'page', ready: true, software: this.software, render_scale: this.renderScale, pixel_ratio: this.pixelRatio, frames: this.frames,
       draw_ms: this.drawMs, sent_id: this.frames, shown_id: this.frames, picture_size: [this.view.canvas.width, this.view.canvas.height],
-      world_frame: this.view.world.frame,
+      world_frame: this.view.world.frame, first_draw_ms: this.firstDrawMs ?? null,
       ...shownContent(this.view.content) };
   }
 }
@@ -75,6 +76,7 @@ class WorkerOutput {
     this.sentLabels = { main: undefined, ghost: undefined };
     this.nextId = 1; // of the poses sent (a picture names the pose it shows)
     this.ready = null; // {software, renderScale} once the worker has its WebGL context
+    this.startup = null; // when the worker had loaded and was ready, its first picture's draw time (ms)
     this.latest = null; // the worker's counts with its newest picture
     this.shown = null; // the picture in the canvas, its frame done: {id, size, board_q, ghost_q, labels}
     this.failed = false;
@@ -91,7 +93,12 @@ class WorkerOutput {
     this.worker.onerror = (e) => { e.preventDefault(); fail(e.message || 'the render worker did not load'); };
     this.worker.onmessage = ({ data: m }) => {
       if (m.type === 'picture') this._show(m);
-      else if (m.type === 'ready') this.ready = { software: m.software, renderScale: m.renderScale, pixelRatio: m.pixelRatio };
+      else if (m.type === 'ready') {
+        this.ready = { software: m.software, renderScale: m.renderScale, pixelRatio: m.pixelRatio };
+        // the worker's wall-clock times in the page's (ms since it began to load)
+        const page = (at) => (Number.isFinite(at) ? at - performance.timeOrigin : null);
+        this.startup = { worker_loaded_ms: page(m.loaded_at_ms), worker_ready_ms: page(m.ready_at_ms) };
+      }
       else if (m.type === 'failed') fail(m.why);
     };
     if (early) { // what it said before the page took it over, once the view is built (a failure replaces this output)
@@ -102,8 +109,9 @@ class WorkerOutput {
     }
   }
 
-  _show({ id, bitmap, shows, frames, draw_ms: drawMs, world_frame: worldFrame }) {
+  _show({ id, bitmap, shows, frames, draw_ms: drawMs, first_draw_ms: firstDrawMs, world_frame: worldFrame }) {
     const picture = { id, size: [bitmap.width, bitmap.height], ...shows, world_frame: worldFrame };
+    if (this.startup && this.startup.first_draw_ms === undefined) this.startup.first_draw_ms = firstDrawMs ?? null;
     this.latest = { frames, drawMs };
     this.bitmaps.transferFromImageBitmap(bitmap); // committed with the page's next frame
     const answered = [];
@@ -147,6 +155,7 @@ class WorkerOutput {
     return { mode: 'worker', ready: this.ready !== null && !this.failed, software: this.ready?.software ?? null,
       render_scale: this.ready?.renderScale ?? null, pixel_ratio: this.ready?.pixelRatio ?? null, frames: this.latest?.frames ?? 0, draw_ms: this.latest?.drawMs ?? 0,
       sent_id: this.nextId - 1, shown_id: p ? p.id : 0, worker_started_ms: this.startedMs, picture_size: p ? p.size : null,
+      ...this.startup,
       board_q: p ? p.board_q : null, ghost_q: p ? p.ghost_q : null, labels: p ? p.labels : NO_LABELS, object: p ? p.object : null,
       world_frame: p ? p.world_frame : null };
   }
