@@ -88,13 +88,45 @@ def _varints(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def frame_transforms(ns: np.ndarray, quat: np.ndarray) -> list[bytes]:
     """foxglove.FrameTransform world -> board per row, as the sdk's encoder writes it (proto3: fields
-    equal to zero left out, -0.0 as well). Built as one byte matrix with the bytes each row uses
-    marked, then cut into messages."""
+    equal to zero left out, -0.0 as well). The usual row (seconds and nanoseconds set, no component
+    zero) is laid out directly, one layout per pair of varint lengths; any other row through
+    `_any_frame_transforms`."""
     k = len(ns)
     if not k:
         return []
     sec, nsec = ns // 1_000_000_000, ns % 1_000_000_000
     q = np.ascontiguousarray(to_xyzw(quat), dtype="<f8")
+    sec_bytes, sec_len = _varints(sec)
+    nsec_bytes, nsec_len = _varints(nsec)
+    usual = (sec != 0) & (nsec != 0) & (q != 0).all(axis=1)
+    out = np.empty(k, dtype=object)
+    raw = q.view(np.uint8).reshape(k, 4, 8)
+    shape = np.where(usual, sec_len * 8 + nsec_len, -1)  # (lengths 1..5 each)
+    for key in np.unique(shape).tolist():
+        rows = np.flatnonzero(shape == key)
+        if key < 0:
+            out[rows] = _any_frame_transforms(sec[rows], nsec[rows], q[rows])
+            continue
+        ls, ln = divmod(key, 8)
+        o = 4 + ls + ln  # after the timestamp: 0a len 08 sec.. 10 nsec..
+        m = np.empty((len(rows), o + 54), dtype=np.uint8)
+        m[:, 0], m[:, 1], m[:, 2] = 0x0A, 2 + ls + ln, 0x08
+        m[:, 3:3 + ls] = sec_bytes[rows, :ls]
+        m[:, 3 + ls] = 0x10
+        m[:, 4 + ls:o] = nsec_bytes[rows, :ln]
+        m[:, o:o + 16] = _TF_FRAMES
+        m[:, o + 16], m[:, o + 17] = 0x2A, 36  # rotation: four doubles
+        rotation = m[:, o + 18:].reshape(len(rows), 4, 9)
+        rotation[:, :, 0] = (0x09, 0x11, 0x19, 0x21)  # x, y, z, w
+        rotation[:, :, 1:] = raw[rows]
+        out[rows] = _cut(m)
+    return out.tolist()
+
+
+def _any_frame_transforms(sec: np.ndarray, nsec: np.ndarray, q: np.ndarray) -> list[bytes]:
+    """FrameTransforms of any stamps and quaternions (x, y, z, w): one byte matrix with the bytes each
+    row uses marked, then cut into messages."""
+    k = len(sec)
     m = np.zeros((k, 68), dtype=np.uint8)
     used = np.zeros((k, 68), dtype=bool)
     has_sec, has_nsec = sec != 0, nsec != 0
