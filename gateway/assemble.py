@@ -1,7 +1,7 @@
 """The one place where a stream is put together: source -> pipeline (the chosen filter) -> hub,
-with the features every served stream has (replay control, device control, calibration, and the
-dashboard's recordings when a directory is given). The command line and the tests' harness both
-build their streams here; outputs chosen per run (--record, --mqtt, --foxglove...) are added to
+with the features every served stream has (calibration, noise settings, replay control, markers,
+device control, and the dashboard's recordings when a directory is given). The command line and the
+tests' harness both build their streams here; outputs chosen per run (--record, --mqtt, --foxglove...) are added to
 the stream it returns with `stream.add_feature(...)`.
 """
 

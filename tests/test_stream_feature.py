@@ -65,8 +65,9 @@ def test_the_defaults_add_nothing_and_do_nothing():
 
 def test_an_assembled_stream_has_the_features_every_served_stream_has():
     stream = assemble_stream(SimulatorSource("rest", 50.0))
-    assert list(stream.features) == ["calibration", "replay_control", "device"]
-    assert list(stream.controls) == ["tare", "untare", "set_filter", "compare", "calibrate", "replay_control", "device"]
+    assert list(stream.features) == ["calibration", "noise_settings", "replay_control", "markers", "device"]
+    assert list(stream.controls) == ["tare", "untare", "set_filter", "compare", "calibrate", "noise_settings", "replay_control",
+                                    "marker", "device"]
     with_recordings = assemble_stream(SimulatorSource("rest", 50.0), recordings_dir="unused-until-a-recording")
     assert list(with_recordings.features)[-1] == "recordings"
     assert {"record", "replay", "live"} <= set(with_recordings.controls)
