@@ -85,7 +85,7 @@ def _one_filter(path: Path, name: str, end_s: float, seed: int = 7) -> dict:
         f"{name}: seek worst (ms)": round(max(latencies), 1),
         f"{name}: anchor, the filter state alone (ms, median)": round(statistics.median(anchor), 2),
         f"{name}: seek / anchor (medians)": round(statistics.median(latencies) / max(statistics.median(anchor), 1e-6), 1),
-        f"{name}: the seek's history, JSON (ms, bytes)": (round(json_ms, 1), len(text)),
+        f"{name}: the seek's history, JSON": f"{json_ms:.1f} ms, {len(text):,} bytes",
     }
 
 
