@@ -8,7 +8,9 @@ filter` re-filters it from its raw fields). What the reader skipped is said once
 
 The recording is loaded once into arrays (float64: t, accel, gyro, mag, and the fused quaternion
 for rows that carry only one: ~115 MB for an hour at 400 Hz), so every sample is addressable by
-time. The operator controls the playing (`pause`, `play`, `seek`, `set_speed`, `step`, `set_loop`;
+time. The load runs in a thread (`replay_loading.py`) and the replay plays its first rows while the
+rest loads; until the whole is there the timeline's end is null and the seek controls answer
+"still loading (N% read)" (a seek never lands on a row not read yet). The operator controls the playing (`pause`, `play`, `seek`, `set_speed`, `step`, `set_loop`;
 `position` tells where it is); `gateway/replay_control.py` wires these to control messages and keeps
 the filter's state in step with the position.
 
