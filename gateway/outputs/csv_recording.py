@@ -109,64 +109,15 @@ class RecordingArrays:
 
 
 def read_arrays(path: str | os.PathLike) -> RecordingArrays:
-    """The recording as arrays, fast (numpy's parser) for offline work on long recordings.
-
-    Same rules as `read_recording`: a last line cut short is skipped; anything malformed raises
-    RecordingError naming the line (found by re-reading the file with the checking reader).
-    """
-    import io
-
-    import numpy as np
-
+    """The recording as arrays, fast (numpy's parser a block at a time, `read_table`) for offline
+    work on long recordings. Same rules as `read_recording`: a last line cut short is skipped;
+    anything malformed raises RecordingError naming the line."""
     path = Path(path)
-    data = _read_short_lines(path).removeprefix(BOM)
-    first_newline = data.find(b"\n")
-    header = data[:first_newline if first_newline >= 0 else len(data)].decode("ascii", "replace").strip().split(",")
-    width = len(header)
-    if tuple(header[:10]) != SENSOR_COLUMNS or width not in (10, 14) or (width == 14 and tuple(header[10:]) != QUAT_COLUMNS):
-        list(read_recording(path))  # raises with the checking reader's message
-    body = data[first_newline + 1:] if first_newline >= 0 else b""
-    cut = body.rfind(b"\n") + 1
-    body = body[:cut]  # a last line cut short is dropped
-    filled = body.replace(b"\r", b"").replace(b",,", b",nan,").replace(b",,", b",nan,").replace(b",\n", b",nan\n")
-    try:
-        table = np.loadtxt(io.BytesIO(filled), delimiter=",", ndmin=2) if filled.strip() else np.empty((0, width))
-    except ValueError:
-        table = None
-    sensor_ok = table is not None and table.shape[1] == width and (
-        np.isfinite(table[:, :7]).all() and (np.diff(table[:, 0]) >= 0).all())
-    if not sensor_ok:
-        # something the checking reader should explain (or rows that legitimately lack sensors)
-        rows = list(read_recording(path))
-        table = np.array([[s.t_s, *(s.accel_mps2 or (np.nan,) * 3), *(s.gyro_radps or (np.nan,) * 3),
-                           *(s.mag_uT or (np.nan,) * 3), *((q or (np.nan,) * 4) if width == 14 else ())]
-                          for s, q in rows], dtype=float).reshape(-1, width)
+    f, width = _open_past_header(path)  # (the header's width: are there q columns?)
+    f.close()
+    table = read_table(path)
     return RecordingArrays(t_s=table[:, 0], accel_mps2=table[:, 1:4], gyro_radps=table[:, 4:7],
                            mag_uT=table[:, 7:10], quat=table[:, 10:14] if width == 14 else None)
-
-
-def _read_short_lines(path: Path, chunk_bytes: int = 1 << 20) -> bytes:
-    """The whole file, read in chunks; RecordingError naming the line as soon as one is longer
-    than MAX_LINE_BYTES (so a huge file without newlines is refused at its first MiB)."""
-    import numpy as np
-
-    chunks, line, tail = [], 1, 0  # tail: bytes since the last newline
-    try:
-        with open(path, "rb") as f:
-            while chunk := f.read(chunk_bytes):
-                newlines = np.flatnonzero(np.frombuffer(chunk, dtype=np.uint8) == 10)
-                starts = np.concatenate(([-tail - 1], newlines))
-                ends = np.concatenate((newlines, [len(chunk)]))
-                too_long = np.flatnonzero(ends - starts - 1 > MAX_LINE_BYTES)
-                if len(too_long):
-                    raise RecordingError(f"{path}:{line + int(too_long[0])}: line longer than {MAX_LINE_BYTES} "
-                                         "bytes: not an imuscope recording")
-                line += len(newlines)
-                tail = len(chunk) - 1 - int(newlines[-1]) if len(newlines) else tail + len(chunk)
-                chunks.append(chunk)
-    except OSError as exc:
-        raise RecordingError(f"{path}: cannot open: {exc.strerror}") from None
-    return b"".join(chunks)
 
 
 def _open_past_header(path: Path):
