@@ -175,7 +175,7 @@ def run(seconds: float = 3600.0, repeats: int = 1) -> dict:
             "MCAP -> CSV wall s (runs)": runs(backs),
             "MCAP -> CSV CPU s (runs)": runs(backs, "cpu_s"),
             "MCAP -> CSV peak RSS (MiB, the child's own)": round(max(r["peak_rss_MiB"] for r in backs), 1),
-            "same values back": _same_values(csv_in, csv_back),
+            "same values back": "yes" if _same_values(csv_in, csv_back) else "NO",
             "load average (1 min) before / after": f"{load_before:.2f} / {os.getloadavg()[0]:.2f}",
             "CPUs": os.cpu_count(),
         }
