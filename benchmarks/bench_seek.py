@@ -7,6 +7,8 @@ the rest loads), to the whole recording loaded (from then on, seeks), and the ch
 the first sample, <= 300 MiB. Beside them, the anchors in a child of their own in the same minute:
 the file read whole (raw bytes), numpy's own parser on the CSV's columns (np.loadtxt, the C reader),
 and for the MCAP its chunks read and decompressed (zstd) without decoding a message; and the ratio.
+The stream while it loads: `python -m gateway --source replay:FILE` and one viewer, the samples it
+gets each second until the timeline's end arrives (the whole loaded), which must stay at the rate.
 Seek: the `replay_control` seek handler's whole work (filter state at the cursor from the nearest kept
 state, the position moved) for the default filter and the complementary one, with the background
 pass and a seek before any state is kept. The machine's load average is printed before and after.
@@ -187,6 +189,42 @@ def load_figures(path: Path, runs: int = 3) -> dict:
     }
 
 
+def stream_figures(path: Path, seconds_after: float = 1.0) -> dict:
+    """`python -m gateway --source replay:FILE` and one viewer: the samples it gets each second while the
+    recording loads (the stream must not stop: 400/s for a 400 Hz file), and when the timeline's end
+    arrives (the whole loaded: seeks from then on), counted from the gateway's first line."""
+    import json
+
+    from websockets.sync.client import connect
+
+    from benchmarks.gateway_process import start_gateway
+
+    started = time.perf_counter()
+    proc, url = start_gateway(["--source", f"replay:{path}"])
+    try:
+        per_s: dict[int, int] = {}
+        first = loaded = None
+        with connect(url.replace("http://", "ws://") + "/ws", max_size=None) as ws:
+            while loaded is None or time.perf_counter() - started < loaded + seconds_after:
+                m = json.loads(ws.recv(timeout=30))
+                now = time.perf_counter() - started
+                n = 1 if m["type"] == "sample" else len(m["samples"]) if m["type"] == "samples" else 0
+                if n:
+                    first = now if first is None else first
+                    per_s[int(now)] = per_s.get(int(now), 0) + n
+                if m["type"] == "timeline" and m.get("end_s") is not None and loaded is None:
+                    loaded = now
+    finally:
+        proc.terminate()
+        proc.wait(10)
+    whole = [v for k, v in sorted(per_s.items()) if first is not None and int(first) < k < int(loaded)]
+    kind = path.suffix[1:].upper()
+    return {f"{kind} in a gateway: first sample at a viewer, whole loaded (s from the start)":
+            f"{first:.2f}, {loaded:.2f}",
+            f"{kind} in a gateway: samples/s at the viewer while loading (whole seconds)":
+            " ".join(str(v) for v in whole) or "(loaded within a second)"}
+
+
 def run(seconds: float = 3600.0, runs: int = 3, filters=(DEFAULT_FILTER, "complementary")) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "hour.csv"
@@ -203,6 +241,8 @@ def run(seconds: float = 3600.0, runs: int = 3, filters=(DEFAULT_FILTER, "comple
                "load average (1 min) before": round(os.getloadavg()[0], 2), "CPUs": os.cpu_count()}
         out.update(load_figures(path, runs))
         out.update(load_figures(mcap, runs))
+        out.update(stream_figures(path))
+        out.update(stream_figures(mcap))
         for name in filters:
             out.update(_one_filter(path, name, seconds))
         out["load average (1 min) after"] = round(os.getloadavg()[0], 2)
