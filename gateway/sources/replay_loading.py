@@ -126,7 +126,7 @@ class ReplayLoad:
         # a chunk at a time into column arrays (no table of every field): played once past the first rows
         columns = _Columns(stream.imu_total)
         published = False
-        for block in stream.blocks():
+        for blocks, block in enumerate(stream.blocks(), start=1):
             self._check_cancelled()
             raw = ~np.isnan(block[:, 1]) & ~np.isnan(block[:, 4])
             fused = ~raw if stream.ours else ~np.isnan(block[:, 10]) | ~raw
@@ -134,7 +134,7 @@ class ReplayLoad:
                 block[fused, 1:7] = np.nan  # played as the orientation the file gives
             columns.append(block)
             self.fraction = min(columns.n / max(stream.imu_total, 1), 0.999)
-            if columns.n > prefix or published:
+            if (columns.n > prefix and not published) or (published and blocks % PUBLISH_EVERY_BLOCKS == 0):
                 self._publish(columns.arrays(), new_generation=not published)
                 published = True
         for note in stream.notes():
