@@ -22,6 +22,8 @@ each row (the benchmark's own browser and gateway raise it by ~1 on this machine
     python -m benchmarks.bench_dashboard [--seconds S] [--rate HZ ...] [--scenario NAME] [--no-anchor]
     python -m benchmarks.bench_dashboard --spectrum [--scenario vibration] ...   (the spectrum chart on,
         its computing and drawing as "spectrum" in the budget; the anchor: the same page with it off)
+    python -m benchmarks.bench_dashboard --device-scale 3 [--rate HZ]   (a screen of device scale 3: the 3D
+        view at its pixel ratio; the anchor: the same page at device scale 1)
 """
 
 from __future__ import annotations
@@ -56,7 +58,7 @@ def _start(scenario: str, rate_hz: float) -> tuple[subprocess.Popen, str]:
     raise RuntimeError("gateway did not start")
 
 
-def _page_budget(url: str, seconds: float, wait_s: float = 60.0) -> dict:
+def _page_budget(url: str, seconds: float, wait_s: float = 60.0, device_scale: float = 1.0) -> dict:
     """Opens `url` (with ?benchmark=S) in a headless Chromium of its own and returns the page's budget;
     no budget line `wait_s` after the measured window: RuntimeError."""
     exe = chromium_executable()
@@ -67,6 +69,7 @@ def _page_budget(url: str, seconds: float, wait_s: float = 60.0) -> dict:
         cmd = [exe, "--headless", "--no-sandbox", "--no-first-run", "--no-default-browser-check",
                f"--user-data-dir={profile}", "--screen-info={1600x1200}",
                f"--window-size={width},{height + WINDOW_EXTRA_HEIGHT_PX}",
+               *([f"--force-device-scale-factor={device_scale:g}"] if device_scale != 1.0 else []),
                "--enable-logging=stderr", "--v=0", *CHROMIUM_ARGS, url]
         browser = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                                    text=True, errors="replace", start_new_session=True)
@@ -89,15 +92,17 @@ def _page_budget(url: str, seconds: float, wait_s: float = 60.0) -> dict:
 
 
 def measure(rate_hz: float, scenario: str, seconds: float = 10.0, render: str = "worker",
-            spectrum: str | None = None) -> dict:
+            spectrum: str | None = None, device_scale: float = 1.0, scale: float | None = None) -> dict:
     """One row: the page's fps and frame budget with the stream at `rate_hz`; render 'worker' or 'page';
-    spectrum: the sensor whose spectrum chart is shown (None: off, the default page)."""
+    spectrum: the sensor whose spectrum chart is shown (None: off, the default page); device_scale: the
+    screen's device pixel ratio (Chromium's --force-device-scale-factor); scale: the page's ?scale= (3D
+    render scale; None: its own choice)."""
     load_before = os.getloadavg()[0]
     gateway, http_url = _start(scenario, rate_hz)
     try:
         query = f"?benchmark={seconds:g}" + ("&render=page" if render == "page" else "") + \
-            (f"&spectrum={spectrum}" if spectrum else "")
-        budget = _page_budget(http_url + "/" + query, seconds)
+            (f"&spectrum={spectrum}" if spectrum else "") + (f"&scale={scale:g}" if scale is not None else "")
+        budget = _page_budget(http_url + "/" + query, seconds, device_scale=device_scale)
     finally:
         gateway.terminate()
         gateway.wait(10)
@@ -105,7 +110,8 @@ def measure(rate_hz: float, scenario: str, seconds: float = 10.0, render: str = 
         raise RuntimeError(f"the page was {budget['viewport'][0]}x{budget['viewport'][1]}, not {VIEWPORT[0]}x{VIEWPORT[1]}")
     per_second = budget["fps_per_second"]
     view = budget["view_3d"]
-    row = {"rate_hz": rate_hz, "scenario": scenario, "render": view["mode"], "spectrum": spectrum, "fps_mean": budget["fps"],
+    row = {"rate_hz": rate_hz, "scenario": scenario, "render": view["mode"], "spectrum": spectrum,
+           "device_scale": device_scale, "pixel_ratio": view.get("pixel_ratio"), "fps_mean": budget["fps"],
            "fps_worst_second": min(per_second) if per_second else 0.0,
            "frame_ms": budget["frame_interval_ms"], "js_ms": budget["js_ms_per_frame"]}
     for part in sorted(budget["ms_per_frame"]):
@@ -127,6 +133,8 @@ def budget_lines(row: dict) -> list[str]:
     frame = row["frame_ms"]
     where = "the render worker" if row["render"] == "worker" else "the page"
     spectrum = f", {row['spectrum']} spectrum chart on" if row.get("spectrum") else ""
+    if row.get("device_scale", 1.0) != 1.0 or row.get("pixel_ratio") not in (None, 0.5, 1.0):
+        spectrum += f", device scale {row['device_scale']:g} (3D pixel ratio {row['pixel_ratio']})"
     lines = [f"{row['scenario']} @ {row['rate_hz']:g} Hz{spectrum}, 3D drawn in {where}: {row['fps_mean']:.1f} fps mean, worst second "
              f"{row['fps_worst_second']:.0f}; frame {frame:.2f} ms (60 fps: 16.67 ms); {row['received']} samples, "
              f"{row['dropped']} dropped; sensor time {row['sensor_from_s']:.1f}-{row['sensor_to_s']:.1f} s; "
@@ -171,6 +179,27 @@ def _measure_spectrum(rate: float, scenario: str, seconds: float, anchor: bool) 
     return [row, off]
 
 
+def _measure_device_scale(rate: float, scenario: str, seconds: float, scale: float) -> list[dict]:
+    """The page on a screen of device scale `scale` with the 3D view at its pixel ratio, and the same
+    screen with the 3D view at 0.5 render pixels per CSS pixel (?scale=: the old cap of 1 times the
+    software half-resolution rule; the anchor), then the page at device scale 1 (the whole page's cost
+    of the dense screen)."""
+    row = measure(rate, scenario, seconds, device_scale=scale)
+    print("\n".join(budget_lines(row)), flush=True)
+    old = measure(rate, scenario, seconds, device_scale=scale, scale=0.5 / min(scale, 2.0))
+    print("\n".join(budget_lines(old)), flush=True)
+    plain = measure(rate, scenario, seconds)
+    print("\n".join(budget_lines(plain)), flush=True)
+    print(f"    device scale {scale:g}, 3D pixel ratio {row['pixel_ratio']} / {old['pixel_ratio']} (same run): fps mean "
+          f"{row['fps_mean'] / old['fps_mean']:.3f}, worst second {row['fps_worst_second'] / max(old['fps_worst_second'], 1):.3f}; "
+          f"3D {row['view_3d_draw_ms']:.2f} vs {old['view_3d_draw_ms']:.2f} ms per drawn frame", flush=True)
+    print(f"    device scale {scale:g} / 1 (same run): fps mean {row['fps_mean'] / plain['fps_mean']:.3f}, worst second "
+          f"{row['fps_worst_second'] / max(plain['fps_worst_second'], 1):.3f}; 3D {row['view_3d_draw_ms']:.2f} vs "
+          f"{plain['view_3d_draw_ms']:.2f} ms per drawn frame, pixel ratio {row['pixel_ratio']} vs {plain['pixel_ratio']}",
+          flush=True)
+    return [row, old, plain]
+
+
 def run(seconds: float = 10.0) -> list[dict]:
     rows = [measure(100.0, "rest", seconds)]
     print("\n".join(budget_lines(rows[0])), flush=True)
@@ -187,10 +216,17 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--no-anchor", action="store_true", help="skip the anchor run beside each")
     parser.add_argument("--spectrum", action="store_true",
                         help="the spectrum chart on (anchor: the same page with it off, not ?render=page)")
+    parser.add_argument("--device-scale", type=float, default=None, metavar="K",
+                        help="a screen of device scale K, e.g. 3 (anchor: the same page at 1)")
     args = parser.parse_args(argv)
     if args.seconds < 2:
         parser.error("--seconds must be at least 2 (the worst second needs whole seconds)")
+    if args.device_scale is not None and not 0.5 <= args.device_scale <= 4:
+        parser.error("--device-scale must be 0.5..4")
     for rate in args.rate or [100.0, 400.0]:
+        if args.device_scale is not None:
+            _measure_device_scale(rate, args.scenario, args.seconds, args.device_scale)
+            continue
         pair = _measure_spectrum if args.spectrum else _measure_pair
         pair(rate, args.scenario, args.seconds, anchor=not args.no_anchor)
     return 0

@@ -199,7 +199,7 @@ function frameBudget() {
   const budget = { ...profile.snapshot(chartDrawTotals()), frames_3d_drawn: framesDrawn3d - framesDrawn3dAtReset };
   const now = view.drawnReport();
   const frames = now.frames - drawnAtReset.frames;
-  budget.view_3d = { mode: now.mode, software: now.software, render_scale: now.render_scale, frames,
+  budget.view_3d = { mode: now.mode, software: now.software, render_scale: now.render_scale, pixel_ratio: now.pixel_ratio ?? null, frames,
     fps: budget.seconds > 0 ? frames / budget.seconds : 0,
     ms_per_drawn_frame: frames > 0 ? (now.draw_ms - drawnAtReset.draw_ms) / frames : 0,
     first_picture_ms: now.first_picture_ms, worker_started_ms: now.worker_started_ms ?? null,
