@@ -82,3 +82,27 @@ def test_a_bad_row_raises_naming_its_line_or_is_skipped_and_told(tmp_path, bad, 
     assert f"bad.csv:12: {why}" in str(told[0])
     assert len(cols) == 20 + bad.count("\n") - len(told)
     assert list(cols.t_s[:10]) == [i / 100 for i in range(10, 20)] and cols.t_s[-1] == 0.69
+
+
+def test_bad_rows_scattered_over_blocks_give_the_checking_readers_rows(tmp_path):
+    """A block numpy refuses is halved until the checking reader reads only the lines near a bad
+    row: the rows are the same as the checking reader's, the bad ones told with their lines."""
+    from gateway.outputs.csv_recording import BLOCK_BYTES
+    path = _recording(tmp_path / "r.csv", seconds=60.0, q=(1.0, 0.0, 0.0, 0.0))  # ~6,000 rows
+    lines = path.read_text().splitlines(keepends=True)
+    for i in (5, 777, 2048, 4095, 5999):
+        lines[i] = lines[i].replace(",", ",x", 1)
+    lines.insert(3001, "\n")  # a blank line: skipped
+    path.write_text("".join(lines))
+    told = []
+    cols = read_columns(path, on_bad_row=told.append)
+    assert [str(e).split(":")[1] for e in told] == ["6", "778", "2049", "4097", "6001"]
+    assert _same(_as_rows(cols), _expected_lenient(path))
+    small = list(column_blocks(path, on_bad_row=lambda e: None))
+    assert _same(np.concatenate(small), _as_rows(cols)) and path.stat().st_size < 2 * BLOCK_BYTES
+
+
+def _expected_lenient(path):
+    nan3, nan4 = (math.nan,) * 3, (math.nan,) * 4
+    return [(s.t_s, *s.accel_mps2, *s.gyro_radps, *(s.mag_uT or nan3), *(q or nan4))
+            for s, q in read_recording(path, on_bad_row=lambda e: None)]

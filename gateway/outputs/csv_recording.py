@@ -242,15 +242,39 @@ def read_narrow_blocks(path: str | os.PathLike, block_bytes: int = BLOCK_BYTES,
                                      "bytes: not an imuscope recording")
             if body:
                 lines = body.count(NEWLINE)
-                table = _fast_block(body, width, last_t, lines)
-                if table is None:
-                    table = _checked_block(body, width, path, line, last_t, on_bad_row)
+                table = _parse_lines(body, width, path, line, last_t, lines, on_bad_row)
                 if len(table):
                     last_t = float(table[-1, 0])
                     yield table
                 line += lines
             if not chunk:
                 return
+
+
+SPLIT_LINES = 256  # a block numpy refuses is halved down to this many lines, then read row by row
+
+
+def _parse_lines(body: bytes, width: int, path: Path, first_line: int, last_t: float, lines: int,
+                 on_bad_row: Callable[[RecordingError], None] | None):
+    """Whole lines as rows: numpy's parse, or when it refuses, each half again (the checking reader
+    gets only the few lines around a bad row, not the whole block)."""
+    import numpy as np
+
+    table = _fast_block(body, width, last_t, lines)
+    if table is not None:
+        return table
+    mid = body.find(NEWLINE, len(body) // 2) + 1
+    if lines <= SPLIT_LINES or not 0 < mid < len(body):
+        return _checked_block(body, width, path, first_line, last_t, on_bad_row)
+    head_lines = body.count(NEWLINE, 0, mid)
+    head = _parse_lines(body[:mid], width, path, first_line, last_t, head_lines, on_bad_row)
+    tail = _parse_lines(body[mid:], width, path, first_line + head_lines,
+                        float(head[-1, 0]) if len(head) else last_t, lines - head_lines, on_bad_row)
+    if not len(head) or not len(tail):
+        return tail if not len(head) else head
+    if head.shape[1] != tail.shape[1]:  # a block of sensor rows (10 wide) beside one with q cells
+        head, tail = (np.column_stack([x, np.full((len(x), 14 - x.shape[1]), np.nan)]) for x in (head, tail))
+    return np.concatenate([head, tail])
 
 
 def _fast_block(body: bytes, width: int, last_t: float, lines: int):
