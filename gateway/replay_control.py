@@ -453,8 +453,9 @@ class ReplayControl(StreamFeature):
         action = request.get("action")
         if action not in ACTIONS:
             return _error(f'"action" must be one of {", ".join(ACTIONS)}')
-        if source.arrays is None:
-            return _error("the replay is still loading its recording; try again in a moment")
+        if source.arrays is None and action in ("seek", "step"):  # (pause, play, speed, loop: while it loads too)
+            return _error(f"the replay is still loading its recording ({source.loading_progress() or 0:.0%} read); "
+                          "try again in a moment")
         if action == "seek":
             return self._seek_off_loop(source, request)
         problem = HANDLERS[action](self, source, request)
@@ -468,7 +469,7 @@ class ReplayControl(StreamFeature):
         return None
 
     def _play(self, source: ReplaySource, request) -> str | None:
-        if source.position_index >= len(source.arrays):  # ended: play again from the start
+        if source.arrays is not None and source.position_index >= len(source.arrays):  # ended: from the start
             self.seek_index(source, 0)
         source.play()
         return None

@@ -3,6 +3,7 @@ seek before the whole is there (said in one line), and the position is never a w
 
 import asyncio
 import logging
+import re
 import threading
 
 import numpy as np
@@ -72,8 +73,14 @@ async def test_a_long_csv_plays_before_it_is_loaded_and_seeks_once_it_is(long_cs
     assert gate.reached.is_set() and source.arrays is None
     assert [s.t_s for s in seen] == rows[:20]  # the first rows, in order
     assert source.position()["end_s"] is None  # its end is not known yet
-    reply = gateway.controls["replay_control"]({"type": "replay_control", "action": "seek", "t_s": 30.0})
-    assert reply["type"] == "error" and "still loading" in reply["detail"]
+    control = gateway.controls["replay_control"]
+    reply = control({"type": "replay_control", "action": "seek", "t_s": 30.0})
+    assert reply["type"] == "error" and re.search(r"still loading its recording \(\d+% read\)", reply["detail"])
+    assert control({"type": "replay_control", "action": "step"})["type"] == "error"
+    paused = control({"type": "replay_control", "action": "pause"})  # the other controls work while it loads
+    assert paused["type"] == "ack" and paused["timeline"]["state"] == "paused" and paused["timeline"]["end_s"] is None
+    assert control({"type": "replay_control", "action": "speed", "speed": 10.0})["type"] == "ack"
+    assert control({"type": "replay_control", "action": "play"})["timeline"]["state"] == "playing"
     with pytest.raises(ValueError, match=r"still loading its recording \(\d+% read\)"):
         source.seek(30.0)
     gate.open()
