@@ -1,7 +1,6 @@
 """The live spectrum page (web/spectrum.html) in a real browser against a real gateway: the PSD it draws
 of the simulator's resting gyro is the simulator's noise density; the dashboard's spectrum chart links to it."""
 
-import math
 
 import pytest
 from playwright.sync_api import Page, expect
@@ -28,7 +27,8 @@ def test_the_live_spectrum_shows_the_gyro_noise_density(page: Page, gateway_proc
     assert spectrum["sensor"] == "gyro" and abs(spectrum["fs"] - 200) < 1
     band = [d for axis in spectrum["density"] for f, d in zip(spectrum["f"], axis) if 20 < f < 90]
     level = sorted(band)[len(band) // 2]
-    assert level == pytest.approx(math.radians(0.011), rel=0.25)  # the L3GD20H's figure the simulator uses
+    # the L3GD20H's 0.011 °/s/√Hz, which the simulator uses, in the page's °/s (not the wire's rad/s)
+    assert level == pytest.approx(0.011, rel=0.25)
     expect(page.get_by_test_id("spectrum-chart").locator("canvas")).to_have_count(1)
     page.get_by_test_id("spectrum-sensor").select_option("accel")
     page.wait_for_function("window.imuscopeSpectrum.sensor === 'accel'", timeout=timeout_s(15) * MS)

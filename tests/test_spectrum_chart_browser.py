@@ -5,6 +5,8 @@ sizes with it on (the layout test's checks; screenshots in tmp_path)."""
 
 from __future__ import annotations
 
+import re
+
 import pytest
 from playwright.sync_api import Page, expect
 
@@ -41,6 +43,8 @@ def test_the_spectrum_chart_shows_the_vibration_tone(page: Page, gateway_process
     assert abs(peak_hz - VIBRATION_HZ) <= bin_hz, (peak_hz, bin_hz)
     expect(page.get_by_test_id("spectrum-peak")).to_contain_text(f"peak {peak_hz:.1f} Hz")
     expect(chart.locator("canvas")).to_have_count(1)
+    # the gyro in °/s like every other chart of the page (the wire's rad/s converted)
+    expect(chart.locator(".chart-plot")).to_have_attribute("aria-label", re.compile(r"gyro in °/s/√Hz"))
 
     page.get_by_test_id("spectrum-chart-sensor").select_option("accel")
     page.get_by_test_id("spectrum-chart-axis").select_option("2")  # the table shakes vertically: z

@@ -6,10 +6,11 @@
 // the ack / error answer the undo. Its DOM is built here, inside the page's top bar and 3D view; drawing
 // happens on the next animation frame, never in the message handler.
 
-// the settings the filters take (gateway/filters/noise_params.py), in words
+// the settings the filters take (gateway/filters/noise_params.py), in words: [filter, what, unit shown, factor
+// from the setting's own unit to it] (angular rates in °/s, like the rest of the page)
 const LABELS = {
   'complementary.gain_per_s': ['complementary', 'tilt gain', '1/s'],
-  'complementary.rest.gyro_std_radps': ['complementary', 'rest: gyro spread', 'rad/s'],
+  'complementary.rest.gyro_std_radps': ['complementary', 'rest: gyro spread', '°/s', 180 / Math.PI],
   'complementary.rest.accel_std_mps2': ['complementary', 'rest: accel spread', 'm/s²'],
   'vqf.rest_th_gyro_dps': ['vqf', 'rest: gyro threshold', '°/s'],
   'vqf.rest_th_accel_mps2': ['vqf', 'rest: accel threshold', 'm/s²'],
@@ -38,8 +39,8 @@ export function appliedRows(applied) {
   const keys = Object.keys(applied || {});
   const known = Object.keys(LABELS).filter((k) => keys.includes(k));
   return [...known, ...keys.filter((k) => !(k in LABELS))].map((k) => {
-    const [filter, what, unit] = LABELS[k] || [k.split('.')[0], k, ''];
-    return [filter, what, `${Number(applied[k]).toPrecision(3)} ${unit}`.trim()];
+    const [filter, what, unit, factor = 1] = LABELS[k] || [k.split('.')[0], k, ''];
+    return [filter, what, `${(Number(applied[k]) * factor).toPrecision(3)} ${unit}`.trim()];
   });
 }
 

@@ -17,7 +17,11 @@ import uPlot from 'uplot';
 import { AXIS_COLOURS } from './axis-colours.js';
 import { welch } from './spectrum.js';
 
-export const SPECTRUM_SENSORS = { gyro: ['gyro_radps', 'rad/s'], accel: ['accel_mps2', 'm/s²'], mag: ['mag_uT', 'µT'] };
+// per sensor: the sample's field (SI, as on the wire), the unit the page shows it in, and the factor from one to
+// the other (the gyro in °/s like every other chart and readout of the page)
+export const SPECTRUM_SENSORS = {
+  gyro: ['gyro_radps', '°/s', 180 / Math.PI], accel: ['accel_mps2', 'm/s²', 1], mag: ['mag_uT', 'µT', 1],
+};
 export const SPECTRUM_SECONDS = [2, 5, 10];
 const REDRAW_MS = 500;
 const MAX_RATE_HZ = 1000;
@@ -214,10 +218,11 @@ export class SpectrumChart {
   }
 
   _take(s) {
-    const v = s && s[SPECTRUM_SENSORS[this.sensorSelect.value][0]];
+    const [field, , scale] = SPECTRUM_SENSORS[this.sensorSelect.value];
+    const v = s && s[field];
     if (!Array.isArray(v) || v.length !== 3 || !Number.isFinite(s.t)) return;
     if (!(Number.isFinite(v[0]) && Number.isFinite(v[1]) && Number.isFinite(v[2]))) return;
-    this.ring.push(s.t, v[0], v[1], v[2]);
+    this.ring.push(s.t, v[0] * scale, v[1] * scale, v[2] * scale);
   }
 
   _axes() {

@@ -6,9 +6,9 @@
 import uPlot from 'uplot';
 
 import { AXIS_COLOURS } from './axis-colours.js';
+import { SPECTRUM_SENSORS as FIELDS } from './spectrum-chart.js';
 import { welch } from './spectrum.js';
 
-const FIELDS = { gyro: ['gyro_radps', 'rad/s'], accel: ['accel_mps2', 'm/s²'], mag: ['mag_uT', 'µT'] };
 const REDRAW_MS = 500;
 const MAX_SAMPLES = 30 * 1000; // 30 s at 1 kHz
 
@@ -28,8 +28,10 @@ const ring = { t: [], values: [] }; // the newest samples of the chosen sensor: 
 let plot = null;
 
 function take(sample) {
-  const v = sample[FIELDS[sensorSelect.value][0]];
-  if (!Array.isArray(v) || v.length !== 3 || !v.every(Number.isFinite) || !Number.isFinite(sample.t)) return;
+  const [field, , scale] = FIELDS[sensorSelect.value];
+  const raw = sample[field];
+  if (!Array.isArray(raw) || raw.length !== 3 || !raw.every(Number.isFinite) || !Number.isFinite(sample.t)) return;
+  const v = raw.map((x) => x * scale);
   const last = ring.t.length ? ring.t[ring.t.length - 1] : -Infinity;
   if (sample.t <= last) { // time went back (a replay looped, a new source): start again
     ring.t.length = 0;

@@ -12,6 +12,8 @@ test('the date is UTC to the minute, and an unknown one says so', () => {
 test('the applied values name their filter, what they set and their unit, in a fixed order', () => {
   const rows = appliedRows({ 'vqf.rest_th_gyro_dps': 0.5725, 'complementary.gain_per_s': 0.644 });
   assert.deepEqual(rows, [['complementary', 'tilt gain', '0.644 1/s'], ['vqf', 'rest: gyro threshold', '0.573 °/s']]);
+  assert.deepEqual(appliedRows({ 'complementary.rest.gyro_std_radps': 0.01 }),
+    [['complementary', 'rest: gyro spread', '0.573 °/s']]); // an angular rate in °/s, like the page
   assert.deepEqual(appliedRows({ 'new.thing': 1 }), [['new', 'new.thing', '1.00']]);
   assert.deepEqual(appliedRows(null), []);
 });
