@@ -309,7 +309,8 @@ class ReplayControl(StreamFeature):
 
     def _timeline_message(self, source: ReplaySource) -> dict[str, Any]:
         progress = self.checkpoints.progress if self.checkpoints is not None else None
-        return wire.timeline({**source.position(), "filters_progress": progress})
+        return wire.timeline({**source.position(), "filters_progress": progress,
+                              "load_progress": source.loading_progress()})
 
     @staticmethod
     def _curves_message(checkpoints: Checkpoints) -> dict[str, Any]:

@@ -133,7 +133,8 @@ def source(*, source: dict[str, Any], sample_rate_hz: float | None, config: dict
 
 def timeline(position: dict[str, Any]) -> Message:
     """A replay's position (state, t_s, start_s, end_s, speed, loop; filters_progress: the background
-    pass over the recording, 0..1, null when done)."""
+    pass over the recording, 0..1, null when done; load_progress: how much of the recording is read
+    while it loads, 0..1, null once it is whole)."""
     return {"type": "timeline", **position}
 
 

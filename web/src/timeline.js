@@ -93,21 +93,29 @@ export class Timeline {
     if (key === this.version) return;
     this.version = key;
     const tl = st.replay.timeline;
-    this.bar.hidden = tl === null || !Number.isFinite(tl.end_s);
+    // a long recording plays its first rows while the rest loads: its end is not known yet, so the bar
+    // says how much is read and the slider and step wait (the gateway refuses a seek until then)
+    const loading = tl !== null && tl.loadProgress !== null && !Number.isFinite(tl.end_s);
+    this.bar.hidden = tl === null || (!Number.isFinite(tl.end_s) && !loading);
     if (this.bar.hidden) return;
     const viewer = st.link.role === 'viewer';
-    for (const c of [this.play, this.step, this.slider, this.speed, this.loop]) c.disabled = viewer;
-    this.bar.dataset.state = tl.state;
+    for (const c of [this.play, this.speed, this.loop]) c.disabled = viewer;
+    for (const c of [this.step, this.slider]) c.disabled = viewer || loading;
+    this.bar.dataset.state = loading ? 'loading' : tl.state;
     // while the gateway computes the filters over the recording (after a filter switch: the board
     // follows a straight run once it is done), say how far it is
-    this.stateLabel.textContent = tl.filtersProgress === null ? tl.state
-      : `${tl.state} · computing filters ${Math.round(100 * tl.filtersProgress)} %`;
+    this.stateLabel.textContent = loading ? `${tl.state} · loading the recording ${Math.round(100 * tl.loadProgress)} %`
+      : tl.filtersProgress === null ? tl.state
+        : `${tl.state} · computing filters ${Math.round(100 * tl.filtersProgress)} %`;
     this.play.textContent = tl.state === 'playing' ? 'pause' : tl.state === 'ended' ? 'play again' : 'play';
-    this.slider.min = String(tl.start_s);
-    this.slider.max = String(Math.max(tl.end_s, tl.start_s + 1e-3));
-    if (!this.dragging) this.slider.value = String(tl.t_s);
+    const endS = loading ? tl.t_s : tl.end_s; // (not known while loading: the slider stays at its end)
+    if (Number.isFinite(tl.start_s) && Number.isFinite(endS)) {
+      this.slider.min = String(tl.start_s);
+      this.slider.max = String(Math.max(endS, tl.start_s + 1e-3));
+      if (!this.dragging) this.slider.value = String(tl.t_s);
+    }
     // recording time: 0 at the first sample, the duration as the recordings list gives it
-    this.position.textContent = `${clock(tl.t_s - tl.start_s)} / ${clock(tl.end_s - tl.start_s)}`;
+    this.position.textContent = `${clock(tl.t_s - tl.start_s)} / ${loading ? '…' : clock(tl.end_s - tl.start_s)}`;
     this.wallStart.textContent = wallStartText(tl.wallStartUnixS);
     this.wallStart.hidden = this.wallStart.textContent === '';
     this.position.dataset.tS = String(tl.t_s);

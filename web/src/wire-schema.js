@@ -1874,6 +1874,14 @@ export const WIRE_DEFS = {
     ],
     "minimum": 0,
     "maximum": 1
+   },
+   "load_progress": {
+    "type": [
+     "number",
+     "null"
+    ],
+    "minimum": 0,
+    "maximum": 1
    }
   },
   "required": [
@@ -1884,7 +1892,8 @@ export const WIRE_DEFS = {
    "end_s",
    "speed",
    "loop",
-   "filters_progress"
+   "filters_progress",
+   "load_progress"
   ],
   "additionalProperties": false
  },
