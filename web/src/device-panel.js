@@ -8,19 +8,9 @@
 // frame, never in the message handler.
 
 import { PanelFocus } from './panel-focus.js';
+import { h } from './dom.js';
 
 const SENSOR_NAME = { accel: 'accelerometer', gyro: 'gyro', mag: 'magnetometer' };
-
-function h(tag, attrs = {}, ...children) {
-  const node = document.createElement(tag);
-  for (const [k, v] of Object.entries(attrs)) {
-    if (k === 'text') node.textContent = v;
-    else if (k === 'hidden') node.hidden = Boolean(v);
-    else node.setAttribute(k, v);
-  }
-  node.append(...children);
-  return node;
-}
 
 const hex = (v) => `0x${Number(v).toString(16).padStart(2, '0')}`;
 const thousands = (v) => Number(v).toLocaleString('en-US');

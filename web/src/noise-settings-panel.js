@@ -6,6 +6,8 @@
 // the ack / error answer the undo. Its DOM is built here, inside the page's top bar and 3D view; drawing
 // happens on the next animation frame, never in the message handler.
 
+import { h } from './dom.js';
+
 // the settings the filters take (gateway/filters/noise_params.py), in words: [filter, what, unit shown, factor
 // from the setting's own unit to it] (angular rates in °/s, like the rest of the page)
 const LABELS = {
@@ -16,17 +18,6 @@ const LABELS = {
   'vqf.rest_th_accel_mps2': ['vqf', 'rest: accel threshold', 'm/s²'],
   'vqf.bias_sigma_rest_dps': ['vqf', 'bias σ at rest', '°/s'],
 };
-
-function h(tag, attrs = {}, ...children) {
-  const node = document.createElement(tag);
-  for (const [k, v] of Object.entries(attrs)) {
-    if (k === 'text') node.textContent = v;
-    else if (k === 'hidden') node.hidden = Boolean(v);
-    else node.setAttribute(k, v);
-  }
-  node.append(...children);
-  return node;
-}
 
 /** `2026-12-24 15:30 UTC` for a Unix time in seconds; `unknown date` for null. */
 export function dateText(unixS) {

@@ -16,6 +16,7 @@ import uPlot from 'uplot';
 
 import { AXIS_COLOURS } from './axis-colours.js';
 import { welch } from './spectrum.js';
+import { h } from './dom.js';
 
 // per sensor: the sample's field (SI, as on the wire), the unit the page shows it in, and the factor from one to
 // the other (the gyro in °/s like every other chart and readout of the page)
@@ -107,17 +108,6 @@ export function spectrumOf(ring, seconds, axes = [0, 1, 2]) {
     return Array.from(psd.subarray(1), Math.sqrt);
   });
   return { fs, samples: t.length, f, density };
-}
-
-function h(tag, attrs = {}, ...children) {
-  const node = document.createElement(tag);
-  for (const [k, v] of Object.entries(attrs)) {
-    if (k === 'text') node.textContent = v;
-    else if (k === 'hidden') node.hidden = Boolean(v);
-    else node.setAttribute(k, v);
-  }
-  node.append(...children);
-  return node;
 }
 
 const select = (testid, label, options, value) => {
