@@ -7,6 +7,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import json
+import threading
 import time
 from pathlib import Path
 
@@ -53,6 +54,35 @@ async def running_gateway(source, filter_name="complementary", recorder=None, hu
         task.cancel()
         with contextlib.suppress(asyncio.CancelledError):
             await task
+
+
+class GatewayThread:
+    """An in-process gateway on its own event loop in a thread, for the browser tests (their main thread
+    belongs to Playwright). `make_source()` gives its source; a subclass's `serving(gateway)` runs once
+    it listens (the default waits for `close()`)."""
+
+    def __init__(self, make_source) -> None:
+        self.make_source = make_source
+        self.ready = threading.Event()
+        self.loop = asyncio.new_event_loop()
+        self.thread = threading.Thread(target=self.loop.run_until_complete, args=(self._main(),), daemon=True)
+        self.thread.start()
+        if not self.ready.wait(timeout_s(20)):
+            raise RuntimeError("the gateway did not start")
+
+    async def _main(self) -> None:
+        self._stop = asyncio.Event()
+        async with running_gateway(self.make_source()) as gateway:
+            self.gateway = gateway
+            await self.serving(gateway)
+
+    async def serving(self, gateway) -> None:
+        self.ready.set()
+        await self._stop.wait()
+
+    def close(self) -> None:
+        self.loop.call_soon_threadsafe(self._stop.set)
+        self.thread.join(timeout_s(20))
 
 
 def samples_of(message: dict) -> list[dict]:

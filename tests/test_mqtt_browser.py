@@ -3,7 +3,6 @@ a gateway, its data comes from Mosquitto over MQTT-over-WebSocket (`/?mqtt=ws://
 
 from __future__ import annotations
 
-import asyncio
 import math
 import threading
 import urllib.error
@@ -15,35 +14,24 @@ from playwright.sync_api import Page, expect
 from conftest import timeout_s
 from gateway.outputs.mqtt import start_publishers, stop_publishers
 from gateway.sources import open_source
-from gateway_harness import running_gateway
+from gateway_harness import GatewayThread
 from test_mqtt import mosquitto, settings  # noqa: F401 - the fixture
 
 pytestmark = pytest.mark.browser
 
 
-class PublishingGatewayThread:
-    """An in-process gateway publishing to the broker, on its own event loop in a thread (the browser
-    tests' main thread belongs to Playwright)."""
+class PublishingGatewayThread(GatewayThread):
+    """An in-process gateway (in a thread) publishing to the broker."""
 
     def __init__(self, broker_port: int, spec: str = "sim:motion@100") -> None:
-        self.broker_port, self.spec = broker_port, spec
-        self.ready = threading.Event()
+        self.broker_port = broker_port
         self.publishers_stopped = threading.Event()
-        self.loop = asyncio.new_event_loop()
-        self.thread = threading.Thread(target=self.loop.run_until_complete, args=(self._main(),), daemon=True)
-        self.thread.start()
-        if not self.ready.wait(timeout_s(20)):
-            raise RuntimeError("the gateway did not start")
+        super().__init__(lambda: open_source(spec)[0])
 
-    async def _main(self) -> None:
-        self._stop = asyncio.Event()
-        source, _ = open_source(self.spec)
-        async with running_gateway(source) as gateway:
-            self.gateway = gateway
-            self.publishers = start_publishers(settings(self.broker_port), [gateway])
-            self.ready.set()
-            await self._stop.wait()
-            self._stop_publishers()
+    async def serving(self, gateway) -> None:
+        self.publishers = start_publishers(settings(self.broker_port), [gateway])
+        await super().serving(gateway)
+        self._stop_publishers()
 
     def _stop_publishers(self) -> None:
         if not self.publishers_stopped.is_set():
@@ -54,10 +42,6 @@ class PublishingGatewayThread:
         """The gateway stops publishing (cleanly: a retained "offline" status) and keeps serving its page."""
         self.loop.call_soon_threadsafe(self._stop_publishers)
         assert self.publishers_stopped.wait(timeout_s(10))
-
-    def close(self) -> None:
-        self.loop.call_soon_threadsafe(self._stop.set)
-        self.thread.join(timeout_s(20))
 
 
 MQTT_BUNDLE = "/vendor/mqtt/dist/mqtt.esm.js"  # web/index.html's import map points here

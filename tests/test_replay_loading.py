@@ -45,6 +45,19 @@ class Gate:
         self._open.set()
 
 
+def hold_loading_after_the_first_block(monkeypatch) -> Gate:
+    """The replay's loader thread stops after its first block until the gate opens."""
+    gate, real = Gate(), replay_loading.read_narrow_blocks
+
+    def held_after_the_first_block(*args, **kwargs):
+        for i, block in enumerate(real(*args, **kwargs)):
+            yield block
+            if i == 0:
+                gate.hold()
+    monkeypatch.setattr(replay_loading, "read_narrow_blocks", held_after_the_first_block)
+    return gate
+
+
 async def _samples(events, count: int, until=None) -> list[ImuSample]:
     out = []
     async with asyncio.timeout(timeout_s(20)):
@@ -57,14 +70,7 @@ async def _samples(events, count: int, until=None) -> list[ImuSample]:
 
 
 async def test_a_long_csv_plays_before_it_is_loaded_and_seeks_once_it_is(long_csv, monkeypatch):
-    gate, real = Gate(), replay_loading.read_narrow_blocks
-
-    def held_after_the_first_block(*args, **kwargs):
-        for i, block in enumerate(real(*args, **kwargs)):
-            yield block
-            if i == 0:
-                gate.hold()
-    monkeypatch.setattr(replay_loading, "read_narrow_blocks", held_after_the_first_block)
+    gate = hold_loading_after_the_first_block(monkeypatch)
     rows = [s.t_s for s, _ in read_recording(long_csv)]
     source = ReplaySource(str(long_csv), speed=10.0)
     gateway = assemble_stream(source)

@@ -7,56 +7,24 @@ event loop in a thread)."""
 
 from __future__ import annotations
 
-import asyncio
 import re
-import threading
 
 import pytest
 from playwright.sync_api import Page, expect
 
 from conftest import timeout_s
-from gateway.sources import replay_loading
 from gateway.sources.replay import ReplaySource
-from gateway_harness import running_gateway
-from test_replay_loading import Gate, long_csv  # noqa: F401 - the fixture: 40 s at 400 Hz, several blocks
+from gateway_harness import GatewayThread
+from test_replay_loading import hold_loading_after_the_first_block, long_csv  # noqa: F401 - the fixture
 
 pytestmark = pytest.mark.browser
 MS = 1000
 
 
-class ReplayGatewayThread:
-    def __init__(self, path) -> None:
-        self.path = path
-        self.ready = threading.Event()
-        self.loop = asyncio.new_event_loop()
-        self.thread = threading.Thread(target=self.loop.run_until_complete, args=(self._main(),), daemon=True)
-        self.thread.start()
-        if not self.ready.wait(timeout_s(20)):
-            raise RuntimeError("the gateway did not start")
-
-    async def _main(self) -> None:
-        self._stop = asyncio.Event()
-        async with running_gateway(ReplaySource(str(self.path), speed=1.0)) as gateway:
-            self.gateway = gateway
-            self.ready.set()
-            await self._stop.wait()
-
-    def close(self) -> None:
-        self.loop.call_soon_threadsafe(self._stop.set)
-        self.thread.join(timeout_s(20))
-
-
 def test_a_loading_recording_says_how_much_is_read_and_seeks_once_whole(page: Page, long_csv,  # noqa: F811
                                                                          monkeypatch):
-    gate, real = Gate(), replay_loading.read_narrow_blocks
-
-    def held_after_the_first_block(*args, **kwargs):
-        for i, block in enumerate(real(*args, **kwargs)):
-            yield block
-            if i == 0:
-                gate.hold()
-    monkeypatch.setattr(replay_loading, "read_narrow_blocks", held_after_the_first_block)
-    g = ReplayGatewayThread(long_csv)
+    gate = hold_loading_after_the_first_block(monkeypatch)
+    g = GatewayThread(lambda: ReplaySource(str(long_csv), speed=1.0))
     try:
         page.set_viewport_size({"width": 1280, "height": 800})
         page.goto(g.gateway.http_url + "/")
