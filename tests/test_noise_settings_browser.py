@@ -37,6 +37,18 @@ def test_the_operator_sees_the_applied_settings_and_undoes_them(page: Page, gate
     expect(values).to_contain_text("rest: gyro threshold0.600 °/s")
     expect(values).to_contain_text("tilt gain0.700 1/s")
     expect(values.locator("tr")).to_have_count(6)
+    # by keyboard: the opened panel has the focus, Escape closes it and gives it back to its toggle
+    toggle.focus()
+    page.keyboard.press("Enter")
+    expect(panel).to_be_hidden()
+    page.keyboard.press("Enter")
+    expect(panel).to_be_visible()
+    page.wait_for_function("document.getElementById('noise-settings-panel').contains(document.activeElement)",
+                           timeout=timeout_s(5) * MS)
+    page.keyboard.press("Escape")
+    expect(panel).to_be_hidden()
+    expect(toggle).to_be_focused()
+    toggle.click()
     page.get_by_test_id("noise-settings-undo").click()
     expect(page.get_by_test_id("noise-settings-result")).to_contain_text("run with their defaults",
                                                                           timeout=timeout_s(10) * MS)

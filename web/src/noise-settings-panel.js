@@ -7,6 +7,7 @@
 // happens on the next animation frame, never in the message handler.
 
 import { h } from './dom.js';
+import { PanelFocus } from './panel-focus.js';
 
 // the settings the filters take (gateway/filters/noise_params.py), in words: [filter, what, unit shown, factor
 // from the setting's own unit to it] (angular rates in °/s, like the rest of the page)
@@ -75,6 +76,7 @@ export class NoiseSettingsPanel {
     this.toggle.addEventListener('click', () => this.setOpen(!this.open));
     this.closeButton.addEventListener('click', () => this.setOpen(false));
     this.undoButton.addEventListener('click', () => this.undo());
+    this.focus = new PanelFocus(this.panel, () => this.setOpen(false));
   }
 
   setOpen(open) {
@@ -126,7 +128,14 @@ export class NoiseSettingsPanel {
     const s = this.settings;
     const undone = s === null && this.result.text.startsWith('undone');
     this.toggle.hidden = s === null && !undone;
+    const wasHidden = this.panel.hidden;
     this.panel.hidden = this.toggle.hidden || !this.open;
+    if (!wasHidden && this.panel.hidden) this.focus.closed();
+    this._fill(s);
+    if (wasHidden && !this.panel.hidden) this.focus.opened(); // (its controls are filled now)
+  }
+
+  _fill(s) {
     this.undoButton.hidden = this.role === 'viewer' || s === null;
     this.undoButton.disabled = this.pending;
     this.resultLine.textContent = this.result.text;

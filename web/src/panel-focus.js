@@ -1,6 +1,6 @@
 // An opened panel takes the keyboard's focus (its first control that can take it) and gives it back on
 // close to what had it before (the panel's toggle, as a rule); Escape inside the panel closes it.
-// Used by the device, recordings, object and calibration panels.
+// Used by the device, recordings, object, calibration and noise settings panels.
 
 const FOCUSABLE = 'button, select, input, a[href], textarea, [tabindex]:not([tabindex="-1"])';
 
