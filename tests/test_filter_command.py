@@ -9,7 +9,9 @@ import numpy as np
 
 from gateway.cli.filter import BLOCK_ROWS, run_filter
 from gateway.filters import make_filter
-from gateway.outputs.csv_recording import CsvRecorder, write_exact
+import pytest
+
+from gateway.outputs.csv_recording import CsvRecorder, write_exact, write_repr
 from gateway.outputs.recording_columns import read_columns
 from gateway.sources.simulator import Simulator
 
@@ -21,7 +23,14 @@ def _bits(a) -> np.ndarray:
     return np.asarray(a, dtype=np.float64).view(np.uint64)
 
 
-def test_write_exact_reads_back_the_very_floats_and_nan_as_empty():
+def _digits(cell: str) -> str:
+    """A float's text reduced to its significant digits ("-1.25e-05" and "-0.0000125": "125")."""
+    mantissa = cell.lstrip("+-").lower().split("e")[0].replace(".", "")
+    return mantissa.strip("0") or "0"
+
+
+@pytest.mark.parametrize("write", [write_exact, write_repr], ids=["pyarrow", "repr"])
+def test_write_exact_reads_back_the_very_floats_and_nan_as_empty(write):
     rng = np.random.default_rng(11)
     table = np.concatenate([np.array(HARD * 4).reshape(-1, 4),
                             rng.normal(size=(5000, 4)) * 10.0 ** rng.integers(-12, 12, size=(5000, 4))])
@@ -31,15 +40,19 @@ def test_write_exact_reads_back_the_very_floats_and_nan_as_empty():
     table = np.column_stack([table, quantized, np.where(quantized > 0.2, np.nan, quantized)])
     table[3, 2] = table[7] = np.nan
     out = io.StringIO()
-    write_exact(out, table, block_rows=1000)
+    write(out, table, block_rows=1000)
     lines = out.getvalue().splitlines()
     assert len(lines) == len(table)
     assert lines[7] == ",,,,," and lines[3].split(",")[2] == ""
-    assert [line.split(",")[4] for line in lines[:2]] == ["0.0", "-0.0"]
+    assert [line.split(",")[4] for line in lines[:2]] == (["0.0", "-0.0"] if write is write_repr else ["0", "-0"])
     back = np.array([[float(c) if c else np.nan for c in line.split(",")] for line in lines])
     assert np.array_equal(_bits(np.nan_to_num(back, nan=7.0)), _bits(np.nan_to_num(table, nan=7.0)))
     assert np.array_equal(np.isnan(back), np.isnan(table))
-    assert [line.split(",")[0] for line in lines[:4]] == [repr(v) for v in table[:4, 0].tolist()]  # shortest form
+    cells = [line.split(",") for line in lines]
+    assert [_digits(c) for row in cells for c in row if c] == [  # the shortest form: repr's digits
+        _digits(repr(v)) for v in table.ravel().tolist() if v == v]
+    if write is write_repr:
+        assert [row[0] for row in cells[:4]] == [repr(v) for v in table[:4, 0].tolist()]
 
 
 def test_filter_csv_to_csv_writes_the_batch_orientation_bit_for_bit(tmp_path):

@@ -318,7 +318,11 @@ def test_export_round_trips_short_magnetometer_values_exactly(tmp_path):
                    "0.01,0.1,0.2,9.8,0.01,0.02,0.03,,,,1.0,0.0,0.0,0.0\n")
     assert run_export([str(src), "-o", str(tmp_path / "s.mcap")]) == 0
     assert run_export([str(tmp_path / "s.mcap"), "-o", str(tmp_path / "s.csv")]) == 0
-    assert (tmp_path / "s.csv").read_text() == src.read_text()
+    back, original = ([line.split(",") for line in f.read_text().splitlines()] for f in (tmp_path / "s.csv", src))
+    assert back[0] == original[0] and len(back) == len(original) == 3
+    for row, row_src in zip(back[1:], original[1:]):  # the same floats ("1" for "1.0" is pyarrow's form)
+        assert [c and struct.pack("<d", float(c)) for c in row] == [c and struct.pack("<d", float(c)) for c in row_src]
+        assert row[7:10] == row_src[7:10]  # the magnetometer's short decimals digit for digit (uT -> T -> uT)
 
 
 def test_export_refuses_a_time_beyond_a_ros2_stamp_in_one_line(tmp_path, capsys):

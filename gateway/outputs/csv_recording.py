@@ -3,7 +3,8 @@
 Header `t,ax,ay,az,gx,gy,gz,mx,my,mz`, optionally followed by `qw,qx,qy,qz`.
 Units: t in s (sensor time), a in m/s^2, g in rad/s, m in uT; empty mag cells mean no magnetometer
 reading; empty a/g cells (with q filled) mean a source that sends fused quaternions only.
-Values are written with Python's shortest round-trip repr, so a replay gets the exact floats back.
+Values are written as their shortest round-trip text (a recorder: Python's repr; `write_exact`: pyarrow's
+writer, "1" for 1.0), so a replay gets the exact floats back; a reader takes either form.
 """
 
 from __future__ import annotations
@@ -109,7 +110,7 @@ class RecordingArrays:
 
 
 def read_arrays(path: str | os.PathLike) -> RecordingArrays:
-    """The recording as arrays, fast (numpy's parser a block at a time, `read_table`) for offline
+    """The recording as arrays, fast (pyarrow's or numpy's parser a block at a time, `read_table`) for offline
     work on long recordings. Same rules as `read_recording`: a last line cut short is skipped;
     anything malformed raises RecordingError naming the line."""
     path = Path(path)
@@ -211,7 +212,7 @@ EMPTY_Q_END = b",,,,\n"  # a row whose four quaternion cells are empty (the usua
 def read_blocks(path: str | os.PathLike, block_bytes: int = BLOCK_BYTES,
                 on_bad_row: Callable[[RecordingError], None] | None = None) -> Iterator["np.ndarray"]:
     """The recording as blocks of rows (k x 14 float64: t, a, g, m, q; NaN for an empty cell), in
-    bounded memory: numpy's parser on BLOCK_BYTES of whole lines at a time. Same rules as
+    bounded memory: pyarrow's parser (numpy's without it) on BLOCK_BYTES of whole lines at a time. Same rules as
     `read_recording` (a last line cut short is skipped; anything malformed raises RecordingError
     naming its line, found with the checking reader; with `on_bad_row` that error goes to it and
     the row is skipped), so the rows are the ones it yields."""
@@ -256,8 +257,8 @@ SPLIT_LINES = 256  # a block numpy refuses is halved down to this many lines, th
 
 def _parse_lines(body: bytes, width: int, path: Path, first_line: int, last_t: float, lines: int,
                  on_bad_row: Callable[[RecordingError], None] | None):
-    """Whole lines as rows: numpy's parse, or when it refuses, each half again (the checking reader
-    gets only the few lines around a bad row, not the whole block)."""
+    """Whole lines as rows: the fast parse (`_fast_block`), or when it refuses, each half again (the
+    checking reader gets only the few lines around a bad row, not the whole block)."""
     import numpy as np
 
     table = _fast_block(body, width, last_t, lines)
@@ -278,39 +279,68 @@ def _parse_lines(body: bytes, width: int, path: Path, first_line: int, last_t: f
 
 
 def _fast_block(body: bytes, width: int, last_t: float, lines: int):
-    """numpy's parse of whole lines, or None when the checking reader must look (anything odd)."""
-    import io
-
-    import numpy as np
-
-    # numpy reads "nan", "inf" and "infinity" as numbers; the checking reader refuses them
+    """A fast parse of whole lines (pyarrow's when it is installed, else numpy's), checked as the
+    checking reader would; None when the checking reader must look (anything odd)."""
+    # numpy and pyarrow read "nan", "inf" and "infinity" as numbers; the checking reader refuses them
     if b"n" in body or b"N" in body or b"i" in body or b"I" in body or b"\n\n" in body or body.startswith(b"\n"):
         return None
     if b"\r" in body:
         body = body.replace(b"\r", b"")
-    columns, empty_cells = None, False
+    table = _fast_parser()(body, width, lines)
+    if table is None or len(table) != lines:
+        return None
+    return _checked_fast(table, last_t)
+
+
+def _fast_parser():
+    """The fast parser: `csv_arrow.parse_lines` (pyarrow's), or `_numpy_lines` without pyarrow."""
+    global _FAST_PARSER
+    if _FAST_PARSER is None:
+        try:
+            from .csv_arrow import parse_lines
+        except ImportError:
+            parse_lines = _numpy_lines
+        _FAST_PARSER = parse_lines
+    return _FAST_PARSER
+
+
+_FAST_PARSER = None
+
+
+def _numpy_lines(body: bytes, width: int, lines: int):
+    """numpy's parse of `lines` lines of `width` cells (an empty cell: NaN) as a k x width array,
+    k x 10 when every quaternion cell is empty; None if numpy refuses the text."""
+    import io
+
+    import numpy as np
+
+    columns = None
     if width == 14 and body.count(EMPTY_Q_END) == lines and body.count(b",,") == 2 * lines and (
             body.count(b",") == 13 * lines):
-        # every line is 10 numbers and four empty cells (the first ten are parsed: no line is shorter)
-        filled, columns = body, range(10)
+        columns = range(10)  # every line is 10 numbers and four empty cells (no line is shorter)
     elif b",," in body or b",\n" in body:
-        filled = body.replace(b",,", b",nan,").replace(b",,", b",nan,").replace(b",\n", b",nan\n")
-        empty_cells = True
-    else:
-        filled = body
+        body = body.replace(b",,", b",nan,").replace(b",,", b",nan,").replace(b",\n", b",nan\n")
     try:
-        table = np.loadtxt(io.BytesIO(filled), delimiter=",", ndmin=2, usecols=columns)
+        table = np.loadtxt(io.BytesIO(body), delimiter=",", ndmin=2, usecols=columns)
     except ValueError:
         return None
-    if table.shape != (lines, width if columns is None else len(columns)) or not np.isfinite(table[:, 0]).all():
+    return table if table.shape[1] == (width if columns is None else 10) else None
+
+
+def _checked_fast(table, last_t: float):
+    """The parsed block if every row is one the checking reader takes (finite, in order, groups of
+    cells all filled or all empty, sensor values or a quaternion), else None."""
+    import numpy as np
+
+    if not np.isfinite(table[:, 0]).all():
         return None
     t = table[:, 0]
     if t[0] < last_t or (np.diff(t) < 0).any():
         return None
-    if not empty_cells:  # every cell is a number ("nan" and "inf" were kept out above; "1e999" is not)
-        return table if np.isfinite(table).all() else None
-    if np.isinf(table).any():
+    if np.isinf(table).any():  # ("nan" and "inf" were kept out; "1e999" is not: a NaN is an empty cell)
         return None
+    if not np.isnan(table).any():
+        return table
     a_nan, g_nan = np.isnan(table[:, 1:4]), np.isnan(table[:, 4:7])
     if (a_nan.any(axis=1) != a_nan.all(axis=1)).any() or (g_nan.any(axis=1) != g_nan.all(axis=1)).any():
         return None
@@ -412,6 +442,19 @@ REPEATS_PROBE = 256  # write_exact: the first values of a column looked at for r
 
 
 def write_exact(out, table: "np.ndarray", block_rows: int = 8192) -> None:
+    """Rows of floats (k x n) as CSV text to the text file `out`, each float as its shortest
+    round-trip text (a reader gets the very floats back), NaN as an empty cell: through pyarrow's
+    writer (`csv_arrow.write_rows`) when it is installed, else `write_repr`."""
+    try:
+        from .csv_arrow import write_rows
+    except ImportError:
+        write_repr(out, table, block_rows)
+        return
+    for start in range(0, len(table), block_rows):
+        write_rows(out, table[start:start + block_rows])
+
+
+def write_repr(out, table: "np.ndarray", block_rows: int = 8192) -> None:
     """Rows of floats as CSV text with Python's shortest round-trip repr (a reader gets the very
     floats back), NaN as an empty cell; formatted a block at a time in one `%` operation. A column
     whose values repeat (a sensor's quantized readings) has each distinct value formatted once (told
