@@ -14,12 +14,15 @@ Its text differs from Python's repr in form only ("1e-05" is "0.00001", "1.0" is
 from __future__ import annotations
 
 import io
+import os
 
 import numpy as np
 import pyarrow as pa
 import pyarrow.csv as pa_csv
 
 NAMES = tuple(f"c{j}" for j in range(14))
+if "ARROW_DEFAULT_MEMORY_POOL" not in os.environ:  # malloc's: pyarrow's own pool keeps ~13 MiB more at the peak
+    pa.set_memory_pool(pa.system_memory_pool())    # of CSV -> MCAP export (issue 21: <= 100 MiB)
 _PARSE = pa_csv.ParseOptions(quote_char=False, double_quote=False, escape_char=False, newlines_in_values=False,
                              ignore_empty_lines=False)
 
