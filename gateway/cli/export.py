@@ -26,6 +26,7 @@ from .errors import EXIT_RUNTIME, Parser as _Parser
 PROG = "python -m gateway export"
 PROGRESS_EVERY_S = 0.2
 ESTIMATE_BYTES = 64 * 1024  # CSV: rows are estimated from the mean line length of this much
+CSV_BLOCK_BYTES = 256 * 1024  # CSV -> MCAP: bytes of CSV lines parsed and encoded a block at a time (peak RSS)
 
 
 def export_parser() -> argparse.ArgumentParser:
@@ -73,7 +74,7 @@ def csv_to_mcap(src: Path, dst: Path, progress: Progress) -> str:
     """Writes every row of a CSV v1 recording as MCAP messages, a block at a time; returns the
     summary line."""
     estimated_rows = _estimate_rows(src)
-    blocks = column_blocks(src)
+    blocks = column_blocks(src, block_bytes=CSV_BLOCK_BYTES)
     first = next(blocks, None)
     with McapBlockWriter(dst, source={"kind": "recording", "spec": src.name,
                                       "description": "recording CSV v1"}) as rec:

@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .csv_recording import RecordingError, read_blocks, read_table
+from .csv_recording import BLOCK_BYTES, RecordingError, read_blocks, read_table
 
 def is_mcap(path: str | os.PathLike) -> bool:
     return Path(path).suffix.lower() == ".mcap"
@@ -73,13 +73,14 @@ def read_columns(path: str | os.PathLike, topic: str | None = None,
 
 def column_blocks(path: str | os.PathLike, topic: str | None = None,
                   on_bad_row: Callable[[RecordingError], None] | None = None,
-                  on_notes: Callable[[list[str]], None] | None = None) -> Iterator[np.ndarray]:
+                  on_notes: Callable[[list[str]], None] | None = None,
+                  block_bytes: int = BLOCK_BYTES) -> Iterator[np.ndarray]:
     """The recording as k x 14 blocks (t, a, g, m, q), in order, in bounded memory. A CSV's header is
     checked at the first `next()`; an MCAP (`mcap_blocks.imu_blocks`: the rows and notes of
     `read_imu`, a chunk at a time) raises its errors there too, and its notes go to `on_notes` after
-    its last block."""
+    its last block. `block_bytes`: a CSV's bytes of lines a block (smaller: a lower peak)."""
     if not is_mcap(path):
-        yield from read_blocks(path, on_bad_row=on_bad_row)
+        yield from read_blocks(path, block_bytes, on_bad_row=on_bad_row)
         return
     from .mcap_blocks import imu_blocks
     yield from imu_blocks(path, topic, on_notes=on_notes)
