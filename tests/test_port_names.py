@@ -45,8 +45,8 @@ def test_a_windows_path_in_a_replay_spec():
                                        "cu.usbmodem1101"), ("/dev/ttyACM0", "ttyACM0")])
 def test_a_ports_name(url, name):
     source = SerialSource.__new__(SerialSource)  # (the name alone: no port is opened)
-    source.url, source.kind = url, "serial"
-    assert source.device_name() == name
+    source.url, source.kind, source.usb_device_id = url, "serial", None  # (a port without a USB serial number)
+    assert source.port_name() == name and source.device_name() == name
 
 
 # what pyserial raises on each OS (serialwin32 / serialposix), for a port another program holds
