@@ -6,6 +6,7 @@ pyarrow read back bit-identical by our reader and by a plain float() per cell (a
 from __future__ import annotations
 
 import io
+import math
 
 import numpy as np
 import pytest
@@ -139,3 +140,16 @@ def test_write_rows_reads_back_bit_identical_by_our_reader_and_by_float(tmp_path
         assert _same(back, table)
     assert texts["pyarrow"].splitlines()[1].split(",")[10:] == ["", "", "", ""]
     assert '"' not in texts["pyarrow"] and "nan" not in texts["pyarrow"]
+
+
+@pytest.mark.parametrize("cell", [".", "-.", "e5", "1e5e5", "--1", "+-1", "1.2.3", " ", "\t1", "1 2", "00012",
+                                  "1e-400", "-1e-400", "1E5", "+1", ".5", "1.", "-0", "0." + "1" * 40, "1_0"])
+def test_pyarrow_takes_a_cell_only_as_float_takes_it(cell):
+    """A cell pyarrow parses is the float() of it, bit for bit; one it refuses goes to the checking reader."""
+    got = parse_lines(f"{cell},1\n".encode(), 2, 1)
+    try:
+        want = float(cell) if cell.strip() else math.nan
+    except ValueError:
+        want = None
+    if got is not None:
+        assert want is not None and _same(got[0, :1], np.array([want]))
