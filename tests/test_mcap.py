@@ -305,9 +305,12 @@ def test_export_csv_to_mcap_and_back_keeps_every_value(tmp_path, capsys):
     back_text = (tmp_path / "back.csv").read_text().splitlines()
     src_text = src.read_text().splitlines()
     assert back_text[0] == src_text[0]
-    # the columns that are float64 in the MCAP come back digit for digit; mag (uT -> T -> uT) to 1 ulp
-    assert [line.split(",")[:7] + line.split(",")[10:] for line in back_text] == \
-           [line.split(",")[:7] + line.split(",")[10:] for line in src_text]
+    # the columns that are float64 in the MCAP come back as the same floats, bit for bit ("0" for "0.0" is
+    # pyarrow's form); mag (uT -> T -> uT) to 1 ulp
+    def float64_columns(line: str) -> list:
+        cells = line.split(",")
+        return [c and struct.pack("<d", float(c)) for c in cells[:7] + cells[10:]]
+    assert [float64_columns(line) for line in back_text[1:]] == [float64_columns(line) for line in src_text[1:]]
     assert_rows_equal(list(read_recording(tmp_path / "back.csv")), rows)
 
 
