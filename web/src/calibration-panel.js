@@ -12,6 +12,7 @@ import { RAD2DEG } from './frames.js';
 import { PointCloudView } from './point-cloud.js';
 import { poseSvg } from './board-pose.js';
 import { PanelFocus } from './panel-focus.js';
+import { utcMinuteText } from './wording.js';
 
 const STEPS = ['gyro', 'accel', 'mag'];
 const STEP_WORDS = { gyro: 'gyro', accel: 'accelerometer', mag: 'magnetometer' };
@@ -20,8 +21,6 @@ const FACE_WORDS = { // (the gateway's hints, for the drawings' names before any
   '+z': 'board flat, components up', '-z': 'board flat, upside down', '+x': 'standing on its USB-jack end',
   '-x': 'standing on the end opposite the USB jack', '+y': 'standing on its right edge', '-y': 'standing on its left edge',
 };
-const MAX_DATE_S = 8.64e12; // the latest time a Date holds (beyond it toISOString throws)
-
 function fmt(v, d) {
   return Number.isFinite(v) ? v.toFixed(d) : '?';
 }
@@ -40,9 +39,8 @@ function detailsText(c) {
   if (!c) return 'raw sensor values are used (no calibration applied)';
   const out = [];
   if (c.device) out.push(`device ${c.device}`);
-  if (Number.isFinite(c.created_unix_s) && Math.abs(c.created_unix_s) < MAX_DATE_S) {
-    out.push(`created ${new Date(c.created_unix_s * 1000).toISOString().slice(0, 16).replace('T', ' ')} UTC`);
-  }
+  const created = utcMinuteText(c.created_unix_s);
+  if (created) out.push(`created ${created}`);
   if (c.mounting) out.push(`mounting ${c.mounting}`);
   if (Number.isFinite(c.heading_offset_deg)) out.push(`heading offset ${c.heading_offset_deg.toFixed(1)}°`);
   const q = c.mag_quality;
@@ -53,8 +51,7 @@ function detailsText(c) {
   return out.join(' · ');
 }
 
-const when = (c) => (Number.isFinite(c.created_unix_s) && Math.abs(c.created_unix_s) < MAX_DATE_S
-  ? new Date(c.created_unix_s * 1000).toISOString().slice(0, 16).replace('T', ' ') + ' UTC' : 'an unknown date');
+const when = (c) => utcMinuteText(c.created_unix_s) ?? 'an unknown date';
 const covers = (c) => STEPS.filter((s) => c[s]).map((s) => STEP_WORDS[s]).join(', ') || 'nothing';
 
 /** Which calibration this run applies, in one line: whose, from when, what it covers (or none, and

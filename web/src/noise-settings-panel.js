@@ -7,6 +7,7 @@
 // happens on the next animation frame, never in the message handler.
 
 import { h } from './dom.js';
+import { utcMinuteText } from './wording.js';
 import { PanelFocus } from './panel-focus.js';
 
 // the settings the filters take (gateway/filters/noise_params.py), in words: [filter, what, unit shown, factor
@@ -22,8 +23,7 @@ const LABELS = {
 
 /** `2026-12-24 15:30 UTC` for a Unix time in seconds; `unknown date` for null. */
 export function dateText(unixS) {
-  if (!Number.isFinite(unixS)) return 'unknown date';
-  return `${new Date(unixS * 1000).toISOString().slice(0, 16).replace('T', ' ')} UTC`;
+  return utcMinuteText(unixS) ?? 'unknown date';
 }
 
 /** [[filter, what, "value unit"]] of the applied settings, in LABELS' order (unknown ones last). */

@@ -68,3 +68,11 @@ export const LINK_WORDS = {
 export function unshownText(where) {
   return `a message could not be shown${where ? ` (${where})` : ''}`;
 }
+
+const MAX_DATE_S = 8.64e12; // the latest time a Date holds (beyond it toISOString throws)
+
+/** A Unix time (s) as `2026-12-24 15:30 UTC`, to the minute; null for one no Date holds (null, NaN, 1e300). */
+export function utcMinuteText(unixS) {
+  if (!Number.isFinite(unixS) || Math.abs(unixS) >= MAX_DATE_S) return null;
+  return `${new Date(unixS * 1000).toISOString().slice(0, 16).replace('T', ' ')} UTC`;
+}

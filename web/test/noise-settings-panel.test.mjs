@@ -7,6 +7,7 @@ import { appliedRows, dateText } from '../src/noise-settings-panel.js';
 test('the date is UTC to the minute, and an unknown one says so', () => {
   assert.equal(dateText(1766590200), '2025-12-24 15:30 UTC');
   assert.equal(dateText(null), 'unknown date');
+  assert.equal(dateText(1e300), 'unknown date'); // no Date holds it: toISOString would throw
 });
 
 test('the applied values name their filter, what they set and their unit, in a fixed order', () => {
