@@ -167,9 +167,13 @@ def run(seconds: float = 3600.0, repeats: int = 1) -> dict:
             "CSV -> MCAP wall s (runs)": runs(ours),
             "anchor: foxglove-sdk writer, pre-encoded, wall s (runs)": runs(anchors),
             "ratio ours / anchor, wall (best of each)": round(best / best_anchor, 2),
+            "ratio ours / anchor, wall (each run / its anchor)": " ".join(
+                f"{r['seconds'] / a['seconds']:.2f}" for r, a in zip(ours, anchors)),
             "CSV -> MCAP CPU s (runs)": runs(ours, "cpu_s"),
             "anchor CPU s (runs)": runs(anchors, "cpu_s"),
             "ratio ours / anchor, CPU (best of each)": round(best_cpu / best_anchor_cpu, 2),
+            "ratio ours / anchor, CPU (each run / its anchor)": " ".join(
+                f"{r['cpu_s'] / a['cpu_s']:.2f}" for r, a in zip(ours, anchors)),
             "CSV -> MCAP peak RSS (MiB, the child's own)": round(max(r["peak_rss_MiB"] for r in ours), 1),
             "MCAP size (MiB, zstd)": round(ours[0]["output_MiB"], 1),
             "MCAP -> CSV wall s (runs)": runs(backs),

@@ -21,6 +21,7 @@ from ..outputs.mcap_recording import McapBlockWriter, is_mcap_path
 from ..outputs.csv_recording import HEADER, RecordingError, write_exact
 from ..outputs.markers import copy_markers_into, write_markers_beside
 from ..outputs.recording_columns import column_blocks
+from ..read_ahead import ReadAhead
 from .errors import EXIT_RUNTIME, Parser as _Parser
 
 PROG = "python -m gateway export"
@@ -77,10 +78,10 @@ def csv_to_mcap(src: Path, dst: Path, progress: Progress) -> str:
     blocks = column_blocks(src, block_bytes=CSV_BLOCK_BYTES)
     first = next(blocks, None)
     with McapBlockWriter(dst, source={"kind": "recording", "spec": src.name,
-                                      "description": "recording CSV v1"}) as rec:
+                                      "description": "recording CSV v1"}) as rec, ReadAhead(blocks) as rest:
         if first is not None:  # (the header is checked at the first next(), before anything is written)
             rec.write_block(first)
-            for block in blocks:
+            for block in rest:  # (the next block parsed in a thread while this one is encoded)
                 rec.write_block(block)
                 progress.update(rec.rows / estimated_rows, rec.rows)
         markers = copy_markers_into(rec, src)  # the sidecar's markers onto /imuscope/markers
@@ -96,10 +97,11 @@ def mcap_to_csv(src: Path, dst: Path, progress: Progress, topic: str | None = No
     with open(dst, "w", encoding="ascii", newline="") as out:
         out.write(HEADER + "\n")
         rows = 0
-        for block in column_blocks(src, topic, on_notes=notes.extend):
-            write_exact(out, block)
-            rows += len(block)
-            progress.update(rows / estimated_rows, rows)
+        with ReadAhead(column_blocks(src, topic, on_notes=notes.extend)) as blocks:
+            for block in blocks:  # (the next chunks read in a thread while this block is written)
+                write_exact(out, block)
+                rows += len(block)
+                progress.update(rows / estimated_rows, rows)
     line = f"{rows:,} rows -> {dst.name.removesuffix('.partial')}"
     if notes:
         line += "; " + "; ".join(notes)

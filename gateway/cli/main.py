@@ -5,14 +5,11 @@ failure one line and status 1: every failure goes out through `cli_errors` (`Par
 from __future__ import annotations
 
 import argparse
-import asyncio
 import gc
 import sys
 from pathlib import Path
 
-from .stop_signals import cancel_on_stop_signals
 from .. import __version__
-from ..filters import DEFAULT_FILTER, FILTERS
 from ..option_types import PORT_NUMBER
 from .errors import Parser, fail
 from ..errors import ImuscopeError, RuntimeFailure, UsageError
@@ -30,6 +27,7 @@ def _scenarios_help() -> str:
 
 
 def gateway_parser() -> Parser:
+    from ..filters import DEFAULT_FILTER, FILTERS
     from ..sources import SPEC_HELP
     p = Parser(
         prog="python -m gateway",
@@ -143,6 +141,9 @@ def _dispatch(argv: list[str]) -> int:
 def run_gateway(argv: list[str]) -> int:
     """The phases: options checked into one value, the TLS context, the streams opened (one
     clean-up path), then served until Ctrl-C; every line for the console from `console`."""
+    import asyncio  # (here, not at the top: `filter` and `export` start without it)
+
+    from .stop_signals import cancel_on_stop_signals
     from ..serve.server import WEB_ROOT, serve_streams
     from . import console
     from .options import gateway_options

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .mcap_fixed import info_times
 from .mcap_reader import (BLOCK_ROWS, IMU_SHAPE, MAG_SHAPE, _closest_topic, _fixed_layout, _microtesla,
                           _standard_shape, _Walker, read_imu, refused_rows)
 
@@ -45,18 +46,23 @@ def imu_blocks(path: str | os.PathLike, topic: str | None = None,
         on_notes(stream.notes())
 
 
-def imu_stream(path: str | os.PathLike, topic: str | None = None) -> "_Stream | None":
+def imu_stream(path: str | os.PathLike, topic: str | None = None, batch_bytes: int = 0) -> "_Stream | None":
     """The second walk, ready (`blocks()` the rows, then `notes()`; `ours`, `imu_total` the topic's
     messages), after the first; None when the file needs the whole-file read."""
-    plan = _survey(Path(path), topic)
-    return None if plan is None else _Stream(Path(path), *plan)
+    plan = _survey(Path(path), topic, batch_bytes)
+    if plan is None:
+        return None
+    stream = _Stream(Path(path), *plan)
+    stream.batch_bytes = batch_bytes
+    return stream
 
 
 class _Survey(_Walker):
     """The first walk: per channel, how many rows, whether its times are in order (no row kept)."""
 
-    def __init__(self, path: Path, want: str | None) -> None:
+    def __init__(self, path: Path, want: str | None, batch_bytes: int = 0) -> None:
         super().__init__(path, want=want, max_rows=None)
+        self.batch_bytes = batch_bytes  # as the second walk's
         self.facts: dict[int, dict] = {}
 
     def _take(self, ch, buf: bytes, starts=None, ends=None, log=None) -> None:
@@ -68,6 +74,9 @@ class _Survey(_Walker):
             starts, ends = np.array(ch.starts, dtype=np.int64), np.array(ch.ends, dtype=np.int64)
             log = np.array(ch.log, dtype=np.uint64)
             ch.starts, ch.ends, ch.log = [], [], []
+        if ch.kind == "info":  # (only how many: the second walk parses them)
+            ch.times.append(info_times(buf, starts, ends, parse=False))
+            return
         if ch.kind in ("imu", "mag"):
             width = 37 if ch.kind == "imu" else 12
             if ch.standard is None:
@@ -102,11 +111,11 @@ class _Survey(_Walker):
                         ch.times = []
 
 
-def _survey(path: Path, want: str | None):
+def _survey(path: Path, want: str | None, batch_bytes: int = 0):
     """The second walk's arguments (topic, mag topic, apply the /imuscope times, the IMU-topics note,
     the magnetometer's and the IMU's rows, whether the magnetometer's stamps are set) when the file
     can be streamed; None when it needs the whole-file read (which also raises its errors)."""
-    walker = _Survey(path, want)
+    walker = _Survey(path, want, batch_bytes)
     walker.survey()
     imu_channels = [c for c in walker.channels.values() if c.kind == "imu"]
     if not imu_channels:
@@ -145,6 +154,8 @@ class _Stream(_Walker):
                  mag_total: int | None, imu_total: int, mag_stamped: bool, ours: bool) -> None:
         super().__init__(path, want=topic, max_rows=None)
         self.capacity = STREAM_ROWS
+        self.batch_bytes = 0  # chunk by chunk (imu_stream's batch_bytes: chunks decoded together, up to
+        # that many bytes: faster, with that much more held at once)
         self.topic, self.mag_topic, self.apply_info = topic, mag_topic, apply_info
         self.note, self.mag_total, self.imu_total, self.mag_stamped = note, mag_total, imu_total, mag_stamped
         self.ours = ours  # written by imuscope (its orientation is a filter's output)

@@ -48,8 +48,14 @@ def split(blob: np.ndarray) -> list[bytes]:
 def imu_cdr(ns: np.ndarray, accel: np.ndarray, gyro: np.ndarray, quat: np.ndarray) -> list[bytes]:
     """k Imu messages (324 bytes each). NaN rows of accel, gyro or quat (w, x, y, z) are "not
     provided": zeros with covariance element 0 = -1 (orientation (0, 0, 0, 1) for no quat)."""
-    k = len(ns)
-    out = np.zeros(k, dtype=IMU_CDR)
+    out = np.zeros(len(ns), dtype=IMU_CDR)
+    fill_imu(out, ns, accel, gyro, quat)
+    return split(out)
+
+
+def fill_imu(out: np.ndarray, ns: np.ndarray, accel: np.ndarray, gyro: np.ndarray, quat: np.ndarray) -> None:
+    """Imu messages into `out`: an array of IMU_CDR's fields (zeroed; it may hold more, as a record
+    around the message does)."""
     _header(out, ns)
     v = out["v"]
     no_q = np.isnan(quat[:, 0])
@@ -59,15 +65,19 @@ def imu_cdr(ns: np.ndarray, accel: np.ndarray, gyro: np.ndarray, quat: np.ndarra
         absent = np.isnan(values[:, 0])
         v[:, col:col + 3] = np.where(absent[:, None], 0.0, values)
         v[:, col + 3] = np.where(absent, -1.0, 0.0)
-    return split(out)
 
 
 def mag_cdr(ns: np.ndarray, field_T: np.ndarray) -> list[bytes]:
     """k MagneticField messages (124 bytes each), covariance unknown (zeros)."""
     out = np.zeros(len(ns), dtype=MAG_CDR)
+    fill_mag(out, ns, field_T)
+    return split(out)
+
+
+def fill_mag(out: np.ndarray, ns: np.ndarray, field_T: np.ndarray) -> None:
+    """MagneticField messages into `out` (zeroed, of MAG_CDR's fields or more)."""
     _header(out, ns)
     out["v"][:, 0:3] = field_T
-    return split(out)
 
 
 _TF_FRAMES = np.frombuffer(b"\x12\x05world\x1a\x05board\x22\x00", dtype=np.uint8)  # parent, child,
@@ -124,11 +134,32 @@ def frame_transforms(ns: np.ndarray, quat: np.ndarray) -> list[bytes]:
 
 
 def _any_frame_transforms(sec: np.ndarray, nsec: np.ndarray, q: np.ndarray) -> list[bytes]:
-    """FrameTransforms of any stamps and quaternions (x, y, z, w): one byte matrix with the bytes each
-    row uses marked, then cut into messages."""
+    """FrameTransforms of any stamps and quaternions (x, y, z, w), cut from `frame_transform_slots`."""
+    m, used, lengths = frame_transform_slots(sec, nsec, q)
     k = len(sec)
-    m = np.zeros((k, 68), dtype=np.uint8)
-    used = np.zeros((k, 68), dtype=bool)
+    flat = m[used]  # every message's bytes, back to back
+    if (lengths == lengths[0]).all():
+        return _cut(flat.reshape(k, int(lengths[0])))
+    starts = np.cumsum(lengths) - lengths
+    out = np.empty(k, dtype=object)
+    for length in np.unique(lengths).tolist():  # (two or three lengths: the stamps' varints)
+        rows = np.flatnonzero(lengths == length)
+        out[rows] = _cut(flat[starts[rows, None] + np.arange(length)])
+    return out.tolist()
+
+
+TF_SLOT = 68  # bytes of the longest FrameTransform
+
+
+def frame_transform_slots(sec: np.ndarray, nsec: np.ndarray, q: np.ndarray, m: np.ndarray | None = None,
+                          used: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """FrameTransforms of any stamps and quaternions (x, y, z, w) as a k x TF_SLOT byte matrix, the
+    bytes each row's message uses marked (proto3 leaves out the fields equal to zero: their
+    bytes unmarked), and each message's length. `m`, `used`: k x TF_SLOT arrays to write into
+    (every byte is set)."""
+    k = len(sec)
+    m = np.empty((k, TF_SLOT), dtype=np.uint8) if m is None else m
+    used = np.empty((k, TF_SLOT), dtype=bool) if used is None else used
     has_sec, has_nsec = sec != 0, nsec != 0
     sec_bytes, sec_len = _varints(sec)
     nsec_bytes, nsec_len = _varints(nsec)
@@ -153,15 +184,7 @@ def _any_frame_transforms(sec: np.ndarray, nsec: np.ndarray, q: np.ndarray) -> l
         m[:, col + 1:col + 9] = raw[:, j]
         used[:, col:col + 9] = nonzero[:, j, None]
     lengths = 20 + has_sec * (1 + sec_len) + has_nsec * (1 + nsec_len) + m[:, 31]
-    flat = m[used]  # every message's bytes, back to back
-    if (lengths == lengths[0]).all():
-        return _cut(flat.reshape(k, int(lengths[0])))
-    starts = np.cumsum(lengths) - lengths
-    out = np.empty(k, dtype=object)
-    for length in np.unique(lengths).tolist():  # (two or three lengths: the stamps' varints)
-        rows = np.flatnonzero(lengths == length)
-        out[rows] = _cut(flat[starts[rows, None] + np.arange(length)])
-    return out.tolist()
+    return m, used, lengths
 
 
 def _cut(rows: np.ndarray) -> list[bytes]:
@@ -180,3 +203,14 @@ def info_samples(seq: np.ndarray, t_s: np.ndarray) -> list[bytes]:
     cells[1::2] = np.asarray(t_s, dtype=float).tolist()
     text = (b'{"type":"sample","seq":%d,"t":%r,"rx":null,"health":null}\n' * k) % tuple(cells)
     return text.split(b"\n")[:-1]
+
+
+def info_sample_slots(seq: np.ndarray, t_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """`info_samples` as a k x n byte matrix (n: the longest; each row zero-padded) and each
+    message's length."""
+    parts = info_samples(seq, t_s)
+    if not parts:
+        return np.zeros((0, 1), dtype=np.uint8), np.zeros(0, dtype=np.int64)
+    lengths = np.fromiter(map(len, parts), dtype=np.int64, count=len(parts))
+    slots = np.array(parts, dtype=f"S{int(lengths.max())}")
+    return slots.view(np.uint8).reshape(len(parts), -1), lengths

@@ -25,6 +25,7 @@ second; `mcap_reader.read_imu` reads such a file up to its last complete chunk a
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import time
@@ -33,8 +34,6 @@ from pathlib import Path
 from typing import Any
 
 from mcap.well_known import MessageEncoding, SchemaEncoding
-from mcap.writer import CompressionType, Writer
-from foxglove.messages import FrameTransform, Quaternion as FgQuaternion, Timestamp, Vector3 as FgVector3
 
 from .. import __version__
 from .csv_recording import CsvRecorder, RecordingError, RecordingExists
@@ -46,6 +45,7 @@ FRAME_WORLD, FRAME_BOARD = "world", "board"
 IMU_TYPE, MAG_TYPE = "sensor_msgs/msg/Imu", "sensor_msgs/msg/MagneticField"
 INFO_SCHEMA_NAME = "imuscope.Info"
 CHUNK_BYTES = 1024 * 1024  # uncompressed bytes in a chunk before it is closed
+FIRST_CHUNK_ROWS = 1500  # export: rows of its first chunk (~700 bytes of records each; then from the chunks made)
 FLUSH_INTERVAL_S = 1.0  # live recording: a chunk is closed and written at least this often
 NOT_PROVIDED = (-1.0,) + (0.0,) * 8  # covariance element 0 = -1: "no estimate" (Imu.msg)
 UNKNOWN = (0.0,) * 9  # all zero: "covariance unknown" (Imu.msg, MagneticField.msg)
@@ -188,11 +188,13 @@ def _vector(v) -> dict[str, float]:
 
 def frame_transform_schema():
     """The foxglove.FrameTransform schema as the foxglove-sdk publishes it (protobuf)."""
+    from foxglove.messages import FrameTransform
     return FrameTransform.get_schema()
 
 
 def frame_transform(t_s: float, q: Quaternion):
     """foxglove.FrameTransform world -> board: the board frame's orientation in the world frame."""
+    from foxglove.messages import FrameTransform, Quaternion as FgQuaternion, Timestamp, Vector3 as FgVector3
     s = stamp(t_s)
     return FrameTransform(timestamp=Timestamp(s["sec"], s["nanosec"]), parent_frame_id=FRAME_WORLD,
                           child_frame_id=FRAME_BOARD, translation=FgVector3(x=0.0, y=0.0, z=0.0),
@@ -240,6 +242,7 @@ class McapRecorder:
         self._pipeline = None
         self._config_key: tuple | None = None
         self._source = source
+        from mcap.writer import CompressionType, Writer  # (here: export and filter start without it)
         self._writer = Writer(self._file, chunk_size=1 << 62, compression=CompressionType.ZSTD)
         self._writer.start(profile="ros2", library=f"imuscope {__version__}; mcap-python")
         self._channels = self._register_channels()
@@ -368,57 +371,75 @@ from .mcap_reader import McapRows  # noqa: E402,F401 - the reading side, where i
 
 class McapBlockWriter:
     """Writes whole blocks of recorded rows (k x 14: t, a, g, m, q as `csv_recording.read_blocks`
-    gives them) as the same four channels McapRecorder writes, through foxglove-sdk's MCAP writer
-    (Rust) with every message encoded a block at a time (`mcap_encode`): `gateway export`."""
+    gives them) as the same four channels McapRecorder writes: each chunk's Message records laid
+    out at once in numpy (`mcap_rows`), compressed in worker threads and written with their indexes
+    and the summary by `mcap_chunk_file.ChunkFile`: `gateway export`, `gateway filter`. The
+    messages are those foxglove-sdk's writer wrote here before (tests/test_mcap_block_writer.py
+    holds it as the oracle): channel ids /imuscope 1, /imu 2, /mag 3, /tf 4 (markers 5), each
+    channel's sequence counting from 1, log and publish time the header stamp."""
 
     def __init__(self, path: str | os.PathLike, source: dict | None = None) -> None:
-        import foxglove
-        from foxglove.mcap import MCAPCompression, MCAPWriteOptions
+        from .mcap_chunk_file import ChunkFile
 
         self.path = Path(path)
         self.rows = 0
-        self._context = foxglove.Context()
         try:
-            self._writer = foxglove.open_mcap(
-                str(self.path), allow_overwrite=True, context=self._context,
-                writer_options=MCAPWriteOptions(compression=MCAPCompression.Zstd, profile="ros2",
-                                                chunk_size=CHUNK_BYTES))
-        except Exception as exc:  # noqa: BLE001 - the sdk's I/O errors: one line
-            raise RecordingError(f"{self.path}: cannot create: {exc}") from None
-        tf = frame_transform_schema()
-
-        def channel(topic: str, name: str, encoding: str, data: bytes, message_encoding: str):
-            return foxglove.Channel(topic, schema=foxglove.Schema(name=name, encoding=encoding, data=data),
-                                    message_encoding=message_encoding, context=self._context).base.log
-        self._imu = channel(TOPIC_IMU, IMU_TYPE, SchemaEncoding.ROS2, IMU_MSGDEF.encode(), MessageEncoding.CDR)
-        self._mag = channel(TOPIC_MAG, MAG_TYPE, SchemaEncoding.ROS2, MAG_MSGDEF.encode(), MessageEncoding.CDR)
-        self._tf = channel(TOPIC_TF, tf.name, tf.encoding, tf.data, tf.encoding)
-        self._info = channel(TOPIC_INFO, INFO_SCHEMA_NAME, SchemaEncoding.JSONSchema, _json(INFO_SCHEMA),
-                             MessageEncoding.JSON)
+            self._file = open(self.path, "wb")
+        except OSError as exc:
+            raise RecordingError(f"{self.path}: cannot create: {exc.strerror}") from None
+        self._out = ChunkFile(self._file, profile="ros2", library=f"imuscope {__version__}; mcap chunks")
         self._source = source
-        self._config_written = False
-        self._channel = channel
-        self._markers = None
+        self._sequences = {cid: 0 for cid in range(1, 6)}
+        self._pending: list = []  # tables of rows not yet in a chunk
+        self._pending_rows = 0
+        self._chunk_rows = FIRST_CHUNK_ROWS
+        self._head: list[bytes] = []  # message records for the next chunk, ahead of its rows
+        self._head_index: dict[int, list[tuple[int, int]]] = {}  # their (log time, offset in the head)
+        self._head_bytes = 0
+        self._tail_rows = False  # the markers go after the rows of the last chunk
+        self._closed = False
+
+    def _channel(self, cid: int) -> bytes:
+        """The Schema and Channel records of a channel, the first time it is used (else b"")."""
+        if self._out.declared(cid):
+            return b""
+        from mcap.records import Channel, Schema
+        if cid == 5:
+            from .markers import MARKER_SCHEMA, MARKER_SCHEMA_NAME, TOPIC_MARKERS
+            topic, name, encoding, data, message_encoding = (TOPIC_MARKERS, MARKER_SCHEMA_NAME,
+                                                             SchemaEncoding.JSONSchema, _json(MARKER_SCHEMA),
+                                                             MessageEncoding.JSON)
+        elif cid == 4:
+            tf = frame_transform_schema()
+            topic, name, encoding, data, message_encoding = TOPIC_TF, tf.name, tf.encoding, tf.data, tf.encoding
+        else:
+            topic, name, encoding, data, message_encoding = {
+                1: (TOPIC_INFO, INFO_SCHEMA_NAME, SchemaEncoding.JSONSchema, _json(INFO_SCHEMA), MessageEncoding.JSON),
+                2: (TOPIC_IMU, IMU_TYPE, SchemaEncoding.ROS2, IMU_MSGDEF.encode(), MessageEncoding.CDR),
+                3: (TOPIC_MAG, MAG_TYPE, SchemaEncoding.ROS2, MAG_MSGDEF.encode(), MessageEncoding.CDR)}[cid]
+        return self._out.declare(Schema(id=cid, name=name, encoding=encoding, data=data),
+                                 Channel(id=cid, topic=topic, message_encoding=message_encoding, schema_id=cid,
+                                         metadata={}))
+
+    def _message(self, cid: int, log_time: int, data: bytes) -> None:
+        """One message (config, marker) for the next chunk, ahead of its rows."""
+        from .mcap_rows import message_record
+        declared = self._channel(cid)
+        self._sequences[cid] += 1
+        record = message_record(cid, self._sequences[cid], log_time, data)
+        self._head.append(declared + record)
+        self._head_index.setdefault(cid, []).append((log_time, self._head_bytes + len(declared)))
+        self._head_bytes += len(declared) + len(record)
 
     def add_marker(self, marker: dict[str, Any]) -> None:
         """One marker (outputs/markers.py) on `/imuscope/markers`, logged at its sensor time (as the
-        rows are); the channel is added with the first one."""
-        from .markers import MARKER_SCHEMA, MARKER_SCHEMA_NAME, TOPIC_MARKERS
-        if self._markers is None:
-            self._markers = self._channel(TOPIC_MARKERS, MARKER_SCHEMA_NAME, SchemaEncoding.JSONSchema,
-                                          _json(MARKER_SCHEMA), MessageEncoding.JSON)
-        self._markers(_json(marker), max(0, round(marker["t_s"] * 1e9)), None)
+        rows are); it goes into the last chunk, after the rows written so far."""
+        self._flush_rows()
+        self._message(5, max(0, round(marker["t_s"] * 1e9)), _json(marker))
 
     def write_block(self, table) -> None:
-        """k rows as up to 4k messages, in row order (each row's /imu, /mag, /tf, /imuscope), all
-        handed to the writer in one C-level loop."""
-        import operator
-        from collections import deque
-        from itertools import repeat
-
-        import numpy as np
-
-        from .mcap_encode import frame_transforms, imu_cdr, info_samples, mag_cdr, stamps_ns
+        """k rows as up to 4k messages, in row order (each row's /imu, /mag, /tf, /imuscope)."""
+        from .mcap_encode import stamps_ns
 
         k = len(table)
         if not k:
@@ -429,36 +450,93 @@ class McapBlockWriter:
             name = self.path.name.removesuffix(".partial")
             raise RecordingError(f"{name}: t = {float(t.max())!r} s is beyond what a ROS 2 stamp holds "
                                  f"({MAX_STAMP_NS // 1_000_000_000} s)")
-        if not self._config_written:
-            self._info(_json(info_config(None, None, self._source)), int(ns[0]), None)
-            self._config_written = True
-        quat = table[:, 10:14]
-        present = np.ones((k, 4), dtype=bool)  # per row: /imu, /mag, /tf, /imuscope
-        present[:, 1] = ~np.isnan(table[:, 7])
-        present[:, 2] = ~np.isnan(quat[:, 0])
-        data = np.empty((k, 4), dtype=object)
-        data[:, 0] = imu_cdr(ns, table[:, 1:4], table[:, 4:7], quat)
-        data[present[:, 1], 1] = mag_cdr(ns[present[:, 1]], table[present[:, 1], 7:10] / UT_PER_T)
-        data[present[:, 2], 2] = frame_transforms(ns[present[:, 2]], quat[present[:, 2]])
-        data[:, 3] = info_samples(np.arange(self.rows, self.rows + k), t)
-        logs = np.empty((k, 4), dtype=object)
-        logs[:] = [self._imu, self._mag, self._tf, self._info]
-        if present.all():
-            calls, messages, times = logs.ravel().tolist(), data.ravel().tolist(), np.repeat(ns, 4).tolist()
-        else:
-            calls, messages = logs[present].tolist(), data[present].tolist()
-            times = np.broadcast_to(ns[:, None], (k, 4))[present].tolist()
-        deque(map(operator.call, calls, messages, times, repeat(None)), maxlen=0)
+        if not self._out.declared(1):
+            self._message(1, int(ns[0]), _json(info_config(None, None, self._source)))
+        self._pending.append(table)
+        self._pending_rows += k
         self.rows += k
+        while self._pending_rows >= self._chunk_rows:
+            self._batch(self._chunk_rows)
+
+    def _flush_rows(self) -> None:
+        while self._pending_rows:
+            self._batch(min(self._pending_rows, self._chunk_rows))
+
+    def _batch(self, rows: int) -> None:
+        """The next `rows` rows pending as one chunk, the messages queued ahead of them at its
+        start: what each channel's sequences start from and which channels are new is settled
+        here, the records are laid out and compressed in a worker thread (`_chunk_of_rows`)."""
+        import numpy as np
+
+        table = self._pending[0] if len(self._pending) == 1 else np.concatenate(self._pending)
+        take, rest = table[:rows], table[rows:]
+        self._pending = [rest] if len(rest) else []
+        self._pending_rows = len(rest)
+        has_mag = int(np.count_nonzero(~np.isnan(take[:, 7])))
+        has_tf = int(np.count_nonzero(~np.isnan(take[:, 10])))
+        declared = b"".join(self._channel(cid) for cid, present in ((2, True), (3, has_mag), (4, has_tf))
+                            if present)
+        sequences = dict(self._sequences)
+        for cid, count in ((1, rows), (2, rows), (3, has_mag), (4, has_tf)):
+            self._sequences[cid] += count
+        head = b"".join(self._head) + declared
+        job = functools.partial(_chunk_of_rows, take, self.rows - self._pending_rows - rows, sequences, head,
+                                self._head_index)
+        self._head, self._head_index, self._head_bytes = [], {}, 0
+        self._out.add_chunk_job(job, rows)
+        if self._out.written_rows:  # (~CHUNK_BYTES of records a chunk, from those written so far)
+            self._chunk_rows = max(64, int(CHUNK_BYTES * self._out.written_rows / self._out.written_bytes) + 1)
 
     def close(self) -> None:
+        """The last rows and markers, the index and the summary; RecordingError on a write error."""
+        import numpy as np
+
+        if self._closed:
+            return
+        self._closed = True
         try:
-            self._writer.close()
-        except Exception as exc:  # noqa: BLE001 - a write error at the end (disk full): one line
-            raise RecordingError(f"{self.path}: cannot write: {exc}") from None
+            self._flush_rows()
+            if self._head:
+                self._out.add_chunk(b"".join(self._head), {cid: tuple(np.array(v, dtype=np.int64).T)
+                                                           for cid, v in self._head_index.items()})
+            self._out.finish()
+            self._file.close()
+        except OSError as exc:
+            self.abort()
+            raise RecordingError(f"{self.path}: cannot write: {exc.strerror or exc}") from None
+        except BaseException:
+            self.abort()
+            raise
+
+    def abort(self) -> None:
+        """Stops writing, the file left unfinished (the caller removes it)."""
+        self._closed = True
+        self._out.abort()
+        self._file.close()
 
     def __enter__(self) -> "McapBlockWriter":
         return self
 
-    def __exit__(self, *exc) -> None:
-        self.close()
+    def __exit__(self, exc_type, *exc) -> None:
+        if exc_type is None:
+            self.close()
+        else:
+            self.abort()
+
+
+def _chunk_of_rows(table, first_row: int, sequences: dict[int, int], head: bytes,
+                   head_index: dict[int, list[tuple[int, int]]]):
+    """A chunk's records (worker thread): `head` (records already made: config, markers, the
+    Schema and Channel records of channels new in this chunk), then the rows'; with each
+    channel's (log times, offsets) of its messages."""
+    import numpy as np
+
+    from .mcap_rows import row_records
+
+    rec = row_records(table, first_row, sequences)
+    data, index = rec.cut(0, len(table), len(head))
+    for cid, early in head_index.items():  # (config, markers: ahead of the rows)
+        times, offsets = index.get(cid, (np.zeros(0, np.int64), np.zeros(0, np.int64)))
+        index[cid] = (np.concatenate([[t for t, _ in early], times]).astype(np.int64),
+                      np.concatenate([[o for _, o in early], offsets]).astype(np.int64))
+    return (b"".join([head, data]) if head else data), dict(sorted(index.items()))
