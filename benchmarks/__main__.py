@@ -1,6 +1,6 @@
 """`make bench` / `python -m benchmarks`: prints every benchmark's figures.
 
-    python -m benchmarks [gateway|decoder|serial|simulator|offline|export|seek|replay-switch|fanout|mqtt|dashboard|view-drag|first-picture|firmware|noise|gain|accuracy] ...
+    python -m benchmarks [gateway|decoder|serial|simulator|offline|export|mcap-read|seek|replay-switch|fanout|mqtt|dashboard|view-drag|first-picture|firmware|noise|gain|accuracy] ...
                                                     (default: all but gain and accuracy)
 The gain sweep (`gain`) runs the complementary filter over BROAD and the simulator for several
 gains; it takes several minutes.
@@ -73,6 +73,10 @@ def main(names: list[str]) -> None:
         elif name == "replay-switch":
             from benchmarks import bench_replay_switch
             bench_replay_switch.main([])
+        elif name == "mcap-read":
+            from benchmarks import bench_mcap_read
+            _print_table("MCAP read side on 1 h at 400 Hz (filter and export to CSV, read_imu; anchor: the vqf batch "
+                         "update on the arrays)", bench_mcap_read.run())
         elif name == "export":
             from benchmarks import bench_export
             _print_table("gateway export CSV <-> MCAP on 1 h at 400 Hz (a child process per direction; anchor: "

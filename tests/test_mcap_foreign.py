@@ -201,7 +201,9 @@ def test_an_imu_with_orientation_replays_fused_and_filter_reruns_its_raw_fields(
     source, arrays = loaded(f"replay:{path}")
     assert source.sends_fused_quaternions is True and not arrays.all_raw
     s = arrays.sample(7)
-    assert s.quat == expected(7)[2] and s.accel_mps2 is None
+    assert s.quat == expected(7)[2]  # the file's orientation plays; its raw values go along for the charts
+    assert s.accel_mps2 == expected(7)[0] and s.gyro_radps == expected(7)[1]
+    assert arrays.refiltered().all_raw and arrays.refiltered().sample(7).quat is None
     out = tmp_path / "refiltered.csv"
     assert run_filter([str(path), "-o", str(out), "--filter", "vqf"]) == 0
     rows = out.read_text().splitlines()

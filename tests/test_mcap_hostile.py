@@ -13,6 +13,7 @@ import zstandard
 from mcap.writer import CompressionType, Writer
 
 from gateway.cli.export import run_export
+from gateway.cli.filter import run_filter
 from gateway.outputs.csv_recording import read_recording
 from gateway.outputs.mcap_reader import MAX_CHUNK_MIB, MAGIC, McapReadError, read_imu
 from gateway.sources import open_source
@@ -120,6 +121,18 @@ def test_schemas_that_the_ros2_parser_rejects_are_one_line(tmp_path, capsys, msg
     export_fails(tmp_path, one_message_file(tmp_path, msgdef), "/imu", what, capsys=capsys)
 
 
+@pytest.mark.parametrize("data", [
+    b"\x00\x01\x00\x00" + struct.pack("<iII", 1, 0, 0xFFFFFFF0) + bytes(320),  # a frame_id of 4 GiB
+    b"\x00\x01\x00\x00" + struct.pack("<iII", 1, 0, 6) + b"board\x00" + bytes(40),  # the doubles cut short
+    b"\x00\x01\x00\x00" + bytes(8),  # not even a header
+], ids=["frame_id past the end", "cut short", "no header"])
+def test_a_standard_imu_message_of_the_wrong_size_is_one_line_not_garbage(tmp_path, capsys, data):
+    # the schema is the standard Imu, so the fixed-layout path looks first; it hands these to the
+    # generic decoder, whose one line names the topic
+    export_fails(tmp_path, one_message_file(tmp_path, IMU_DEF.encode(), data), "/imu",
+                 "does not decode as sensor_msgs/msg/Imu", capsys=capsys)
+
+
 def test_an_existing_partial_is_never_overwritten_without_force(tmp_path, capsys):
     src = tmp_path / "in.mcap"
     write_foreign(src, 20)
@@ -160,6 +173,9 @@ def test_non_finite_and_absurd_values_are_refused_the_same_on_every_path(tmp_pat
     assert len(source.load()) == 47 and any("3 messages refused" in n for n in source.notes)
     imu = read_imu(src)
     assert len(imu) == 47 and imu.refused == 3
+    q = tmp_path / "q.csv"  # the filter runs over the 47 (the reader's refusal is the only check it needs)
+    assert run_filter([str(src), "-o", str(q)]) == 0
+    assert "3 messages refused" in capsys.readouterr().err and len(q.read_text().splitlines()) == 1 + 47
 
 
 def test_a_truncated_header_or_a_record_past_the_end_is_one_line(tmp_path, capsys):
@@ -178,7 +194,7 @@ def top_level(data: bytes):
         pos += 9 + length
 
 
-@pytest.mark.parametrize("damage", ["dropped", "pointing elsewhere"])
+@pytest.mark.parametrize("damage", ["dropped", "pointing elsewhere", "one message many times"])
 def test_message_indexes_missing_or_lying_read_the_same_rows_by_walking_the_chunk(tmp_path, damage):
     src = tmp_path / "indexed.mcap"
     write_foreign(src, 600, chunk_size=8192)
@@ -189,8 +205,13 @@ def test_message_indexes_missing_or_lying_read_the_same_rows_by_walking_the_chun
             if damage == "dropped":
                 continue
             body = bytearray(rec[9:])
-            struct.pack_into("<Q", body, 6 + 8, 3)  # its first message said to be at offset 3
-            rec = rec[:9] + bytes(body)
+            if damage == "one message many times":  # 20,000 entries on its first message
+                cid, nbytes = struct.unpack_from("<HI", body, 0)
+                body = struct.pack("<HI", cid, 16 * 20_000) + bytes(body[6:22]) * 20_000 if nbytes else body
+                rec = struct.pack("<BQ", 7, len(body)) + bytes(body)
+            else:
+                struct.pack_into("<Q", body, 6 + 8, 3)  # its first message said to be at offset 3
+                rec = rec[:9] + bytes(body)
         records.append(rec)
     damaged = tmp_path / "damaged.mcap"
     damaged.write_bytes(MAGIC + b"".join(records) + record(2, struct.pack("<QQI", 0, 0, 0)) + MAGIC)

@@ -5,6 +5,7 @@ import asyncio
 import logging
 import re
 import threading
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -107,9 +108,9 @@ async def test_an_mcap_plays_its_first_rows_then_goes_on_in_the_whole_file(long_
     monkeypatch.setattr(replay_loading, "PREFIX_ROWS", 200)
     gate, real = Gate(), replay_loading.imu_stream
 
-    def held_before_the_whole(path, topic=None):
+    def held_before_the_whole(path, topic=None, **options):
         gate.hold()
-        return real(path, topic)
+        return real(path, topic, **options)
     monkeypatch.setattr(replay_loading, "imu_stream", held_before_the_whole)
     rows = [s.t_s for s, _ in read_recording(long_csv)]
     source = ReplaySource(str(mcap), speed=10.0)
@@ -135,7 +136,8 @@ async def test_a_foreign_mcap_with_orientation_streams_as_fused_rows(tmp_path, m
     monkeypatch.setattr(replay_loading, "PREFIX_FILE_BYTES", 0)
     monkeypatch.setattr(replay_loading, "PREFIX_ROWS", 100)
     streamed = load_replay_arrays(path, on_reject=pytest.fail)
-    assert whole.quat is not None and np.isnan(whole.accel_mps2).all()
+    # every row plays the file's orientation; its raw values are kept (to re-filter them on request)
+    assert whole.quat is not None and not np.isnan(whole.quat).any() and not np.isnan(whole.accel_mps2).any()
     for a, b in ((whole.t_s, streamed.t_s), (whole.accel_mps2, streamed.accel_mps2), (whole.quat, streamed.quat),
                  (whole.mag_uT, streamed.mag_uT), (whole.gyro_radps, streamed.gyro_radps)):
         assert np.array_equal(a, b, equal_nan=True)
@@ -163,6 +165,9 @@ def test_the_columns_grow_and_take_a_fused_quaternion_first_seen_late():
     fused = np.column_stack([np.arange(8.0, 12.0), np.full((4, 6), np.nan), np.ones((4, 3)),
                              np.tile([1.0, 0.0, 0.0, 0.0], (4, 1))])  # accel/gyro empty, q set
     mixed = np.column_stack([np.arange(12.0, 14.0), np.ones((2, 9)), np.tile([0.0, 1.0, 0.0, 0.0], (2, 1))])
+    # a CSV row with raw values and an orientation is ours: the orientation is the filter's, not played
+    # (a foreign MCAP's row keeps both: its orientation plays, its raw values go along)
+    mixed = replay_loading.ReplayLoad(Path("x.csv"))._usable(mixed.copy())
     columns = _Columns(4)
     before = None
     for block in (raw, fused, mixed):

@@ -7,6 +7,11 @@ one declaring more than MAX_CHUNK_MIB uncompressed is refused with one line nami
 decompression itself is bounded by what the chunk declares. Every failure of the file, of zstd, lz4
 or the ROS 2 decoder is one line (McapReadError, a RecordingError).
 
+Messages of a fixed layout (our `/imu` and `/mag`, any standard Imu or MagneticField; our `/imuscope`
+sample times) are decoded with numpy a batch of indexed chunks at a time (`mcap_fixed.py`, BATCH_BYTES
+of chunks in one reused buffer); any other message goes through mcap-ros2-support's decoder, one at a
+time (FIXED_LAYOUT = False sends every one there: the tests' oracle).
+
 Rows come out in log-time order, whatever the order of the chunks. A row's time is its header stamp
 (our own files: the exact sensor time from `/imuscope`), or the log time when no stamp is set. A
 stamp going back skips the rows until time passes the last one again (counted in one note). A field
@@ -20,7 +25,6 @@ from __future__ import annotations
 import contextlib
 import io
 import os
-import re
 import struct
 import zlib
 from dataclasses import dataclass, field
@@ -30,6 +34,7 @@ from typing import Any, Callable
 import numpy as np
 
 from .csv_recording import RecordingError
+from .mcap_fixed import MESSAGE_HEAD, cdr_layout, info_times, records_at
 from ..sample import ACCEL_LIMIT_MPS2, GYRO_LIMIT_RADPS, MAG_LIMIT_UT, QUAT_NORM_MAX, QUAT_NORM_MIN
 from ..quaternion_np import from_xyzw
 
@@ -37,6 +42,7 @@ MAGIC = b"\x89MCAP0\r\n"
 MAX_CHUNK_MIB = 64  # a chunk declaring more than this uncompressed is refused (ours are 1 MiB)
 MAX_RECORD_BYTES = MAX_CHUNK_MIB << 20  # any other record read into memory (attachments are skipped)
 BLOCK_ROWS = 65536  # rows checked at a time once read (bounds the temporaries of an hour's rows)
+BATCH_BYTES = 8 << 20  # indexed chunks decoded together up to this many bytes (numpy's calls amortized)
 IMU_TYPES = ("sensor_msgs/msg/Imu", "sensor_msgs/Imu")
 MAG_TYPES = ("sensor_msgs/msg/MagneticField", "sensor_msgs/MagneticField")
 OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK = 1, 2, 3, 4, 5, 6
@@ -44,7 +50,8 @@ OP_MESSAGE_INDEX, OP_ATTACHMENT, OP_DATA_END = 7, 9, 15
 UT_PER_T = 1e6
 _MSG_HEAD = struct.Struct("<BQHIQQ")  # opcode, record length, channel, sequence, log time, publish time
 _REC_HEAD = struct.Struct("<BQ")
-_INFO_T = re.compile(rb'\{"type":"sample","seq":-?\d+,"t":([-+0-9.eE]{1,32})[,}]')
+FIXED_LAYOUT = True  # standard Imu/MagneticField messages decoded a chunk at a time (mcap_fixed.py); False:
+# every message through mcap-ros2-support's decoder (the tests' oracle)
 
 
 class McapReadError(RecordingError):
@@ -178,6 +185,14 @@ class _Walker:
         self.stopped: str | None = None
         self.library = ""
         self.messages = 0
+        # indexed chunks not decoded yet: their data one after the other in one buffer (reused), and
+        # their messages (_indexed); a quick look (max_rows) goes chunk by chunk
+        self.batch_bytes = BATCH_BYTES if max_rows is None else 0
+        self._buffer: bytearray | None = None
+        self._used = 0
+        self._batch: list = []
+        self._batch_buf = None  # (the batch's chunks: buf[at:at + size] each)
+        self._taken = False  # a batch taken since the walk's last step
         try:  # rows' room: one per 16 bytes of file at most (only the pages written are ever touched)
             self.capacity = max(4096, path.stat().st_size // 16) if max_rows is None else max_rows + 4096
         except OSError:
@@ -208,8 +223,15 @@ class _Walker:
             pass
 
     def _walk_steps(self, f, stop_when: Callable[[], bool], collect: bool = True):
-        """The walk through the file's records, yielding after each chunk's rows are taken (and before
-        `stop_when` is asked)."""
+        """The walk through the file's records, yielding after each chunk's rows are taken (a batch of
+        indexed chunks' rows: `_indexed`), and before `stop_when` is asked."""
+        for _ in self._record_steps(f, stop_when, collect):
+            if self._taken or not self._batch:  # (rows taken since the last step, or none held back)
+                self._taken = False
+                yield
+        self._take_batch()
+
+    def _record_steps(self, f, stop_when: Callable[[], bool], collect: bool):
         offset = 8
         pending: list = []  # a chunk (body, offset) and the message index records after it
 
@@ -294,25 +316,42 @@ class _Walker:
             (rlen,) = struct.unpack_from("<Q", body, 32 + clen)
         except (struct.error, UnicodeDecodeError):
             raise self._fail(f"malformed chunk at byte {offset}") from None
-        data = body[40 + clen:40 + clen + rlen]
+        data = memoryview(body)[40 + clen:40 + clen + rlen]
         if len(data) != rlen:
             raise self._fail(f"malformed chunk at byte {offset}: its records run past its end")
         if size > MAX_CHUNK_MIB << 20:
             raise self._fail(f"chunk at byte {offset} declares {size / 2**20:.0f} MiB uncompressed "
                              f"(limit {MAX_CHUNK_MIB} MiB): refused")
-        raw = self._decompress(compression, data, size, offset)
+        batched = bool(collect and indexes and size + 1 <= self.batch_bytes)
+        if batched:  # decompressed after the batch's chunks (the batch decoded first if it is full)
+            if self._used + size + 1 > self.batch_bytes:
+                self._take_batch()
+            if self._buffer is None:
+                self._buffer = bytearray(self.batch_bytes)
+            at = self._used
+            raw = self._decompress(compression, data, size, offset, memoryview(self._buffer)[at:at + size + 1])
+            buf = memoryview(self._buffer)[:at + size]
+        else:
+            at = 0
+            buf = raw = self._decompress(compression, data, size, offset)
         if crc and zlib.crc32(raw) != crc:
             raise self._fail(f"chunk at byte {offset}: CRC mismatch (the file is damaged)")
-        if collect and indexes and self._indexed(raw, indexes):
+        if collect and indexes and self._indexed(buf, at, size, offset, indexes):
+            self._batch_buf = buf
+            if batched:
+                self._used = at + size
+            else:
+                self._take_batch()
             return
+        self._take_batch()  # (the rows in file order)
         self._records(raw, 0, len(raw), None, offset, collect, single=False)
 
-    def _indexed(self, raw: bytes, indexes: list[bytes]) -> bool:
-        """The chunk's messages found through the message index records after it (no walk through
-        its records), when every channel is known and every offset points at its message; False
-        (nothing taken) otherwise, and the chunk is walked."""
-        b = np.frombuffer(raw, dtype=np.uint8)
-        found = []
+    def _indexed(self, buf, at: int, size: int, offset: int, indexes: list[bytes]) -> bool:
+        """The chunk's messages (its data: buf[at:at + size]) found through the message index records
+        after it (no walk through its records), when every channel is known: added to the batch
+        (where every offset is checked to point at its message, `_located`). False (nothing taken)
+        otherwise, and the chunk is walked."""
+        parts = []
         total = 0
         for body in indexes:
             if len(body) < 6:
@@ -326,35 +365,94 @@ class _Walker:
             total += nbytes // 16
             if not (ch.kind is not None and self._keep(ch)) or not nbytes:
                 continue
-            entries = np.frombuffer(body, dtype="<u8", count=nbytes // 8, offset=6).reshape(-1, 2)
-            if (entries[:, 1] > len(b) - 31).any():
-                return False
-            off = np.sort(entries[:, 1].astype(np.int64))  # file order
-            head = b[off[:, None] + np.arange(31)]
-            if (head[:, 0] != OP_MESSAGE).any() or (head[:, 9:11].copy().view("<u2")[:, 0] != cid).any():
-                return False
-            length = head[:, 1:9].copy().view("<u8")[:, 0]
-            if (length < 22).any() or (length > len(b)).any():
-                return False
-            ends = off + 9 + length.astype(np.int64)
-            if (ends > len(b)).any():
-                return False
-            found.append((ch, off + 31, ends, head[:, 15:23].copy().view("<u8")[:, 0]))
-        self.messages += total
-        for ch, starts, ends, log in found:
-            self._take(ch, raw, starts, ends, log)
+            parts.append((ch, np.frombuffer(body, dtype="<u8", count=nbytes // 8, offset=6)[1::2]))
+        self._batch.append((at, size, offset, total, parts))
         return True
 
-    def _decompress(self, compression: str, data: bytes, size: int, offset: int) -> bytes:
+    def _take_batch(self) -> None:
+        """The batch's messages decoded, each channel's at once (its chunks' data: one buffer, the
+        last chunk's `buf`). A chunk whose index does not point at its messages is walked instead."""
+        batch, self._batch, self._used = self._batch, [], 0
+        if not batch:
+            return
+        self._taken = True
+        buf = self._batch_buf
+        found = self._located(buf, batch)
+        if found is None:  # an index lies: each chunk on its own, in order, a liar walked
+            for item in batch:
+                found = self._located(buf, [item])
+                if found is None:
+                    at, size, offset = item[:3]
+                    self._records(buf[at:at + size], 0, size, None, offset, True, single=False)
+                    continue
+                self.messages += item[3]
+                for ch, starts, ends, log in found:
+                    self._take(ch, buf, starts, ends, log)
+            return
+        self.messages += sum(item[3] for item in batch)
+        for ch, starts, ends, log in found:
+            self._take(ch, buf, starts, ends, log)
+
+    def _located(self, buf, batch: list) -> list | None:
+        """Per channel of the chunks in `batch`, its messages' data offsets in `buf` (file order),
+        ends and log times, when every index entry points at a message of its channel inside its
+        chunk and no two messages overlap; None otherwise."""
+        per_channel: dict[int, tuple] = {}
+        for at, size, _offset, _total, parts in batch:
+            for ch, offsets in parts:
+                entry = per_channel.setdefault(ch.id, (ch, [], []))
+                entry[1].append(offsets.astype(np.int64) + at)
+                entry[2].append(np.full(len(offsets), at + size, dtype=np.int64))
+        found, spans = [], []
+        for ch, offsets, limits in per_channel.values():
+            off, hi = (np.concatenate(offsets), np.concatenate(limits)) if len(offsets) > 1 else (offsets[0], limits[0])
+            if (off > hi - 31).any():
+                return None
+            if (off[1:] < off[:-1]).any():  # file order (an index need not be)
+                order = np.argsort(off, kind="stable")
+                off, hi = off[order], hi[order]
+            head = records_at(buf, off, MESSAGE_HEAD)
+            if (head["op"] != OP_MESSAGE).any() or (head["channel"] != ch.id).any():
+                return None
+            length = head["length"]
+            if (length < 22).any() or (length > MAX_RECORD_BYTES).any():
+                return None
+            ends = off + 9 + length.astype(np.int64)
+            if (ends > hi).any():
+                return None
+            found.append((ch, off + 31, ends, head["log_time"]))
+            spans.append(np.stack([off, ends]))
+        if len(spans) > 1 or (spans and len(spans[0][0]) > 1):
+            # no two entries on one message (nor messages overlapping): never more read than the chunks
+            spans = np.concatenate(spans, axis=1)
+            spans = spans[:, np.argsort(spans[0], kind="stable")]
+            if (spans[0, 1:] < spans[1, :-1]).any():
+                return None
+        return found
+
+    def _decompress(self, compression: str, data, size: int, offset: int, into: memoryview | None = None):
+        """The chunk's `size` bytes, decompressed (never more than size + 1 of them); `into`: into
+        this room (size + 1 bytes), a view of the bytes is returned."""
         try:
-            if compression == "":
-                raw = data
-            elif compression == "zstd":
+            if compression == "zstd":
                 import zstandard
-                raw = zstandard.ZstdDecompressor().stream_reader(io.BytesIO(data)).read(size + 1)
-            elif compression == "lz4":
-                import lz4.frame
-                raw = lz4.frame.LZ4FrameDecompressor().decompress(data, max_length=size + 1)
+                reader = zstandard.ZstdDecompressor().stream_reader(data)
+                if into is None:
+                    raw = reader.read(size + 1)
+                else:
+                    n = got = 0
+                    while n < len(into) and (got := reader.readinto(into[n:])):
+                        n += got
+                    raw = into[:n]
+            elif compression in ("", "lz4"):
+                if compression == "":
+                    raw = data
+                else:
+                    import lz4.frame
+                    raw = lz4.frame.LZ4FrameDecompressor().decompress(data, max_length=size + 1)
+                if into is not None and len(raw) <= len(into):
+                    into[:len(raw)] = raw
+                    raw = into[:len(raw)]
             else:
                 raise self._fail(f"chunk at byte {offset}: unknown compression {compression[:20]!r}")
         except McapReadError:
@@ -419,32 +517,35 @@ class _Walker:
             log = np.array(ch.log, dtype=np.uint64)
             ch.starts, ch.ends, ch.log = [], [], []
         if ch.kind == "info":
-            ch.times.append(_info_times(buf, starts))
+            ch.times.append(info_times(buf, starts, ends))
             return
         width = 37 if ch.kind == "imu" else 12
         if ch.standard is None:
             ch.standard = _standard_shape(ch, IMU_SHAPE if width == 37 else MAG_SHAPE)
         k = len(starts)
-        values, stamp = np.empty((k, width)), np.empty(k)
-        ok = _fixed_layout(buf, starts, ends, width, values, stamp) if ch.standard else np.zeros(k, bool)
+        used = _USED_IMU if width == 37 else _USED_MAG
+        values, stamp = np.empty((k, len(used))), np.empty(k)
+        ok = (cdr_layout(buf, starts, ends, width, used, values, stamp) if ch.standard and FIXED_LAYOUT
+              else np.zeros(k, bool))
         for i in np.flatnonzero(~ok):
             if ch.generic is None:
                 ch.generic = _generic_decoder(ch, width, self._fail)
-            values[i], stamp[i] = ch.generic(bytes(buf[starts[i]:ends[i]]))
-        if width == 37:
+            every, stamp[i] = ch.generic(bytes(buf[starts[i]:ends[i]]))
+            values[i] = [every[j] for j in used]
+        if width == 37:  # (values: orientation x y z w, its covariance[0], gyro, its [0], accel, its [0])
             rows = np.empty((k, 14))
             rows[:, 0] = stamp
-            rows[:, 1:4] = values[:, 25:28]
-            rows[:, 1:4][values[:, 28] == -1] = np.nan
-            rows[:, 4:7] = values[:, 13:16]
-            rows[:, 4:7][values[:, 16] == -1] = np.nan
+            rows[:, 1:4] = values[:, 9:12]
+            rows[:, 1:4][values[:, 12] == -1] = np.nan
+            rows[:, 4:7] = values[:, 5:8]
+            rows[:, 4:7][values[:, 8] == -1] = np.nan
             rows[:, 7:10] = np.nan
             rows[:, 10:14] = from_xyzw(values[:, 0:4])
             rows[:, 10:14][values[:, 4] == -1] = np.nan
         else:
             rows = np.empty((k, 4))
             rows[:, 0] = stamp
-            rows[:, 1:4] = values[:, 0:3]
+            rows[:, 1:4] = values
         self._append(ch, rows, log.astype(np.int64))
 
     def _append(self, ch: _Channel, rows: np.ndarray, log: np.ndarray) -> None:
@@ -485,6 +586,7 @@ class _Walker:
                 if cid not in self.channels:
                     self.channels[cid] = _Channel(cid, topic, encoding, self.schemas.get(sid))
             elif op == OP_MESSAGE:  # a message outside any chunk (an unchunked file)
+                self._take_batch()  # (the rows in file order)
                 cid, _seq, log_time = struct.unpack_from("<HIQ", buf, pos)
                 self.messages += 1
                 ch = self.channels.get(cid)
@@ -680,37 +782,16 @@ def _standard_shape(ch: _Channel, shape: list[tuple[str, str]]) -> bool:
     return all(sections.get(dep) in (None, fields) for dep, fields in DEPENDENCY_SHAPES.items())
 
 
-_USED_IMU = np.array([0, 1, 2, 3, 4, 13, 14, 15, 16, 25, 26, 27, 28])  # orientation, cov[0]; gyro, cov[0]; accel
-_USED_MAG = np.array([0, 1, 2])
+# the doubles of a message used: orientation x y z w and its covariance[0], angular velocity and its
+# covariance[0], linear acceleration and its covariance[0]; a MagneticField's field
+_USED_IMU = (0, 1, 2, 3, 4, 13, 14, 15, 16, 25, 26, 27, 28)
+_USED_MAG = (0, 1, 2)
 
 
-def _fixed_layout(buf: bytes, s: np.ndarray, e: np.ndarray, width: int, out: np.ndarray | None, stamp: np.ndarray
+def _fixed_layout(buf, s: np.ndarray, e: np.ndarray, width: int, out: np.ndarray | None, stamp: np.ndarray
                   ) -> np.ndarray:
-    """Decodes little-endian CDR of the standard layout in place (`out` None: the stamps only);
-    False where a message is not."""
-    b = np.frombuffer(buf, dtype=np.uint8)
-    size = len(b)
-    ok = (e - s >= 16) & (e <= size)
-    s_ok = np.where(ok, s, 0)
-    ok &= (b[s_ok] == 0) & (b[s_ok + 1] == 1)
-    le = lambda at, n: b[(at[:, None] + np.arange(n))].copy()  # noqa: E731
-    head = le(np.where(ok, s_ok, 0), 16)
-    sec = head[:, 4:8].view("<i4")[:, 0].astype(np.int64)
-    nsec = head[:, 8:12].view("<u4")[:, 0].astype(np.int64)
-    name_len = head[:, 12:16].view("<u4")[:, 0].astype(np.int64)
-    base = s_ok + 4 + ((12 + name_len + 7) & ~7)
-    ok &= (name_len <= 4096) & (base + width * 8 <= e)
-    base = np.where(ok, base, 0)
-    used = _USED_IMU if width == 37 else _USED_MAG  # the doubles the rows are made of (the others unread)
-    if out is None:
-        stamp[ok] = (sec[ok] * 1_000_000_000 + nsec[ok]) / 1e9
-        return ok
-    for r in np.unique(base[ok] % 8).tolist():  # doubles read through a float64 view of the buffer
-        rows = ok & (base % 8 == r)
-        words = np.frombuffer(buf, dtype="<f8", count=(size - r) // 8, offset=r)
-        out[np.ix_(rows, used)] = words[((base[rows] - r) // 8)[:, None] + used]
-        stamp[rows] = (sec[rows] * 1_000_000_000 + nsec[rows]) / 1e9
-    return ok
+    """(mcap_blocks' name) `cdr_layout` of every double, or of the stamps alone (`out` None)."""
+    return cdr_layout(buf, s, e, width, range(width), out, stamp)
 
 
 def _generic_decoder(ch: _Channel, width: int, fail):
@@ -747,22 +828,21 @@ def _generic_decoder(ch: _Channel, width: int, fail):
     return decode
 
 
-def _info_times(buf: bytes, starts: np.ndarray) -> np.ndarray:
-    """The exact sensor times of our `/imuscope` sample messages starting at `starts`, in file order
-    (numpy's correctly rounded parse of the decimal text); config messages have none."""
-    match = _INFO_T.match
-    found = [m.group(1) for m in map(match, [buf] * len(starts), starts.tolist()) if m is not None]
-    if not found:
-        return np.empty(0)
-    try:
-        return np.array(found, dtype="S32").astype(np.float64)
-    except ValueError:
-        return np.full(len(found), np.nan)
-
-
 def _microtesla(field_T: np.ndarray) -> np.ndarray:
-    """Tesla -> uT: the short decimal back where one round-trips (a real sensor's values), else
-    the product (within one unit in the last place)."""
+    """Tesla -> uT (k x 3): the short decimal back where one round-trips (a real sensor's values),
+    else the product (within one unit in the last place). A reading repeated in the next rows (a
+    magnetometer slower than the IMU) is converted once."""
+    field_T = np.ascontiguousarray(field_T, dtype=np.float64)
+    if field_T.ndim == 2 and len(field_T) > 1:
+        bits = field_T.view(np.int64)  # (bits: -0.0 and 0.0 stay apart)
+        new = np.ones(len(field_T), dtype=bool)
+        new[1:] = (bits[1:] != bits[:-1]).any(axis=1)
+        if not new.all():
+            return _microtesla_each(field_T[new])[np.cumsum(new) - 1]
+    return _microtesla_each(field_T)
+
+
+def _microtesla_each(field_T: np.ndarray) -> np.ndarray:
     value = field_T * UT_PER_T
     out = value.copy()
     todo = np.flatnonzero(np.isfinite(value))

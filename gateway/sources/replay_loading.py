@@ -27,7 +27,7 @@ import numpy as np
 
 from ..outputs.csv_recording import BLOCK_BYTES, RecordingError, read_narrow_blocks
 from ..outputs.mcap_blocks import imu_stream
-from ..outputs.mcap_reader import read_imu, refused_rows
+from ..outputs.mcap_reader import BATCH_BYTES, read_imu, refused_rows
 from ..sample import ImuSample, sample_problem
 from .replay_arrays import ReplayArrays, mcap_replay_arrays
 
@@ -116,7 +116,8 @@ class ReplayLoad:
             prefix = len(first)
             self._publish(first)
             self._check_cancelled()
-        stream = imu_stream(self.path, self.topic) if large else None
+        # (chunks decoded a batch at a time: a replay holds the whole recording anyway)
+        stream = imu_stream(self.path, self.topic, batch_bytes=BATCH_BYTES) if large else None
         if stream is None:  # (a small file, or one that needs the whole read: chunks out of order...)
             imu = read_imu(self.path, self.topic)
             for note in imu.notes:
@@ -129,10 +130,9 @@ class ReplayLoad:
         for blocks, block in enumerate(stream.blocks(), start=1):
             self._check_cancelled()
             raw = ~np.isnan(block[:, 1]) & ~np.isnan(block[:, 4])
-            fused = ~raw if stream.ours else ~np.isnan(block[:, 10]) | ~raw
-            if fused.any():
-                block[fused, 1:7] = np.nan  # played as the orientation the file gives
-            columns.append(block)
+            if stream.ours:  # (ours: the orientation beside raw values is the filter's, run again)
+                block[raw, 10:14] = np.nan
+            columns.append(block)  # a row with an orientation plays it (its raw values go along)
             self.fraction = min(columns.n / max(stream.imu_total, 1), 0.999)
             if (columns.n > prefix and not published) or (published and blocks % PUBLISH_EVERY_BLOCKS == 0):
                 self._publish(columns.arrays(), new_generation=not published)
@@ -166,6 +166,10 @@ class ReplayLoad:
         raw = ~np.isnan(a[:, 0])
         q = block[:, 10:14] if block.shape[1] == 14 else np.full((len(block), 4), np.nan)
         fused_q = np.where(raw[:, None], np.nan, q)  # a recorded orientation beside raw values is not played
+        if block.shape[1] == 14:
+            if not block.flags.writeable:
+                block = block.copy()
+            block[:, 10:14] = fused_q  # (the filter's output of a row recorded with its raw values)
         bad = refused_rows(t, a, g, m, fused_q)
         if not bad.any():
             return block
@@ -213,14 +217,14 @@ class _Columns:
         n, k = self.n, len(block)
         if n + k > len(self.t):
             self._alloc(max(n + k, len(self.t) * 3 // 2))
-        if block.shape[1] == 14 and self.q is None and np.isnan(block[:, 1]).any():
+        # (the loaders leave a quaternion only on the rows that play it: a fused row)
+        if block.shape[1] == 14 and self.q is None and (~np.isnan(block[:, 10])).any():
             self.q = np.empty((len(self.t), 4))  # the first fused row: rows before it have none
             self.q[:n] = np.nan
         self.t[n:n + k], self.a[n:n + k] = block[:, 0], block[:, 1:4]
         self.g[n:n + k], self.m[n:n + k] = block[:, 4:7], block[:, 7:10]
         if self.q is not None:
             self.q[n:n + k] = block[:, 10:14] if block.shape[1] == 14 else np.nan
-            self.q[n:n + k][~np.isnan(self.a[n:n + k, 0])] = np.nan  # only the fused rows' is played
         self.n = n + k
 
     def arrays(self) -> ReplayArrays:
