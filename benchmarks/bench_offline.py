@@ -1,7 +1,7 @@
 """Offline speed: `python -m gateway filter` on a 1-hour 400 Hz recording (1.44 M rows), CSV or MCAP
 in and out, with the default filter (vqf), each in a child process (wall, CPU and its own peak RSS:
-measured_child.py); beside it the anchor, in this process and the same minute: the filter's own batch
-update on the same arrays, no files. Prints seconds, the ratios and the machine's load (target,
+measured_child.py); beside each run the anchor, in this process: the filter's own batch update on the
+same arrays, no files. Prints seconds, the ratios and the machine's load (target,
 issue 21: <= 5 s). `others=True` (`--all`) adds every other filter on the CSV.
 
     python -m benchmarks offline
@@ -62,23 +62,24 @@ def run(seconds: float = 3600.0, others: bool = False, repeats: int = 2) -> list
                        capture_output=True)
         load = os.getloadavg()[0]
         name = DEFAULT_FILTER
-        anchors = [_anchor(src, name) for _ in range(repeats)]
-        best_anchor = min(x["seconds"] for x in anchors)
-        best_anchor_cpu = min(x["cpu_s"] for x in anchors)
         for label, inp, outp in (("CSV -> CSV", src, "q.csv"), ("CSV -> MCAP", src, "q1.mcap"),
                                  ("MCAP -> MCAP", mcap, "q.mcap"), ("MCAP -> CSV", mcap, "q2.csv")):
-            runs = []
-            for _ in range(repeats):
+            runs, anchors = [], []
+            for _ in range(repeats):  # (the anchor beside each run: the load moves within minutes)
                 (Path(tmp) / outp).unlink(missing_ok=True)
                 runs.append(_filter(inp, Path(tmp) / outp, name))
-            best = min(x["seconds"] for x in runs)
+                anchors.append(_anchor(src, name))
+            best, best_anchor = min(x["seconds"] for x in runs), min(x["seconds"] for x in anchors)
             out.append({"filter": f"{name} (default)", "files": label, "rows": rows,
                         "wall s (runs)": " ".join(f"{x['seconds']:.2f}" for x in runs),
                         "CPU s (runs)": " ".join(f"{x['cpu_s']:.2f}" for x in runs),
                         "peak RSS MiB": round(max(x["peak_rss_MiB"] for x in runs)),
                         "anchor: batch update on the arrays, wall s": " ".join(f"{x['seconds']:.2f}" for x in anchors),
+                        "anchor CPU s": " ".join(f"{x['cpu_s']:.2f}" for x in anchors),
                         "ratio wall (best)": round(best / best_anchor, 1),
-                        "ratio CPU (best)": round(min(x["cpu_s"] for x in runs) / best_anchor_cpu, 1),
+                        "ratio CPU (best)": round(min(x["cpu_s"] for x in runs) / min(x["cpu_s"] for x in anchors), 1),
+                        "target <= 5 s wall": "met" if best <= 5.0 else "not met",
+                        "load (1 min)": f"{os.getloadavg()[0]:.2f}",
                         "samples_per_s": round(rows / best)})
         if others:
             for other in [f for f in FILTERS if f != DEFAULT_FILTER]:

@@ -211,6 +211,11 @@ class OrientationFilter(abc.ABC):
             out[i] = update(t, tuple(g), tuple(a), mi)
         return out
 
+    def start_batches(self, t_s) -> None:
+        """Before `run_batch` over a recording a block at a time: whatever the filter would take from
+        all of the recording in one `run_batch` (`t_s`, all its times), so the blocks give the very
+        floats one call gives. Per-sample filters take nothing (their `run_batch` carries the state)."""
+
     def _step(self, t_s: float, accel_mps2: Vector3) -> float | None:
         """The time step to integrate, or None on the first sample / after a gap.
 

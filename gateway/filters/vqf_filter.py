@@ -221,6 +221,20 @@ class VQFFilter(OrientationFilter):
         except ValueError:
             self.q = IDENTITY
 
+    def start_batches(self, t_s) -> None:
+        """Sets VQF's sample time from a whole recording's times `t_s`: `rate_hz`, or the median time
+        step (as one `run_batch` over all of it would), so later `run_batch` calls over blocks of
+        the recording give the very floats one call over all of it gives. No-op once VQF runs."""
+        if self._vqf is not None:
+            return
+        if self.params.rate_hz is not None:
+            ts = 1.0 / self.params.rate_hz
+        else:
+            steps = np.diff(np.asarray(t_s, dtype=float))
+            steps = steps[(steps > 0) & (steps <= 0.5)]
+            ts = float(np.median(steps)) if len(steps) else 0.01
+        self._make(ts)
+
     def run_batch(self, t_s, gyro_radps, accel_mps2, mag_uT=None):
         """VQF's compiled batch update. The sample time is the median time step (or `rate_hz`);
         magnetometer rows with NaN are held from the last reading for `mag_hold_s`, longer gaps run 6D."""
@@ -233,13 +247,7 @@ class VQFFilter(OrientationFilter):
         if self._start_t_s is None:
             self._start_t_s = float(t[0])
         if self._vqf is None:
-            if self.params.rate_hz is not None:
-                ts = 1.0 / self.params.rate_hz
-            else:
-                steps = np.diff(t)
-                steps = steps[(steps > 0) & (steps <= 0.5)]
-                ts = float(np.median(steps)) if len(steps) else 0.01
-            self._make(ts)
+            self.start_batches(t)
         mag, has_mag = self._batch_mag(t, mag_uT)
         out = np.empty((n, 4))
         # runs of samples with / without a magnetometer reading
