@@ -47,6 +47,8 @@ def test_the_noise_page_draws_the_report_of_a_recording(page: Page, gateway_proc
     errors = []
     page.on("pageerror", lambda e: errors.append(str(e)))
     page.goto(g.http_url + "/")
+    # (the buttons work once the page's modules load, after the 3D view's first picture)
+    expect(page.get_by_test_id("connection")).to_have_text("connected", timeout=timeout_s(15) * MS)
     page.get_by_role("button", name="recordings", exact=True).click()
     link = page.get_by_role("link", name=f"noise report of {NAME}")
     expect(link).to_be_visible(timeout=timeout_s(10) * MS)

@@ -186,3 +186,27 @@ def test_apply_saves_beside_the_calibration_the_gateway_shows_it_and_undo_takes_
     nothing = noise("--undo", "--device", "sim")
     assert nothing.returncode == 1 and "no noise settings to undo" in nothing.stderr
     assert len(nothing.stderr.strip().splitlines()) == 1
+
+
+def test_the_command_and_the_dashboard_read_csv_and_mcap_through_recording_columns(tmp_path, monkeypatch):
+    from pathlib import Path
+
+    from gateway.analysis.noise_input import read_sensors
+    from gateway.cli.export import run_export
+    from gateway.outputs import recording_columns, recordings_noise
+    c = simulate("still", 20, rate_hz=50, seed=4)
+    csv, mcap = tmp_path / "still.csv", tmp_path / "still.mcap"
+    write_csv(csv, c)
+    assert run_export([str(csv), "-o", str(mcap)]) == 0
+    calls = []
+    real = recording_columns.read_columns
+    monkeypatch.setattr(recording_columns, "read_columns",
+                        lambda path, topic=None, **kw: calls.append(Path(path).suffix) or real(path, topic, **kw))
+    (t_csv, from_csv), (t_mcap, from_mcap) = read_sensors(csv), read_sensors(mcap)
+    assert calls == [".csv", ".mcap"] and len(t_csv) == 1000
+    assert np.array_equal(t_csv, t_mcap)
+    for sensor in ("gyro", "accel", "mag"):  # the export's exact floats, read back
+        assert np.array_equal(from_csv[sensor], from_mcap[sensor])
+    # an output does not reach into a command (the data flow): its reader comes from analysis/
+    source = Path(recordings_noise.__file__).read_text()
+    assert "..cli" not in source and "from ..analysis.noise_input import read_sensors" in source

@@ -40,19 +40,8 @@ def noise_parser() -> Parser:
     return p
 
 
-def read_sensors(path: Path):
-    """(t_s, {"gyro", "accel", "mag": (N, 3)}) from a CSV v1 or MCAP recording (RecordingError)."""
-    from ..outputs.mcap_recording import is_mcap_path
-    if is_mcap_path(path):
-        from ..outputs.mcap_reader import read_imu
-        imu = read_imu(path)  # its IMU topic (the only one, else /imu)
-        return imu.t_s, {"gyro": imu.gyro_radps, "accel": imu.accel_mps2, "mag": imu.mag_uT}
-    from ..outputs.csv_recording import read_arrays
-    rec = read_arrays(path)
-    return rec.t_s, {"gyro": rec.gyro_radps, "accel": rec.accel_mps2, "mag": rec.mag_uT}
-
-
 def run_noise(argv: list[str]) -> int:
+    from ..analysis.noise_input import read_sensors
     from ..analysis.noise_report import NoiseReportError, noise_report
     from ..analysis.noise_markdown import markdown
     from ..calibration import noise_settings

@@ -34,8 +34,8 @@ def is_noise_path(path: str) -> bool:
 
 
 def _report_bytes(directory, name: str) -> tuple[int, bytes]:
+    from ..analysis.noise_input import read_sensors
     from ..analysis.noise_report import NoiseReportError, noise_report
-    from ..cli.noise import read_sensors
     from .csv_recording import RecordingError
     key = _file_key(directory, name)
     if key is None:
