@@ -20,7 +20,8 @@ every viewer as a `history` (a late joiner's message: the charts show the record
 not a blank one), the same rows a straight run gives. The same pass gives `replay_curves`: the
 filters' Euler angles and quaternions over the whole recording, and the sensors' vectors
 (CURVE_POINTS points), sent when it ends.
-Switching filter or comparison starts a new pass; when it ends the filters are put in step with the
+Switching filter or comparison (or, in a file with an orientation of its own, between it and a
+filter over the raw fields) starts a new pass; when it ends the filters are put in step with the
 position again, in the worker thread (`_resync`): the kept state before the cursor, then the rows
 played meanwhile, until fewer than CATCH_UP_ROWS are left, which the event loop feeds before the
 pipeline takes the filters over. Nothing on the event loop grows with the recording.
@@ -323,7 +324,7 @@ class ReplayControl(StreamFeature):
         pipeline = self.gateway.pipeline
         compare = pipeline.compare_filter
         key = (id(source), repr(pipeline.filter.describe()), None if compare is None else repr(compare.describe()),
-               id(pipeline.calibration))
+               id(pipeline.calibration), id(source.arrays))  # (arrays: the recorded orientation or re-filtered)
         if key != self._key or self.checkpoints is None:
             if self.checkpoints is not None:
                 self.checkpoints.cancelled.set()

@@ -44,6 +44,14 @@ UNITS = {"t": "s", "rx": "s (unix time)", "accel_mps2": "m/s^2", "gyro_radps": "
          "mag_uT": "uT", "euler_deg": "deg"}
 
 
+def board_summary(source: Source) -> dict[str, Any] | None:
+    """The board as a person knows it, for hello / config / source: `{"id": "usb-2341-0043-SERIAL",
+    "name": "Arduino Uno"}` (id: what its calibration is kept under; name: the OS's, already bounded by
+    the source); None for a source the OS names no board for (a simulator, a pty, a replay)."""
+    name = source.board_name()
+    return None if name is None else {"id": source.device_name(), "name": name}
+
+
 class RateMeter:
     """The sample rate of the samples that arrived in the last `window_s` seconds, by their sensor
     time: a burst of arrivals (a link catching up, a replay at 2x) does not change the device's rate.
@@ -181,16 +189,38 @@ class Stream:
         return wire.ack("untare", tare_yaw_deg=0.0, from_seq=self.pipeline.next_seq)
 
     def _control_filter(self, request: dict[str, Any]) -> dict[str, Any]:
+        """set_filter NAME / compare NAME|null; set_filter null: a replay's recorded orientation (a
+        file that carries one: `Source.recorded_orientation`), a filter name there re-filters its
+        raw fields."""
         kind, name = request["type"], request.get("name")
+        recorded = self.source.recorded_orientation()
+        if kind == "set_filter" and name is None and recorded is not None:
+            return self._play_recorded(kind, True)
         if not ((isinstance(name, str) and name in FILTERS) or (kind == "compare" and name is None)):
             return wire.error("bad-value", f'"name" must be one of {", ".join(FILTERS)}'
-                              + (" or null" if kind == "compare" else ""))
+                              + (" or null" if kind == "compare" else "")
+                              + (" or null (the recording's own orientation)" if recorded is not None else ""))
         if kind == "set_filter":
+            if recorded is not None and recorded["playing"]:
+                problem = self._play_recorded(kind, False)
+                if problem["type"] == "error":
+                    return problem
             self.pipeline.set_filter(name)
         else:
             self.pipeline.set_compare(name)
         self.publish_config()
         return wire.ack(kind, name=name, from_seq=self.pipeline.next_seq)
+
+    def _play_recorded(self, kind: str, playing: bool) -> dict[str, Any]:
+        """The source's own orientation (playing) or a filter over its raw fields: an ack or an error."""
+        try:
+            self.source.set_recorded_orientation(playing)
+        except ValueError as exc:
+            return wire.error("bad-value", str(exc))
+        self.pipeline.set_source_format(self.source.sends_fused_quaternions)
+        self.pipeline.set_filter(self.pipeline.filter.name)  # (from the next row's tilt, as after a switch)
+        self.publish_config()
+        return wire.ack(kind, name=None if playing else self.pipeline.filter.name, from_seq=self.pipeline.next_seq)
 
     # -- the source side -------------------------------------------------------------------
     async def pump(self) -> None:
@@ -298,7 +328,9 @@ class Stream:
                 "compare": None if fused or compare is None else compare.describe(),
                 "calibration": wire_summary(self.pipeline.calibration),
                 "device": device_config.device_summary(self.source),
-                "noise_settings": noise_summary(self.noise_settings)}
+                "board": board_summary(self.source),
+                "noise_settings": noise_summary(self.noise_settings),
+                "recorded_orientation": self.source.recorded_orientation()}
 
     def publish_config(self) -> None:
         self.hub.publish(wire.config(self.config()))

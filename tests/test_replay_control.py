@@ -50,6 +50,11 @@ def straight_run(path, filter_name: str) -> tuple[np.ndarray, np.ndarray]:
     return np.array(times), np.array(qs)
 
 
+def row_from(times: np.ndarray, t_s: float) -> int:
+    """The row a seek to t_s goes to: the first at or after it (the last if t_s is after it)."""
+    return min(int(np.searchsorted(times, t_s, side="left")), len(times) - 1)
+
+
 def gather(into: list, items) -> bool:
     """Appends items; True once `into` holds any (for conditions over what arrived so far)."""
     into.extend(items)
@@ -127,12 +132,13 @@ async def test_seek_gives_the_orientation_of_a_straight_run_at_that_time(recordi
         client, ws = await open_client(gw.url)
         async with ws:
             await client.control(action="pause")
-            for target in (13.37, 4.2, 19.0):  # forward, back, near the end
+            for target in (13.375, 4.2, 19.0):  # forward (between two rows), back, near the end
                 ack = await client.control(action="seek", t_s=target)
                 assert ack["type"] == "ack", ack
                 sample = await client.sample_with_seq(ack["from_seq"])
-                k = int(np.searchsorted(times, target, side="right")) - 1
+                k = row_from(times, target)
                 assert sample["t"] == pytest.approx(times[k], abs=1e-6)
+                assert ack["timeline"]["t_s"] == pytest.approx(times[k], abs=1e-6)  # the cursor reads it
                 assert q_of(sample) == pytest.approx(qs[k].tolist(), abs=2e-6)
                 async with asyncio.timeout(timeout_s(20)):  # later seeks start from a kept state
                     while not gw.feature("replay_control").checkpoints.done:
@@ -150,14 +156,14 @@ async def test_a_seek_sends_the_window_before_it_as_a_straight_run_gives_it(reco
         client, ws = await open_client(gw.url)
         async with ws:
             await client.control(action="pause")
-            for target, first_t in ((13.37, 3.37), (4.2, 0.0)):  # forward (a full window), back (the start)
+            for target, first_t in ((13.375, 3.38), (4.2, 0.0)):  # forward (a full window), back (the start)
                 await client.ws.send(json.dumps({"type": "replay_control", "action": "seek", "t_s": target}))
                 history = await client.until(lambda m: m["type"] == "history")
                 ack = await client.until(lambda m: m["type"] == "ack")
                 before = client.messages[:client.messages.index(history)]
                 assert not any(s["seq"] == ack["from_seq"] for m in before for s in samples_of(m))
                 got = history["samples"]
-                k = int(np.searchsorted(times, target, side="right")) - 1
+                k = row_from(times, target)
                 assert 0 < len(got) <= 500
                 assert got[-1]["t"] == pytest.approx(times[k - 1], abs=1e-6)  # the row before the cursor
                 assert got[0]["t"] == pytest.approx(first_t, abs=0.03)
@@ -232,6 +238,7 @@ async def test_step_emits_exactly_one_sample(recording):
                 assert ack["type"] == "ack"
                 start = len(client.messages)
                 sample = await client.sample_with_seq(ack["from_seq"])
+                assert ack["timeline"]["t_s"] == pytest.approx(sample["t"], abs=1e-6)  # the row stepped to
                 await client.until(timeline("paused"))
                 await client.until(timeline("paused"))  # a second later: still nothing else
                 stepped = [s for m in client.messages[start:] for s in samples_of(m)]

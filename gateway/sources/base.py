@@ -87,6 +87,11 @@ class Source(abc.ABC):
         """What identifies the board behind the source now (a USB identity), None: nothing does."""
         return None
 
+    def board_name(self) -> str | None:
+        """A name a person recognises for the board behind the source (`Arduino Uno`, from the OS's USB
+        listing), bounded and printable; None: no board, or none named."""
+        return None
+
     def former_device_names(self) -> list[str]:
         """Names this source's calibration may have been saved under before (oldest rule last)."""
         return []
@@ -109,6 +114,18 @@ class Source(abc.ABC):
         """The local magnetic field this source knows without measuring it, (norm uT, dip deg positive
         down), for its already calibrated magnetometer: only a simulator knows its world. None: not known."""
         return None
+
+    def recorded_orientation(self) -> dict | None:
+        """A replay of a file that carries its own orientation (a foreign MCAP's Imu with it set):
+        {"playing": True while that orientation plays (else a filter runs on the file's raw values),
+        "refilter": None if the raw values can be filtered instead, else why not (one line)}.
+        None for every other source."""
+        return None
+
+    def set_recorded_orientation(self, playing: bool) -> None:
+        """Plays the file's own orientation (True) or its raw values through the filter (False);
+        ValueError with one line if the source cannot."""
+        raise ValueError("this source has no recorded orientation to play: a filter runs on it")
 
     @abc.abstractmethod
     def events(self) -> AsyncIterator[SourceEvent]:

@@ -3,8 +3,11 @@ back at its recorded pace times SPEED, under control.
 
 An MCAP is read by `gateway/outputs/mcap_reader.py`: ours, or anyone's sensor_msgs/msg/Imu topic
 (TOPIC picks one of several). Our own files replay like their CSV (the filter runs on the raw
-values); a foreign Imu whose orientation is set plays that orientation as a fused source (`gateway
-filter` re-filters it from its raw fields). What the reader skipped is said once (`notes` in stats).
+values); a foreign Imu whose orientation is set plays that orientation as a fused source, and the
+operator may have its raw fields (angular velocity, acceleration, the MagneticField topic's field)
+re-filtered instead and back (`set_recorded_orientation`; the dashboard's filter select, `set_filter`
+with a name or null), unless they are marked unknown (`recorded_orientation()` says so in one line).
+What the reader skipped is said once (`notes` in stats).
 
 The recording is loaded once into arrays (float64: t, accel, gyro, mag, and the fused quaternion
 for rows that carry only one: ~115 MB for an hour at 400 Hz), so every sample is addressable by
@@ -106,12 +109,16 @@ class ReplaySource(Source):
         self.wall_start_unix_s: float | None = None  # when the first sample was taken, if the file tells
         self._mcap_log_start: float | None = None
         self.imu_topics: list[str] = []
+        self._recorded: bool = False  # the file carries an orientation of its own (a foreign fused MCAP)
+        self._refilter_problem: str | None = None  # why its raw fields cannot be filtered instead
+        self.refiltering = False  # the operator has the filter run on the raw fields instead
         self.rate_hz, self.sends_fused_quaternions = (_inspect_mcap(self) if is_mcap(self.path)
                                                       else _inspect(self.path))
         self.description = self._describe()
         self.arrays: ReplayArrays | None = None  # the whole recording, once loaded (the first events() starts it)
         self._load: ReplayLoad | None = None  # the background load (see replay_loading.py)
         self._rows: ReplayArrays | None = None  # what plays: the rows loaded so far, then `arrays`
+        self._loaded_rows: ReplayArrays | None = None  # the load's snapshot `_rows` shows (refiltered or not)
         self._generation = 0  # of the load's snapshot in _rows
         self.keep_open = False  # a controller is attached: wait at the end instead of ending
         self.listeners: list[Callable[[str], None]] = []  # told "changed", "loaded", "wrapped"
@@ -160,14 +167,19 @@ class ReplaySource(Source):
         load = self._load
         done = load.done  # (read before the snapshot: a done load's snapshot is its last)
         rows = load.snapshot()
-        if rows is not None and rows is not self._rows:
+        if rows is not None and rows is not self._loaded_rows:
             if self._rows is not None and load.generation != self._generation:
                 self.position_index = self._index_after(rows, self.position_index)  # (no seek while loading)
-            self._rows, self._generation = rows, load.generation
+            self._loaded_rows, self._generation = rows, load.generation
+            self._rows = rows.refiltered() if self.refiltering else rows
             if self.wall_start_unix_s is None and len(rows):
                 self.wall_start_unix_s = wall_start(self.path, rows, self._mcap_log_start)
         if done and self.arrays is None and load.error is None:
-            self.arrays = self._rows if self._rows is not None else rows
+            if self._rows is None:
+                self._loaded_rows = self._rows = rows
+            self.arrays = self._rows
+            if self._recorded and self._loaded_rows is not None:  # (the whole file decides, not its first rows)
+                self._refilter_problem = None if self._loaded_rows.refilterable() else NOT_REFILTERABLE
 
     def _index_after(self, rows: ReplayArrays, played: int) -> int:
         """The index in `rows` after the rows [0, played) of what played so far (by their time)."""
@@ -181,6 +193,28 @@ class ReplaySource(Source):
         if self.arrays is not None:
             return None
         return 0.0 if self._load is None else round(self._load.fraction, 3)
+
+    # -- the recorded orientation or a filter ---------------------------------------------------
+    def recorded_orientation(self) -> dict | None:
+        if not self._recorded:
+            return None
+        return {"playing": not self.refiltering, "refilter": self._refilter_problem}
+
+    def set_recorded_orientation(self, playing: bool) -> None:
+        """The file's own orientation (True), or its raw fields through the filter (False), from the
+        next row on; ValueError (one line) when the file has no orientation of its own, its raw
+        fields are marked unknown, or it is still loading."""
+        if not self._recorded:
+            raise ValueError("this recording carries no orientation of its own: the filter runs on its raw values")
+        if playing == (not self.refiltering):
+            return
+        if not playing and self._refilter_problem is not None:
+            raise ValueError(self._refilter_problem)
+        self._loaded()  # (raises while loading: the seeks' kept states need the whole recording)
+        self.refiltering = not playing
+        self.arrays = self._rows = self._loaded_rows.refiltered() if self.refiltering else self._loaded_rows
+        self.sends_fused_quaternions = playing
+        self._changed_now()
 
     # -- the operator's controls ----------------------------------------------------------------
     def pause(self) -> None:
@@ -197,8 +231,8 @@ class ReplaySource(Source):
         self._changed_now()
 
     def seek(self, t_s: float) -> int:
-        """Goes to the last row at or before t_s (the first row if t_s is before it); that row is
-        emitted at once, playing or not. Returns its index."""
+        """Goes to the first row at or after t_s (the last row if t_s is after it): the row the replay
+        continues from, emitted at once, playing or not. Returns its index."""
         return self.seek_index(self.index_at(t_s))
 
     def seek_index(self, i: int) -> int:
@@ -213,8 +247,9 @@ class ReplaySource(Source):
         return i
 
     def index_at(self, t_s: float) -> int:
+        """The first row at or after t_s (the last row if t_s is after it)."""
         arrays = self._loaded()
-        return max(int(np.searchsorted(arrays.t_s, t_s, side="right")) - 1, 0)
+        return min(int(np.searchsorted(arrays.t_s, t_s, side="left")), len(arrays) - 1)
 
     def set_speed(self, speed: float) -> None:
         if not MIN_SPEED <= speed <= MAX_SPEED:
@@ -243,13 +278,15 @@ class ReplaySource(Source):
         self._changed_now()
 
     def position(self) -> dict:
-        """Where the replay is: state, the time of the row last played (s), the range, speed, loop
+        """Where the replay is: state, the time of the row last played (s) or, right after a seek
+        or step, of the row it goes to (the one the replay continues from), the range, speed, loop
         (while the recording loads: its end is not known yet, None)."""
         arrays = self._rows
         if arrays is None or not len(arrays):
             return {"state": self.state, "t_s": None, "start_s": None, "end_s": None,
                     "speed": self.speed, "loop": self.loop}
-        shown = min(max(self.position_index - 1, 0), len(arrays) - 1)
+        shown = self._emit_now if self._emit_now is not None else self.position_index - 1
+        shown = min(max(shown, 0), len(arrays) - 1)
         end = round(float(arrays.t_s[-1]), 6) if self.arrays is not None else None
         return {"state": self.state, "t_s": round(float(arrays.t_s[shown]), 6),
                 "start_s": round(float(arrays.t_s[0]), 6), "end_s": end,
@@ -379,6 +416,10 @@ class ReplaySource(Source):
         return text.replace(f"{self.path}:", "line ").replace(str(self.path), self.path.name)
 
 
+NOT_REFILTERABLE = ("its angular velocity or linear acceleration is marked unknown (covariance[0] = -1): "
+                    "the recorded orientation is all it has, it cannot be re-filtered")
+
+
 def _plausible_wall_clock(t: float | None) -> float | None:
     """t if it reads as a Unix time of this century up to tomorrow, else None."""
     import time
@@ -414,7 +455,11 @@ def _inspect_mcap(source: ReplaySource) -> tuple[float | None, bool]:
                           + (f" ({imu.summary()})" if imu.notes else ""))
     t = arrays.t_s
     rate = (len(t) - 1) / (t[-1] - t[0]) if len(t) >= 2 and t[-1] > t[0] else None
-    return rate, bool(arrays.quat is not None and np.isnan(arrays.accel_mps2[0, 0]))
+    fused = bool(arrays.quat is not None and not np.isnan(arrays.quat[0, 0]))
+    source._recorded = arrays.quat is not None and not imu.ours
+    if source._recorded and not arrays.refilterable():
+        source._refilter_problem = NOT_REFILTERABLE
+    return rate, fused
 
 
 def _inspect(path: Path) -> tuple[float | None, bool]:

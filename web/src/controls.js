@@ -2,7 +2,10 @@
 // The selects mirror the gateway's config (hello / config broadcasts): a choice is sent as
 // set_filter / compare and the select shows the gateway's answer once the `config` arrives (an
 // `error` resyncs it to the current config). Both are disabled when the source sends fused
-// quaternions (hello.filter null) or the gateway offers no filters.
+// quaternions (hello.filter null) or the gateway offers no filters. A replay of a file with its own
+// orientation (config `recorded_orientation`) offers "recorded orientation" (set_filter null) beside
+// the filters, which re-filter its raw fields; a file whose raw fields are marked unknown offers it
+// alone, and the line under the selects says why.
 // Each filter has a one-line description (FILTER_DESCRIPTIONS: the options' text and title, and the
 // line under the selects), and a switch says in the messages that the gateway restarts the filter.
 
@@ -79,8 +82,9 @@ export class Controls {
     this.chartsToggle.setAttribute('aria-pressed', String(show));
   }
 
+  /** name '' (the first option): a replay's recorded orientation (set_filter null). */
   setFilter(name) {
-    return this.connection.send({ type: 'set_filter', name });
+    return this.connection.send({ type: 'set_filter', name: name === '' ? null : name });
   }
 
   /** name null: stop comparing. */
@@ -133,22 +137,31 @@ export class Controls {
     }
     // before the first hello the config is empty: the first real one is no switch
     if (current !== null || st.config.filters.length) this._noteSwitches(current, st.config.compare ? st.config.compare.name : null);
-    this.description.textContent = current === null ? '' : describe(current)[1];
+    const recorded = st.config.recorded;
+    this.description.textContent = current !== null ? describe(current)[1]
+      : recorded === null ? ''
+        : recorded.refilter === null ? 'the orientation recorded in the file; pick a filter to re-filter its raw sensor values'
+          : `the orientation recorded in the file: ${recorded.refilter}`;
     this.description.title = this.description.textContent;
     this.filterSelect.title = this.description.textContent;
     const fused = current === null;
-    if (fused) {
-      if (!this.filterSelect.querySelector('option[value=""]')) this.filterSelect.prepend(new Option('fused upstream', ''));
-      this.filterSelect.value = '';
-    } else {
-      this.filterSelect.querySelector('option[value=""]')?.remove();
-      this.filterSelect.value = current;
+    // the first option: the source's own orientation (a fused stream; a replay's recorded one)
+    const own = recorded !== null ? 'recorded orientation' : fused ? 'fused upstream' : null;
+    let first = this.filterSelect.querySelector('option[value=""]');
+    if (own === null) first?.remove();
+    else {
+      if (!first) this.filterSelect.prepend(first = new Option(own, ''));
+      first.textContent = own;
     }
+    this.filterSelect.value = fused ? '' : current;
+    // a recording whose raw fields are marked unknown: its orientation is all there is to pick
+    const onlyOwn = fused && (recorded === null || recorded.refilter !== null);
+    for (const o of this.filterSelect.options) o.disabled = o.value !== '' && onlyOwn;
     this.compareSelect.value = st.config.compare && names.includes(st.config.compare.name) ? st.config.compare.name : NONE;
     // comparing a filter with itself is pointless: that option is off
     for (const o of this.compareSelect.options) o.disabled = o.value !== NONE && o.value === current;
     const off = fused || st.config.filters.length === 0; // an older gateway's hello lists none: no switching
-    this.filterSelect.disabled = off;
+    this.filterSelect.disabled = onlyOwn || st.config.filters.length === 0;
     this.compareSelect.disabled = off;
   }
 }

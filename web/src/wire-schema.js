@@ -793,10 +793,30 @@ export const WIRE_DEFS = {
      }
     ]
    },
+   "board": {
+    "anyOf": [
+     {
+      "$ref": "#/$defs/BoardName"
+     },
+     {
+      "type": "null"
+     }
+    ]
+   },
    "noise_settings": {
     "anyOf": [
      {
       "$ref": "#/$defs/NoiseSettingsSummary"
+     },
+     {
+      "type": "null"
+     }
+    ]
+   },
+   "recorded_orientation": {
+    "anyOf": [
+     {
+      "$ref": "#/$defs/RecordedOrientation"
      },
      {
       "type": "null"
@@ -827,7 +847,9 @@ export const WIRE_DEFS = {
    "units",
    "tare_yaw_deg",
    "device",
-   "noise_settings"
+   "board",
+   "noise_settings",
+   "recorded_orientation"
   ],
   "additionalProperties": false
  },
@@ -1096,10 +1118,30 @@ export const WIRE_DEFS = {
      }
     ]
    },
+   "board": {
+    "anyOf": [
+     {
+      "$ref": "#/$defs/BoardName"
+     },
+     {
+      "type": "null"
+     }
+    ]
+   },
    "noise_settings": {
     "anyOf": [
      {
       "$ref": "#/$defs/NoiseSettingsSummary"
+     },
+     {
+      "type": "null"
+     }
+    ]
+   },
+   "recorded_orientation": {
+    "anyOf": [
+     {
+      "$ref": "#/$defs/RecordedOrientation"
      },
      {
       "type": "null"
@@ -1113,7 +1155,9 @@ export const WIRE_DEFS = {
    "compare",
    "calibration",
    "device",
-   "noise_settings"
+   "board",
+   "noise_settings",
+   "recorded_orientation"
   ],
   "additionalProperties": false
  },
@@ -1800,10 +1844,30 @@ export const WIRE_DEFS = {
      }
     ]
    },
+   "board": {
+    "anyOf": [
+     {
+      "$ref": "#/$defs/BoardName"
+     },
+     {
+      "type": "null"
+     }
+    ]
+   },
    "noise_settings": {
     "anyOf": [
      {
       "$ref": "#/$defs/NoiseSettingsSummary"
+     },
+     {
+      "type": "null"
+     }
+    ]
+   },
+   "recorded_orientation": {
+    "anyOf": [
+     {
+      "$ref": "#/$defs/RecordedOrientation"
      },
      {
       "type": "null"
@@ -1819,7 +1883,9 @@ export const WIRE_DEFS = {
    "compare",
    "calibration",
    "device",
-   "noise_settings"
+   "board",
+   "noise_settings",
+   "recorded_orientation"
   ],
   "additionalProperties": false
  },
@@ -2162,6 +2228,26 @@ export const WIRE_DEFS = {
   ],
   "additionalProperties": false
  },
+ "BoardName": {
+  "type": "object",
+  "properties": {
+   "id": {
+    "type": "string",
+    "minLength": 1,
+    "maxLength": 255
+   },
+   "name": {
+    "type": "string",
+    "minLength": 1,
+    "maxLength": 48
+   }
+  },
+  "required": [
+   "id",
+   "name"
+  ],
+  "additionalProperties": false
+ },
  "DeviceResult": {
   "type": "object",
   "properties": {
@@ -2307,6 +2393,30 @@ export const WIRE_DEFS = {
    "device",
    "kept_as",
    "from_seq"
+  ],
+  "additionalProperties": false
+ },
+ "RecordedOrientation": {
+  "type": "object",
+  "properties": {
+   "playing": {
+    "type": "boolean"
+   },
+   "refilter": {
+    "anyOf": [
+     {
+      "type": "string",
+      "maxLength": 300
+     },
+     {
+      "type": "null"
+     }
+    ]
+   }
+  },
+  "required": [
+   "playing",
+   "refilter"
   ],
   "additionalProperties": false
  }
