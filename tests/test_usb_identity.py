@@ -11,7 +11,7 @@ from gateway.calibration.apply import Calibration
 from gateway.calibration.live import LiveCalibration
 from gateway.sources import usb_identity
 from gateway.sources.serial_port import SerialSource
-from gateway.sources.usb_identity import port_info, usb_device_id
+from gateway.sources.usb_identity import NAME_MAX_CHARS, board_name, port_info, usb_device_id
 
 from conftest import PtyPort
 
@@ -22,6 +22,9 @@ class Port:  # the fields of serial.tools.list_ports_common.ListPortInfo read he
     vid: int | None = 0x2341
     pid: int | None = 0x0043
     serial_number: str | None = "95530343834351A0B1"
+    product: object = None
+    manufacturer: object = None
+    description: object = "n/a"
 
 
 def test_the_id_is_vendor_product_and_serial_number():
@@ -33,6 +36,38 @@ def test_the_id_is_vendor_product_and_serial_number():
     assert usb_device_id(Port("/dev/ttyS0", vid=None, pid=None)) is None
     assert usb_device_id(None) is None
     assert len(usb_device_id(Port("COM3", serial_number="9" * 500))) == len("usb-2341-0043-") + 64
+
+
+def test_the_board_is_named_as_the_os_names_it_on_each_os():
+    # Linux and macOS: the USB product string (the maker's name put before one that lacks it)
+    assert board_name(Port("/dev/ttyACM0", product="Arduino Uno", manufacturer="Arduino (www.arduino.cc)",
+                           description="Arduino Uno")) == "Arduino Uno"
+    assert board_name(Port("/dev/ttyUSB0", product="FT232R USB UART", manufacturer="FTDI")) == "FTDI FT232R USB UART"
+    assert board_name(Port("/dev/ttyUSB1", product="USB2.0-Serial", manufacturer="QinHeng Electronics, Inc.")) == \
+        "QinHeng Electronics USB2.0-Serial"
+    # Windows: no product, the friendly name without its "(COM3)"
+    assert board_name(Port("COM3", manufacturer="Arduino LLC (www.arduino.cc)", description="Arduino Uno (COM3)")) == \
+        "Arduino Uno"
+    assert board_name(Port("COM4", manufacturer="Microsoft", description="USB Serial Device (COM4)")) == \
+        "USB Serial Device"
+    # nothing but the port's own name, or pyserial's "n/a": no name (the id is all there is)
+    assert board_name(Port("/dev/ttyS0", vid=None, pid=None, description="ttyS0")) is None
+    assert board_name(Port("/dev/cu.usbmodem1101", product="n/a")) is None
+    assert board_name(Port("COM5", description="COM5")) is None
+    assert board_name(None) is None
+
+
+def test_a_name_from_the_os_is_one_bounded_printable_line():
+    """USB descriptors are whatever the board's maker (or anyone) programmed: the name that goes on the
+    wire has no control, format or line characters and at most NAME_MAX_CHARS."""
+    hostile = "Evil\x1b[2J\u202eBoard\r\n\x00Name\u200b" + "x" * 5000
+    name = board_name(Port("/dev/ttyACM0", product=hostile))
+    assert name is not None and len(name) == NAME_MAX_CHARS and name.endswith("\u2026"), name
+    assert name.startswith("Evil [2J Board Name x")
+    assert all(ch.isprintable() for ch in name)
+    assert board_name(Port("/dev/ttyACM0", product=b"Arduino Uno")) is None  # not text: no name
+    assert board_name(Port("/dev/ttyACM0", product=" \t\r\n ")) is None
+    assert board_name(Port("/dev/ttyACM0", product="  Arduino   Uno  ")) == "Arduino Uno"
 
 
 def test_the_port_is_found_by_each_oss_name(tmp_path):
@@ -101,6 +136,13 @@ def test_a_calibration_follows_its_board_across_ports_and_not_another_board(tmp_
         assert live.calibration is None
         assert live.describe() == "calibration of device 'usb-2341-0043-BOARDB': none (uncalibrated)"
         b.close()
+        # the console names a board the OS names beside its id (its name bounded: usb_identity.board_name)
+        named = SerialSource(first.path, 115200, port_lookup=lambda url: Port(url, serial_number="BOARD-A",
+                                                                            product="Arduino\nUno"))
+        live = LiveCalibration.load(named.device_name(), None, lambda m: None, source=named)
+        assert live.describe().startswith("calibration of device 'usb-2341-0043-BOARDA' (Arduino Uno) (saved "), \
+            live.describe()
+        named.close()
     finally:
         first.close()
         second.close()
@@ -155,7 +197,8 @@ async def test_another_board_replugged_on_the_port_does_not_get_the_calibration(
     monkeypatch.setenv("IMUSCOPE_CONFIG_DIR", str(tmp_path))
     boards = ["BOARD-A"]  # what list_ports says is on the port now
     pty = PtyPort(link=tmp_path / "ttyACM0")
-    source = SerialSource(pty.path, 115200, port_lookup=lambda url: Port(url, serial_number=boards[-1]))
+    source = SerialSource(pty.path, 115200, port_lookup=lambda url: Port(url, serial_number=boards[-1],
+                                                                       product=f"Uno {boards[-1]}"))
     cal = Calibration(device=source.device_name())
     cal.set_gyro_offset((0.01, 0.02, 0.03))
     store.save(cal)
@@ -177,13 +220,16 @@ async def test_another_board_replugged_on_the_port_does_not_get_the_calibration(
     try:
         live.observe(sample)
         assert live.applied_calibration() is live.calibration and live.calibration.gyro_offset_radps == (0.01, 0.02, 0.03)
+        assert source.board_name() == "Uno BOARD-A"
         await replug("BOARD-B")
         assert source.board_identity() == "usb-2341-0043-BOARDB" and source.device_name() == "usb-2341-0043-BOARDA"
+        assert source.board_name() is None  # (another board's name would not go with the first one's id)
         live.observe(sample)
         assert live.applied_calibration() is None
         assert said == ["calibration: another board (usb-2341-0043-BOARDB) is on the port: the calibration of "
                         "'usb-2341-0043-BOARDA' is not applied to it"]
         await replug("BOARD-A")
+        assert source.board_name() == "Uno BOARD-A"
         live.observe(sample)
         assert live.applied_calibration() is live.calibration and live.calibration.gyro_offset_radps == (0.01, 0.02, 0.03)
         assert said[-1] == "calibration: board 'usb-2341-0043-BOARDA' is back: its calibration is applied again"
@@ -191,3 +237,40 @@ async def test_another_board_replugged_on_the_port_does_not_get_the_calibration(
         await events.aclose()
         source.close()
         pty.close()
+
+
+async def test_hello_and_config_name_the_board_beside_its_id_and_match_the_schema(tmp_path, monkeypatch):
+    """The wire carries `board`: {"id", "name"} (protocol/v1 BoardName) for a board the OS names, the
+    name bounded before it is sent; null for a source without one (the simulator)."""
+    import jsonschema
+    from websockets.asyncio.client import connect
+
+    from gateway.sources.simulated import SimulatorSource
+    from gateway_harness import next_message, running_gateway
+
+    from conftest import ROOT
+
+    schema = json.loads((ROOT / "protocol" / "v1" / "messages.schema.json").read_text(encoding="utf-8"))
+
+    def valid(message: dict) -> dict:
+        jsonschema.Draft202012Validator({"$schema": schema["$schema"], "$defs": schema["$defs"],
+                                         "$ref": f"#/$defs/{message['type']}"}).validate(message)
+        return message
+
+    monkeypatch.setenv("IMUSCOPE_CONFIG_DIR", str(tmp_path))
+    hostile = "Arduino Uno\x1b]0;owned\x07\u202e" + "!" * 300
+    pty = PtyPort()
+    source = SerialSource(pty.path, 115200, port_lookup=lambda url: Port(url, serial_number="BOARD-A", product=hostile))
+    try:
+        async with running_gateway(source) as gw, connect(gw.url) as ws:
+            hello = valid(json.loads(await ws.recv()))
+            assert hello["board"] == {"id": "usb-2341-0043-BOARDA", "name": board_name(Port("x", product=hostile))}
+            assert hello["board"]["name"].startswith("Arduino Uno ]0;owned ") and len(hello["board"]["name"]) == 48
+            await ws.send(json.dumps({"type": "set_filter", "name": "vqf"}))  # a config broadcast follows
+            config = valid(await next_message(ws, lambda m: m["type"] == "config"))
+            assert config["board"] == hello["board"]
+    finally:
+        source.close()
+        pty.close()
+    async with running_gateway(SimulatorSource("rest", 100.0)) as gw, connect(gw.url) as ws:
+        assert valid(json.loads(await ws.recv()))["board"] is None

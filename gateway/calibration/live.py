@@ -149,10 +149,12 @@ class LiveCalibration:
     def describe(self) -> str:
         """One line for the console: whose calibration is applied, from when, what it covers."""
         cal = self.applied_calibration()
+        name = self.source.board_name() if self.source is not None else None
+        whose = f"{self.device!r}" + (f" ({name})" if name and self.device == self.source.device_name() else "")
         if cal is None:
-            return f"calibration of device {self.device!r}: none (uncalibrated)"
+            return f"calibration of device {whose}: none (uncalibrated)"
         when = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime(cal.created_unix_s))
-        return (f"calibration of device {self.device!r} (saved {when}): "
+        return (f"calibration of device {whose} (saved {when}): "
                 f"{', '.join(cal.parts) if cal.parts else 'nothing'}" + (f"; {self.adopted}" if self.adopted else ""))
 
     # -- the pipeline side: every raw sample ----------------------------------------------------

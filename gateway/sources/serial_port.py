@@ -37,7 +37,7 @@ import serial
 from ..decoders.detect import AutoDecoder
 from ..decoders.serial_protocol import InfoFrame, SerialProtocolDecoder
 from ..device.link import DeviceLink
-from .usb_identity import PortLookup, lookup_device_id
+from .usb_identity import PortLookup, board_name, lookup_device_id, port_info, usb_device_id
 from .port_errors import BUSY, DENIED, IN_USE, open_problem, permission_advice
 from .base import Source, SourceError, SourceEvent, SourceFormat, SourceStatus, split_at
 
@@ -160,7 +160,9 @@ class SerialSource(Source):
         except (serial.SerialException, OSError, ValueError, OverflowError) as exc:
             raise SourceError(f"serial: cannot open {url}: {why_not_opened(url, exc)}") from None
         # the board's USB identity, read once the port is open (port_lookup: injectable, as for tests' ptys)
-        self.usb_device_id = lookup_device_id(url, port_lookup)
+        listed = (port_lookup or port_info)(url)
+        self.usb_device_id = usb_device_id(listed)
+        self._board_name = board_name(listed)  # what a person calls it (`Arduino Uno`), None: the OS says not
         self._port_lookup = port_lookup
         self._board_now = self.usb_device_id  # read again after each replug: another board may be there
         self._reader_stop: threading.Event | None = None  # set while a reader thread runs
@@ -182,6 +184,10 @@ class SerialSource(Source):
     def board_identity(self) -> str | None:
         """The USB identity of the board on the port now (after a replug: the one plugged in)."""
         return self._board_now
+
+    def board_name(self) -> str | None:
+        """The board's name as the OS gives it (`Arduino Uno`), while the board opened is on the port."""
+        return self._board_name if self._board_now == self.usb_device_id else None
 
     def former_device_names(self) -> list[str]:
         """The port's name, under which this board's calibration was saved before boards were known

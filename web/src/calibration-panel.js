@@ -13,6 +13,7 @@ import { PointCloudView } from './point-cloud.js';
 import { poseSvg } from './board-pose.js';
 import { PanelFocus } from './panel-focus.js';
 import { utcMinuteText } from './wording.js';
+import { deviceLabel } from './device-name.js';
 
 const STEPS = ['gyro', 'accel', 'mag'];
 const STEP_WORDS = { gyro: 'gyro', accel: 'accelerometer', mag: 'magnetometer' };
@@ -35,10 +36,13 @@ export function calibrationStateText(c) {
   return parts + qs;
 }
 
-function detailsText(c) {
+const asIs = (id) => id;
+
+/** name: a device id -> its words (device-name.js: `Arduino Uno (usb-2341-0043-…A0B1)`). */
+export function detailsText(c, name = asIs) {
   if (!c) return 'raw sensor values are used (no calibration applied)';
   const out = [];
-  if (c.device) out.push(`device ${c.device}`);
+  if (c.device) out.push(`device ${name(c.device)}`);
   const created = utcMinuteText(c.created_unix_s);
   if (created) out.push(`created ${created}`);
   if (c.mounting) out.push(`mounting ${c.mounting}`);
@@ -57,12 +61,12 @@ const covers = (c) => STEPS.filter((s) => c[s]).map((s) => STEP_WORDS[s]).join('
 /** Which calibration this run applies, in one line: whose, from when, what it covers (or none, and
  * whether a saved one is kept). applied: config.calibration; stored: the `calibration` message's
  * (undefined until the panel asked); unsaved: the finished steps not saved yet (applied at once). */
-export function appliedText(applied, stored, unsaved = []) {
+export function appliedText(applied, stored, unsaved = [], name = asIs) {
   if (applied && unsaved.length) {
-    return `applied to this run: device ${applied.device}, made ${when(applied)}: ${covers(applied)} (not saved yet: ${unsaved.map((s) => STEP_WORDS[s]).join(', ')})`;
+    return `applied to this run: device ${name(applied.device)}, made ${when(applied)}: ${covers(applied)} (not saved yet: ${unsaved.map((s) => STEP_WORDS[s]).join(', ')})`;
   }
-  if (applied) return `applied to this run: device ${applied.device}, saved ${when(applied)}: ${covers(applied)}`;
-  if (stored) return `applied to this run: none (the saved calibration of device ${stored.device} from ${when(stored)} is kept)`;
+  if (applied) return `applied to this run: device ${name(applied.device)}, saved ${when(applied)}: ${covers(applied)}`;
+  if (stored) return `applied to this run: none (the saved calibration of device ${name(stored.device)} from ${when(stored)} is kept)`;
   return 'applied to this run: none (no saved calibration of this device)';
 }
 
@@ -265,6 +269,20 @@ export class CalibrationPanel {
    * the header reads "calibrated (not saved yet): gyro ✓ ..." until save or discard (or, with none
    * for this run, "not saved yet: ... (now: uncalibrated)"). (Its text stays: the bar does not move.)
    */
+  /** The device's words for the panel (short id) and for titles (the whole id). */
+  _names(st) {
+    const board = st.config.board;
+    return { name: (id) => deviceLabel(id, board), whole: (id) => deviceLabel(id, board, true) };
+  }
+
+  /** `el` shows `text(name)`; its title the same with the whole id (when that differs). */
+  _named(el, st, text) {
+    const { name, whole } = this._names(st);
+    el.textContent = text(name);
+    const full = text(whole);
+    el.title = full === el.textContent ? '' : full;
+  }
+
   _renderBar(st) {
     this.barCalVersion = st.calVersion;
     const c = st.cal;
@@ -278,11 +296,11 @@ export class CalibrationPanel {
     t.setAttribute('aria-label', what ? `calibration: ${what}` : 'calibration');
     const applied = st.config.calibration;
     const now = calibrationStateText(applied);
-    t.title = what ? `calibration: ${what}` : `calibration: ${now}. ${appliedText(applied, undefined)}`;
+    t.title = what ? `calibration: ${what}` : `calibration: ${now}. ${appliedText(applied, undefined, [], this._names(st).whole)}`;
     this.el.state.textContent = !unsaved.length ? now
       : applied ? `calibrated (not saved yet): ${now}` : `not saved yet: ${unsaved.map((s) => `${s} ✓`).join(' ')} (now: ${now})`;
     this.el.state.dataset.unsaved = String(unsaved.length > 0);
-    this.el.applied.textContent = appliedText(applied, st.cal.stored, unsaved);
+    this._named(this.el.applied, st, (name) => appliedText(applied, st.cal.stored, unsaved, name));
   }
 
   update() {
@@ -293,8 +311,8 @@ export class CalibrationPanel {
       this.el.state.textContent = text;
       this.el.state.dataset.calibrated = String(st.config.calibration !== null);
       this.toggle.classList.toggle('warn', st.config.calibration === null);
-      this.toggle.title = `calibration: ${text}. ${appliedText(st.config.calibration, undefined)}`;
-      this.el.details.textContent = detailsText(st.config.calibration);
+      this.toggle.title = `calibration: ${text}. ${appliedText(st.config.calibration, undefined, [], this._names(st).whole)}`;
+      this._named(this.el.details, st, (name) => detailsText(st.config.calibration, name));
       this.appliedDirty = true;
       this.barCalVersion = -1; // (the header may say "not saved yet" over it)
     }
@@ -303,7 +321,7 @@ export class CalibrationPanel {
       this.appliedDirty = false;
       const applied = st.config.calibration;
       const stored = st.cal.stored;
-      this.el.applied.textContent = appliedText(applied, stored, STEPS.filter((s) => st.cal.results[s]));
+      this._named(this.el.applied, st, (name) => appliedText(applied, stored, STEPS.filter((s) => st.cal.results[s]), name));
       const use = this.el.use;
       use.hidden = !applied && !stored;
       use.textContent = applied ? 'none for this run' : 'use the saved one';

@@ -9,6 +9,7 @@
 
 import { PanelFocus } from './panel-focus.js';
 import { h } from './dom.js';
+import { deviceLabel } from './device-name.js';
 
 const SENSOR_NAME = { accel: 'accelerometer', gyro: 'gyro', mag: 'magnetometer' };
 
@@ -84,10 +85,11 @@ export class DevicePanel {
     };
     const labelled = (text, control) => h('label', {}, h('span', { class: 'k', text }), ' ', control);
     this.resultLine = h('div', { class: 'dev-result', 'data-testid': 'device-result', role: 'status', 'aria-live': 'polite' });
+    this.boardRow = row('board', 'board'); // (what the OS calls it: shown only where it names one)
     this.panel = h('section', { id: 'device-panel', class: 'devpanel operator-only', 'data-testid': 'device-panel',
       'aria-label': 'board configuration', hidden: true },
     h('header', {}, h('b', { text: 'device' }), h('span', { class: 'spacer' }), this.closeButton),
-    h('dl', { class: 'dev-info' }, ...row('firmware', 'firmware'), ...row('streaming', 'streaming'),
+    h('dl', { class: 'dev-info' }, ...this.boardRow, ...row('firmware', 'firmware'), ...row('streaming', 'streaming'),
       ...row('rate', 'rate'), ...row('accel', 'accelerometer'), ...row('gyro', 'gyro'),
       ...row('mag', 'magnetometer'), ...row('link', 'link')),
     h('div', { class: 'dev-set' }, labelled('rate Hz', this.rateSelect), labelled('accel', this.accelSelect),
@@ -194,6 +196,10 @@ export class DevicePanel {
     if (!operator || device === null) return;
     const info = device.info;
     const f = this.fields;
+    const board = this.state.config.board;
+    for (const el of this.boardRow) el.hidden = board === null;
+    f.board.textContent = board ? deviceLabel(board.id, board) : '—';
+    f.board.title = board ? `${board.name}: device ${board.id} (its calibration is kept under this id)` : '';
     f.firmware.textContent = info ? `${info.firmware}` : 'no INFO yet';
     f.streaming.textContent = info ? (info.streaming ? 'on' : 'stopped') : '—';
     f.rate.textContent = info ? `${info.rate_hz} Hz` : '—';
