@@ -17,7 +17,8 @@ MS = 1000
 
 
 def wait_for(page: Page, condition: str, timeout: float = 10) -> None:
-    page.wait_for_function(f"(() => {condition})()", timeout=timeout_s(timeout) * MS)
+    # (the page's hooks come with its modules, after the 3D view's first picture)
+    page.wait_for_function(f"window.imuscope !== undefined && (() => {condition})()", timeout=timeout_s(timeout) * MS)
 
 
 @pytest.mark.parametrize("fmt", ["csv", "mcap"])
@@ -58,7 +59,7 @@ def test_drop_markers_while_recording_then_jump_to_them_in_the_replay(page: Page
     expect(page.get_by_test_id("marker-prompt")).to_be_hidden()
     page.wait_for_timeout(300)
     assert page.evaluate("window.imuscope.recording().markers") == 1
-    page.wait_for_function("window.imuscope.recording().rows > 400", timeout=timeout_s(15) * MS)
+    page.wait_for_function("window.imuscope && window.imuscope.recording().rows > 400", timeout=timeout_s(15) * MS)
     drop.click()
     name_field.press("Enter")
     wait_for(page, "window.imuscope.recording().markers === 2")

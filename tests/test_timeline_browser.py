@@ -23,7 +23,7 @@ def write_recording(path, seconds: float, rate_hz: float = 100.0):
 
 
 def row_at(path, t_s: float):
-    """The CSV row a seek to t_s lands on: the last one at or before it."""
+    """The CSV row the chart shows at t_s: the last one at or before it."""
     rows = [s for s, _ in read_recording(path)]
     return [s for s in rows if s.t_s <= t_s][-1]
 
@@ -35,7 +35,7 @@ def open_replay(page: Page, url: str) -> None:
 
 def wait_for_timeline(page: Page, condition: str) -> None:
     """condition: a JS expression over `tl` (the timeline the page shows)."""
-    page.wait_for_function(f"(() => {{ const tl = window.imuscope.timeline(); return tl && ({condition}); }})()",
+    page.wait_for_function(f"(() => {{ const tl = window.imuscope && window.imuscope.timeline(); return tl && ({condition}); }})()",
                            timeout=timeout_s(10) * MS)
 
 
@@ -48,12 +48,12 @@ def test_pause_seek_and_read_the_cursor_value_of_the_csv_row(page: Page, gateway
     expect(page.get_by_test_id("timeline-state")).to_have_text("paused", timeout=timeout_s(10) * MS)
     page.get_by_test_id("timeline-slider").fill("7.5")  # as a drag ends there
     wait_for_timeline(page, "tl.t_s === 7.5")
-    page.wait_for_function("window.imuscope.latest().t === 7.5", timeout=timeout_s(10) * MS)
+    page.wait_for_function("window.imuscope && window.imuscope.latest().t === 7.5", timeout=timeout_s(10) * MS)
     # hover the accelerometer chart at that time: the cursor shows the row's values, with the unit (the
     # chart holds the 10 s before the seek's position too: the nearest of its points, a pixel apart)
     point = page.evaluate("window.imuscope.chartPoint('accel', 7.5)")
     page.mouse.move(point["x"], point["y"])
-    page.wait_for_function("window.imuscope.cursorValues('accel') !== null", timeout=timeout_s(10) * MS)
+    page.wait_for_function("window.imuscope && window.imuscope.cursorValues('accel') !== null", timeout=timeout_s(10) * MS)
     shown = page.evaluate("window.imuscope.cursorValues('accel')")
     assert shown["t_s"] == pytest.approx(7.5, abs=0.05)
     expected = row_at(path, shown["t_s"])
@@ -84,8 +84,13 @@ def test_a_replay_that_ends_says_ended_and_plays_again(page: Page, gateway_proce
     open_replay(page, g.http_url + "/")
     expect(page.get_by_test_id("connection")).to_have_text("ended", timeout=timeout_s(15) * MS)
     expect(page.get_by_test_id("timeline-play")).to_have_text("play again")
+    before = page.evaluate("window.imuscope.samplesReceived()")
     page.get_by_test_id("timeline-play").click()
-    expect(page.get_by_test_id("connection")).to_have_text("connected", timeout=timeout_s(10) * MS)
+    # it plays the second again (100 rows; "connected" lasts 0.2 s at 5x, too short to be sure to see)
+    # and ends again
+    page.wait_for_function(f"window.imuscope && window.imuscope.samplesReceived() >= {before} + 90", timeout=timeout_s(10) * MS)
+    expect(page.get_by_test_id("connection")).to_have_text("ended", timeout=timeout_s(10) * MS)
+    expect(page.get_by_test_id("timeline-play")).to_have_text("play again")
 
 
 def test_a_viewer_follows_the_operators_seek_and_cannot_control(page: Page, gateway_process, tmp_path):
@@ -98,11 +103,12 @@ def test_a_viewer_follows_the_operators_seek_and_cannot_control(page: Page, gate
     open_replay(viewer, viewer_link)
     expect(viewer.get_by_test_id("timeline-slider")).to_be_disabled()
     expect(viewer.get_by_test_id("timeline-play")).to_be_disabled()
+    wait_for_timeline(page, "tl.state === 'playing'")  # (so the click is a pause)
     page.get_by_test_id("timeline-play").click()
     wait_for_timeline(page, "tl.state === 'paused'")
     page.evaluate("window.imuscope.replayControl({action: 'seek', t_s: 12.0})")
     wait_for_timeline(viewer, "tl.state === 'paused' && tl.t_s === 12")
-    viewer.wait_for_function("window.imuscope.latest().t === 12", timeout=timeout_s(10) * MS)
+    viewer.wait_for_function("window.imuscope && window.imuscope.latest().t === 12", timeout=timeout_s(10) * MS)
     expect(viewer.get_by_test_id("timeline-position")).to_have_text(  # (drawn in the next frame) last row of 20 s at 100 Hz
         "00:12.000 / 00:19.990", timeout=timeout_s(10) * MS)
     # what the viewer sends is refused (its controls are off; the message itself too)
@@ -135,5 +141,14 @@ def test_the_timeline_counts_recording_time_from_the_first_sample_and_shows_the_
         f"00:02.500 / 00:{entry['duration_s']:06.3f}", timeout=timeout_s(10) * MS)
     assert entry["duration_s"] == pytest.approx(9.99)
     expect(page.get_by_test_id("timeline-wall-start")).to_have_text("started 2026-12-24 13:05:12")
+    # the charts' cursor reads recording time too (the device clock's 9.26 s is 2.5 s into the recording)
+    page.wait_for_function("window.imuscope && window.imuscope.latest().t === 9.26", timeout=timeout_s(10) * MS)
+    point = page.evaluate("window.imuscope.chartPoint('accel', 9.26)")
+    page.mouse.move(point["x"], point["y"])
+    page.wait_for_function("window.imuscope && window.imuscope.cursorValues('accel') !== null", timeout=timeout_s(10) * MS)
+    shown = page.evaluate("window.imuscope.cursorValues('accel')")
+    expect(page.get_by_test_id("cursor-accel-t")).to_have_text(f"t {shown['t_s'] - 6.76:.3f} s")
+    assert shown["t_s"] == pytest.approx(9.26, abs=0.05)
+    page.mouse.move(0, 0)
     page.evaluate("window.imuscope.replayControl({action: 'seek', t_s: 6.76})")  # the first sample
     expect(page.get_by_test_id("timeline-position")).to_have_text("00:00.000 / 00:09.990", timeout=timeout_s(10) * MS)

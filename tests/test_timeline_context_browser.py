@@ -81,13 +81,13 @@ def test_a_replay_is_named_a_replay_with_its_file_and_one_speed(page: Page, gate
     g = gateway_process("--source", f"replay:{path}", "--filter", "vqf")
     page.set_viewport_size({"width": 1280, "height": 800})
     open_replay(page, g.http_url + "/")
-    page.wait_for_function("window.imuscope._internals.ghost.labels().main === 'replay: vqf'", timeout=timeout_s(10) * MS)
+    page.wait_for_function("window.imuscope && window.imuscope._internals.ghost.labels().main === 'replay: vqf'", timeout=timeout_s(10) * MS)
     source = page.get_by_test_id("source")
     expect(source).to_have_text("replay of walk.csv at 1×", timeout=timeout_s(10) * MS)
     page.get_by_test_id("timeline-speed").select_option("10")
     wait_for_timeline(page, "tl.speed === 10")
     expect(source).to_have_text("replay of walk.csv at 10×", timeout=timeout_s(10) * MS)
-    page.wait_for_function("window.imuscope._internals.ghost.labels().main === 'replay: vqf'", timeout=timeout_s(10) * MS)
+    page.wait_for_function("window.imuscope && window.imuscope._internals.ghost.labels().main === 'replay: vqf'", timeout=timeout_s(10) * MS)
     for width, height in SIZES:
         page.set_viewport_size({"width": width, "height": height})
         # every speed the page shows as text: the source line's, and the select's chosen option
@@ -113,7 +113,7 @@ def curves_of(page: Page) -> dict:
 
 def pick(page: Page, quantity: str) -> dict:
     page.get_by_test_id("recording-quantity").select_option(quantity)
-    page.wait_for_function(f"window.imuscope._internals.charts.recording.spec.quantity === '{quantity}'"
+    page.wait_for_function(f"window.imuscope && window.imuscope._internals.charts.recording.spec.quantity === '{quantity}'"
                            " && window.imuscope.chartData('recording').t_s.length > 100", timeout=timeout_s(10) * MS)
     return page.evaluate("window.imuscope.chartData('recording')")
 
@@ -194,6 +194,6 @@ def test_the_whole_recording_shows_the_picked_quantity_and_leaves_the_charts_be(
     assert list(data["values"]) == ["cmp"] and max(data["values"]["cmp"]) > 0
     screenshots(page, tmp_path, "whole-recording-difference")
     page.evaluate("window.imuscope.setCompare(null)")
-    page.wait_for_function("window.imuscope._internals.charts.recording.spec.quantity === 'euler'",
+    page.wait_for_function("window.imuscope && window.imuscope._internals.charts.recording.spec.quantity === 'euler'",
                            timeout=timeout_s(20) * MS)
     expect(header).not_to_contain_text("₂", timeout=timeout_s(10) * MS)

@@ -138,6 +138,15 @@ const AXIS = {
   ticks: { stroke: '#2a3340', width: 1, size: 4 },
 };
 
+/** The time axis' labels: seconds from `origin`, with as many decimals as the ticks' spacing needs
+ * (ticks half a second apart read 0.5s 1.0s, not 1s 1s). */
+export function secondsLabels(vals, origin) {
+  const step = vals.length > 1 ? Math.abs(vals[1] - vals[0]) : 1;
+  let digits = 0;
+  while (digits < 3 && Math.abs(step * 10 ** digits - Math.round(step * 10 ** digits)) > 1e-6) digits++;
+  return vals.map((v) => `${(v - origin).toFixed(digits)}s`);
+}
+
 export class Charts {
   /**
    * @param {HTMLElement} container  the chart column
@@ -234,7 +243,7 @@ export class Charts {
         y: { range: spec.range },
       },
       axes: [
-        { ...AXIS, size: 22, space: 50, values: (_u, vals) => vals.map((v) => `${v.toFixed(0)}s`) },
+        { ...AXIS, size: 22, space: 50, values: (_u, vals) => secondsLabels(vals, this.timeOrigin()) },
         { ...AXIS, size: 38, space: 20 },
       ],
       series: [{}, ...spec.series.map(([label, , color, dash]) => ({ label, stroke: color, width: 1.25, dash, points: { show: false } }))],
@@ -292,7 +301,7 @@ export class Charts {
       const el = chart.values[col];
       if (el) el.textContent = shown ? ` ${formatValue(u.data[i + 1][idx], unit)}` : '';
     });
-    chart.cursorT.textContent = shown ? `t ${u.data[0][idx].toFixed(3)} s` : '';
+    chart.cursorT.textContent = shown ? `t ${(u.data[0][idx] - this.timeOrigin()).toFixed(3)} s` : '';
     chart.cursorT.dataset.tS = shown ? String(u.data[0][idx]) : '';
   }
 
@@ -340,7 +349,14 @@ export class Charts {
     const at = this.cursorValues(id);
     if (!chart || !at) return null;
     const parts = chart.spec.series.map(([label, col]) => `${label} ${formatValue(at.values[col], chart.spec.unit)}`);
-    return `${chart.spec.title} at ${at.t_s.toFixed(3)} s: ${parts.join(', ')}`;
+    return `${chart.spec.title} at ${(at.t_s - this.timeOrigin()).toFixed(3)} s: ${parts.join(', ')}`;
+  }
+
+  /** What the time labels count from: a replay's first sample (recording time, as its timeline bar;
+   * a robot's clock reads 1700000000 s), else 0 (the source's own sensor time). */
+  timeOrigin() {
+    const tl = this.state.replay.timeline;
+    return tl && Number.isFinite(tl.start_s) ? tl.start_s : 0;
   }
 
   /** What the cursor shows on a chart now: {t_s, values: {column: number}} (NaN: none). */

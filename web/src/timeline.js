@@ -17,14 +17,15 @@ export function clock(s) {
   return h > 0 ? `${h}:${mmss}` : mmss;
 }
 
-/** The wall-clock start, local time, to the second ('' when the file does not tell). */
-export function wallStartText(unixS) {
+/** When the recording started, local time, to the second ('' when the file does not tell). */
+export function wallStartWhen(unixS) {
   if (!Number.isFinite(unixS)) return '';
   const d = new Date(unixS * 1000);
   if (Number.isNaN(d.getTime())) return '';
   const p = (n) => String(n).padStart(2, '0');
-  return `started ${d.getFullYear()}-${p(d.getMonth() + 1)}-${p(d.getDate())} ${p(d.getHours())}:${p(d.getMinutes())}:${p(d.getSeconds())}`;
+  return `${d.getFullYear()}-${p(d.getMonth() + 1)}-${p(d.getDate())} ${p(d.getHours())}:${p(d.getMinutes())}:${p(d.getSeconds())}`;
 }
+
 
 export class Timeline {
   /**
@@ -45,7 +46,7 @@ export class Timeline {
       <button type="button" data-testid="timeline-step" title="one sample forward (pauses)">step</button>
       <input type="range" data-testid="timeline-slider" min="0" max="1" step="0.001" value="0" aria-label="replay position">
       <span class="num" data-testid="timeline-position" title="recording time: 0 at its first sample">—</span>
-      <span class="timeline-wall" data-testid="timeline-wall-start"></span>
+      <span class="timeline-wall" data-testid="timeline-wall-start"><span class="wall-word">started </span><span class="wall-when"></span></span>
       <span class="timeline-state" data-testid="timeline-state">—</span>
       <label title="replay speed, times the recorded pace"><select data-testid="timeline-speed">
         ${SPEEDS.map((s) => `<option value="${s}">${s}×</option>`).join('')}</select></label>
@@ -56,6 +57,7 @@ export class Timeline {
     this.slider = el('timeline-slider');
     this.position = el('timeline-position');
     this.wallStart = el('timeline-wall-start');
+    this.wallWhen = this.wallStart.querySelector('.wall-when');
     this.stateLabel = el('timeline-state');
     this.speed = el('timeline-speed');
     this.loop = el('timeline-loop');
@@ -104,9 +106,11 @@ export class Timeline {
     this.bar.dataset.state = loading ? 'loading' : tl.state;
     // while the gateway computes the filters over the recording (after a filter switch: the board
     // follows a straight run once it is done), say how far it is
+    // (its title: the whole text, where a narrow bar cuts it short rather than wrap to a second row)
     this.stateLabel.textContent = loading ? `${tl.state} · loading the recording ${Math.round(100 * tl.loadProgress)} %`
       : tl.filtersProgress === null ? tl.state
         : `${tl.state} · computing filters ${Math.round(100 * tl.filtersProgress)} %`;
+    this.stateLabel.title = this.stateLabel.textContent;
     this.play.textContent = tl.state === 'playing' ? 'pause' : tl.state === 'ended' ? 'play again' : 'play';
     const endS = loading ? tl.t_s : tl.end_s; // (not known while loading: the slider stays at its end)
     if (Number.isFinite(tl.start_s) && Number.isFinite(endS)) {
@@ -116,8 +120,11 @@ export class Timeline {
     }
     // recording time: 0 at the first sample, the duration as the recordings list gives it
     this.position.textContent = `${clock(tl.t_s - tl.start_s)} / ${loading ? '…' : clock(tl.end_s - tl.start_s)}`;
-    this.wallStart.textContent = wallStartText(tl.wallStartUnixS);
-    this.wallStart.hidden = this.wallStart.textContent === '';
+    // (a narrow bar drops the word "started"; the title keeps it)
+    const when = wallStartWhen(tl.wallStartUnixS);
+    this.wallWhen.textContent = when;
+    this.wallStart.title = when ? `the recording started ${when} (this computer's local time)` : '';
+    this.wallStart.hidden = when === '';
     this.position.dataset.tS = String(tl.t_s);
     const speed = SPEEDS.includes(tl.speed) ? String(tl.speed) : null;
     if (speed !== null) this.speed.value = speed;
