@@ -1,9 +1,10 @@
 """The first picture after opening the dashboard, in headless Chromium (Debian's, software WebGL) on a real
 gateway streaming the simulator (`sim@100`), 1280x800, a fresh browser profile per run (nothing cached):
 the time from navigation to the 3D view's first picture on screen, and where it goes: the render
-worker started (index.html starts it before main.js loads), its module graph (three.js, the board) loaded,
-its WebGL context and the board built ("ready"), the first picture's own draw (the shaders compile in it),
-main.js's modules loaded, the first message from the gateway handled. Several runs, each figure's median
+worker started (index.html's entry, dashboard-start.js, starts it, shows its first picture and only then
+loads main.js), its module graph (three.js, the board) loaded, its WebGL context and the board built
+("ready"), the first picture's own draw (the shaders compile in it; in the worker it also waits for the
+GPU process to finish the picture), main.js's modules loaded, the first message from the gateway handled. Several runs, each figure's median
 and spread (min-max).
 
 The page measures itself (`?benchmark=0.5&warmup=0`: one console line once the first picture is on screen

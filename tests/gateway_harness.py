@@ -25,14 +25,14 @@ from gateway.serve.server import Server
 @contextlib.asynccontextmanager
 async def running_gateway(source, filter_name="complementary", recorder=None, hub=None, calibration_dir=None,
                           access=None, max_viewers=200, ssl_context=None, admission=None, recordings_dir=None,
-                          features=(), noise_settings=None):
+                          features=(), noise_settings=None, calibration=None):
     """Yields the running stream (with `url`, `http_url`, `port` and its `server`).
     calibration_dir: run with live calibration, its files in that directory (device "test");
     recordings_dir: the dashboard's recordings go there; features: callables stream -> StreamFeature
     added before the port is bound (started with it, like --foxglove's); noise_settings: a device's
-    noise settings as loaded (gateway/calibration/noise_settings.py)."""
+    noise settings as loaded (gateway/calibration/noise_settings.py); calibration: a LiveCalibration
+    made by the test (publishing to `hub`), as the command line loads a device's."""
     hub = hub or Hub()
-    calibration = None
     if calibration_dir is not None:
         calibration = LiveCalibration("test", Path(calibration_dir) / "test.json", None, hub.publish)
     gateway = assemble_stream(source, filter_name=filter_name, hub=hub, calibration=calibration,

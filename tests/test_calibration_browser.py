@@ -120,7 +120,8 @@ def test_a_finished_gyro_is_kept_when_the_next_step_is_cancelled_and_escape_clos
     page.get_by_test_id("calibrate-accel").click()
     page.wait_for_function(f"{RUN}.state === 'running' && {RUN}.step === 'accel'", timeout=timeout_s(10) * 1000)
     expect(page.get_by_test_id("calibration-faces")).to_be_visible()
-    expect(page.get_by_test_id("calibration-face-+z")).to_have_attribute("data-state", "next")
+    # the board lies +z up: that face is next, or already counted (a face counts as soon as it is still)
+    expect(page.get_by_test_id("calibration-face-+z")).to_have_attribute("data-state", re.compile(r"^(next|done)$"))
     page.get_by_test_id("calibrate-cancel").click()
     expect(page.get_by_test_id("calibration-message")).to_contain_text("kept (not saved yet): gyro",
                                                                         timeout=timeout_s(10) * 1000)
@@ -180,12 +181,12 @@ def test_the_sweep_picture_draws_every_missing_region_also_on_the_far_side(page:
     page.evaluate("(m) => window.imuscope._internals.connection.handleMessage(m)", msg)
     canvas = page.get_by_test_id("calibration-cloud")
     expect(canvas).to_be_visible(timeout=timeout_s(10) * 1000)
-    page.wait_for_function("window.imuscope._internals.calibration.cloud.patches === 30", timeout=timeout_s(10) * 1000)
+    page.wait_for_function("window.imuscope && window.imuscope._internals.calibration.cloud.patches === 30", timeout=timeout_s(10) * 1000)
     expect(page.get_by_test_id("calibration-result")).to_contain_text("gaps 30 %")
     with_patches = _red_pixels(page, canvas.screenshot())
     msg["missing"], msg["quality"]["gaps_pct"] = [], 0.0
     page.evaluate("(m) => window.imuscope._internals.connection.handleMessage(m)", msg)
-    page.wait_for_function("window.imuscope._internals.calibration.cloud.patches === 0", timeout=timeout_s(10) * 1000)
+    page.wait_for_function("window.imuscope && window.imuscope._internals.calibration.cloud.patches === 0", timeout=timeout_s(10) * 1000)
     without = _red_pixels(page, canvas.screenshot())
     # 30 regions of 100 on the far side: far more red than the axes alone (about 1 % of the canvas each
     # patch's share of the view); the old opaque inner sphere hid them all

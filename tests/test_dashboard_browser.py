@@ -5,6 +5,7 @@ import math
 import os
 import re
 import socket
+import threading
 import tty
 
 import pytest
@@ -95,8 +96,26 @@ def test_a_sent_quaternion_turns_the_rendered_board(page: Page, gateway_process,
     page.goto(g.http_url + "/")
     expect(page.get_by_test_id("connection")).to_have_text("connected", timeout=timeout_s(15) * 1000)
 
+    # the board streams its newest line at 50 Hz (as a real one does): a single line would go stale
+    # after 1 s ("no data since ..." and the readouts show "—"), which a busy machine reaches
+    newest, stop = [b""], threading.Event()
+
+    def stream():
+        while not stop.wait(0.02):
+            if newest[0]:
+                os.write(master, newest[0])
+    writer = threading.Thread(target=stream, daemon=True)
+    writer.start()
+    try:
+        _turn_and_look(page, newest)
+    finally:
+        stop.set()
+        writer.join(timeout=5)
+
+
+def _turn_and_look(page: Page, newest: list) -> None:
     def show(line: bytes, expected):
-        os.write(master, line)
+        newest[0] = line
         # drawn by the render worker (its own copy of the board) and in the canvas: the picture of the
         # newest pose the page sent, at the view's size now (the page's layout settles as the first
         # messages arrive)
@@ -132,7 +151,7 @@ def test_it_reconnects_by_itself_when_the_gateway_restarts(page: Page, gateway_p
     before = page.evaluate("window.imuscope.samplesReceived()")
     gateway_process("--source", "sim", port=port)
     expect(connection).to_have_text("connected", timeout=timeout_s(20) * 1000)
-    page.wait_for_function(f"window.imuscope.samplesReceived() > {before} + 50", timeout=timeout_s(10) * 1000)
+    page.wait_for_function(f"window.imuscope && window.imuscope.samplesReceived() > {before} + 50", timeout=timeout_s(10) * 1000)
 
 
 def test_link_counters_show_on_the_dashboard(page: Page, gateway_process, pty_line_source):
@@ -155,7 +174,7 @@ def test_the_real_firmware_in_the_simulator_reaches_the_dashboard(page: Page, ga
     page.goto(g.http_url + "/")
     expect(page.get_by_test_id("connection")).to_have_text("connected", timeout=timeout_s(20) * 1000)
     expect(page.get_by_test_id("source")).to_contain_text("simulated UNO")
-    page.wait_for_function("window.imuscope.samplesReceived() > 400", timeout=timeout_s(20) * 1000)
+    page.wait_for_function("window.imuscope && window.imuscope.samplesReceived() > 400", timeout=timeout_s(20) * 1000)
     expect(page.get_by_test_id("link")).to_contain_text("protocol_v1: frames")
     assert float(page.get_by_test_id("rate").inner_text()) == pytest.approx(200.0, rel=0.2)
     assert page.evaluate("window.imuscope.droppedSamples()") == 0
@@ -182,6 +201,8 @@ def test_without_a_token_a_shared_gateway_sends_the_page_no_data(page: Page, gat
     g.wait_for_line("viewer link")
     # this machine without a token is the operator; a guessed token is refused
     page.goto(g.http_url + "/?token=guess")
+    # (the page's modules load after the 3D view's first picture: then 2 s for any data to come)
+    page.wait_for_function("window.imuscope !== undefined", timeout=timeout_s(30) * 1000)
     page.wait_for_timeout(2000)
     assert page.evaluate("window.imuscope.samplesReceived()") == 0
     expect(page.get_by_test_id("connection")).not_to_have_text("connected")
@@ -195,14 +216,14 @@ def test_filters_are_switched_and_compared_live_from_the_page(page: Page, gatewa
     expect(page.get_by_test_id("filter")).to_have_text("complementary", timeout=timeout_s(10) * 1000)
     assert page.evaluate("window.imuscope.ghostQuaternion()") is None
     page.get_by_test_id("compare-select").select_option("gyro")
-    page.wait_for_function("window.imuscope.ghostQuaternion() !== null", timeout=timeout_s(10) * 1000)
+    page.wait_for_function("window.imuscope && window.imuscope.ghostQuaternion() !== null", timeout=timeout_s(10) * 1000)
     expect(page.get_by_test_id("chart-compare")).to_be_visible()
-    page.wait_for_function("window.imuscope.compareAngle() !== null", timeout=timeout_s(10) * 1000)
+    page.wait_for_function("window.imuscope && window.imuscope.compareAngle() !== null", timeout=timeout_s(10) * 1000)
     ghost = page.evaluate("window.imuscope.ghostQuaternion()")
     assert abs(sum(v * v for v in ghost) - 1) < 1e-3
     expect(page.get_by_test_id("health")).to_contain_text("compass")  # the heading chip (9D / 6D in words)
     page.get_by_test_id("compare-select").select_option("none")
-    page.wait_for_function("window.imuscope.ghostQuaternion() === null", timeout=timeout_s(10) * 1000)
+    page.wait_for_function("window.imuscope && window.imuscope.ghostQuaternion() === null", timeout=timeout_s(10) * 1000)
 
 
 def test_calibration_from_the_page_shows_progress_and_the_sweep_cloud(page: Page, gateway_process, tmp_path):
@@ -214,7 +235,7 @@ def test_calibration_from_the_page_shows_progress_and_the_sweep_cloud(page: Page
     expect(page.get_by_test_id("calibration-state")).to_contain_text("uncalibrated")
     page.get_by_test_id("calibrate-mag").click()
     expect(page.get_by_test_id("calibration-message")).to_contain_text("magnetometer", timeout=timeout_s(10) * 1000)
-    page.wait_for_function("window.imuscope.calibrationPoints() > 10", timeout=timeout_s(30) * 1000)
+    page.wait_for_function("window.imuscope && window.imuscope.calibrationPoints() > 10", timeout=timeout_s(30) * 1000)
     expect(page.get_by_test_id("calibration-cloud")).to_be_visible()
     page.get_by_test_id("calibrate-cancel").click()
 
@@ -256,10 +277,10 @@ def test_hiding_the_charts_asks_the_gateway_for_the_orientation_alone(page: Page
     expect(page.locator("#charts")).to_be_hidden()
     assert "fields=q" in page.url
     # the new connection's samples carry no sensor fields, and the board still moves
-    page.wait_for_function("window.imuscope._internals.connection.url.includes('fields=q')"
+    page.wait_for_function("window.imuscope && window.imuscope._internals.connection.url.includes('fields=q')"
                            " && Number.isNaN(window.imuscope._internals.state.accel[0])", timeout=timeout_s(10) * 1000)
     before = page.evaluate("window.imuscope.samplesReceived()")
-    page.wait_for_function(f"window.imuscope.samplesReceived() > {before} + 50", timeout=timeout_s(10) * 1000)
+    page.wait_for_function(f"window.imuscope && window.imuscope.samplesReceived() > {before} + 50", timeout=timeout_s(10) * 1000)
     expect(page.get_by_test_id("connection")).to_have_text("connected")
     page.get_by_test_id("charts-toggle").click()
     expect(page.locator("#charts")).to_be_visible()

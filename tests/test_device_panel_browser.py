@@ -43,7 +43,7 @@ def test_the_operator_changes_the_rate_and_a_viewer_has_no_panel(page: Page, gat
     expect(page.get_by_test_id("device-rate")).to_have_text("100 Hz")
     expect(page.get_by_test_id("device-accel")).to_contain_text("±8 g")
     expect(page.get_by_test_id("device-link")).to_contain_text("26 % of 115,200 bit/s")
-    page.wait_for_function("window.imuscope.sampleRate() > 90 && window.imuscope.sampleRate() < 110",
+    page.wait_for_function("window.imuscope && window.imuscope.sampleRate() > 90 && window.imuscope.sampleRate() < 110",
                            timeout=timeout_s(20) * MS)
 
     page.get_by_label("sample rate in Hz").select_option("400")
@@ -61,7 +61,7 @@ def test_the_operator_changes_the_rate_and_a_viewer_has_no_panel(page: Page, gat
     viewer = page.context.new_page()
     viewer.goto(viewer_link)
     expect(viewer.get_by_test_id("shared-badge")).to_be_visible(timeout=timeout_s(15) * MS)
-    viewer.wait_for_function("window.imuscope.hello() && window.imuscope.hello().device !== null",
+    viewer.wait_for_function("window.imuscope && window.imuscope.hello() && window.imuscope.hello().device !== null",
                              timeout=timeout_s(15) * MS)
     assert viewer.evaluate("window.imuscope.hello().device.info.rate_hz") == 100  # viewers see the settings
     expect(viewer.get_by_test_id("device-toggle")).to_be_hidden()

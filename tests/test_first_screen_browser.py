@@ -54,7 +54,7 @@ def test_at_rest_the_first_screen_is_calm_within_5_s_in_plain_words(page: Page, 
     page.goto(g.http_url + "/")
     expect(page.get_by_test_id("connection")).to_have_text("connected", timeout=timeout_s(15) * MS)
     log_health(page)
-    page.wait_for_function("window.imuscope.latest() && window.imuscope.latest().t >= 5.0",
+    page.wait_for_function("window.imuscope && window.imuscope.latest() && window.imuscope.latest().t >= 5.0",
                            timeout=timeout_s(20) * MS)
     health = page.get_by_test_id("health")
     # by 5 s of the gateway's run: a trusted heading, at rest, nothing to warn about or wait for
@@ -62,7 +62,7 @@ def test_at_rest_the_first_screen_is_calm_within_5_s_in_plain_words(page: Page, 
     expect(health).to_contain_text("at rest", timeout=timeout_s(2) * MS)
     page.screenshot(path=str(tmp_path / f"rest-{size[0]}x{size[1]}.png"))
     calm_from = page.evaluate("performance.now()")
-    page.wait_for_function("window.imuscope.latest().t >= 9.0", timeout=timeout_s(10) * MS)
+    page.wait_for_function("window.imuscope && window.imuscope.latest().t >= 9.0", timeout=timeout_s(10) * MS)
     log = page.evaluate("window.__health")
     after = [entry for entry in log if entry[0] >= calm_from] + [log[-1]]
     assert all(not warn and not info for _, _, warn, info in after), after
@@ -138,7 +138,7 @@ def test_the_panel_says_which_calibration_applies_and_offers_none_for_this_run(p
     use.click()
     expect(applied).to_have_text("applied to this run: none (the saved calibration of device sim-calibrate "
                                  "from 2026-12-24 11:00 UTC is kept)", timeout=timeout_s(5) * MS)
-    page.wait_for_function("window.imuscope.config().calibration === null", timeout=timeout_s(5) * MS)
+    page.wait_for_function("window.imuscope && window.imuscope.config().calibration === null", timeout=timeout_s(5) * MS)
     expect(page.get_by_test_id("calibration-state")).to_have_text("uncalibrated")
     expect(page.get_by_test_id("messages")).to_contain_text("no calibration for this run")
     assert path.exists()  # the file is kept
@@ -146,7 +146,7 @@ def test_the_panel_says_which_calibration_applies_and_offers_none_for_this_run(p
     expect(use).to_have_text("use the saved one")
     use.click()
     expect(applied).to_contain_text("device sim-calibrate", timeout=timeout_s(5) * MS)
-    page.wait_for_function("window.imuscope.config().calibration !== null", timeout=timeout_s(5) * MS)
+    page.wait_for_function("window.imuscope && window.imuscope.config().calibration !== null", timeout=timeout_s(5) * MS)
     # the panel fits the viewport across
     box = page.get_by_test_id("calibration-panel").bounding_box()
     assert box["x"] >= 0 and box["x"] + box["width"] <= size[0] + 0.5, box
@@ -182,18 +182,18 @@ def test_nothing_moves_when_recording_starts_the_source_changes_or_the_health_gr
     g = gateway_process("--source", "sim:rest@100", "--recordings-dir", str(tmp_path / "recordings"))
     page.goto(g.http_url + "/")
     expect(page.get_by_test_id("connection")).to_have_text("connected", timeout=timeout_s(15) * MS)
-    page.wait_for_function("window.imuscope.latest() !== null", timeout=timeout_s(10) * MS)
+    page.wait_for_function("window.imuscope && window.imuscope.latest() !== null", timeout=timeout_s(10) * MS)
     page.wait_for_timeout(300)
     before = layout(page)
     assert all(s["fits"] for s in before["selects"]), before["selects"]  # each select shows its choice whole
     assert before["scrollWidth"] <= size[0]
     page.get_by_test_id("record-toggle").click()
-    page.wait_for_function("window.imuscope.recording().state === 'running'", timeout=timeout_s(10) * MS)
-    page.wait_for_function("window.imuscope.recording().rows > 50", timeout=timeout_s(10) * MS)
+    page.wait_for_function("window.imuscope && window.imuscope.recording().state === 'running'", timeout=timeout_s(10) * MS)
+    page.wait_for_function("window.imuscope && window.imuscope.recording().rows > 50", timeout=timeout_s(10) * MS)
     page.screenshot(path=str(tmp_path / f"recording-{size[0]}x{size[1]}.png"))
     during = layout(page)
     page.get_by_test_id("record-toggle").click()
-    page.wait_for_function("window.imuscope.recording().state === 'stopped'", timeout=timeout_s(10) * MS)
+    page.wait_for_function("window.imuscope && window.imuscope.recording().state === 'stopped'", timeout=timeout_s(10) * MS)
     after = layout(page)
     # the source changes: a long description (a replay of a recording with a long name)
     page.evaluate("""() => window.imuscope._internals.connection.handleMessage({type: 'status', state: 'connected',
@@ -235,7 +235,7 @@ def test_hovering_a_chart_keeps_its_legend_on_one_line_and_its_plot_whole(page: 
     g = gateway_process("--source", "sim:motion@100")
     page.goto(g.http_url + "/")
     expect(page.get_by_test_id("connection")).to_have_text("connected", timeout=timeout_s(15) * MS)
-    page.wait_for_function("window.imuscope.latest() && window.imuscope.latest().t > 3", timeout=timeout_s(15) * MS)
+    page.wait_for_function("window.imuscope && window.imuscope.latest() && window.imuscope.latest().t > 3", timeout=timeout_s(15) * MS)
     chart = page.get_by_test_id("chart-quat")
     head, plot = chart.locator("header"), chart.locator(".chart-plot")
     h0, p0 = head.bounding_box(), plot.bounding_box()
@@ -321,7 +321,7 @@ def test_a_board_that_stops_sending_is_told_within_a_second_and_its_return_confi
         page.set_viewport_size({"width": 1280, "height": 800})
         page.goto(g.http_url + "/")
         expect(page.get_by_test_id("connection")).to_have_text("connected", timeout=timeout_s(15) * MS)
-        page.wait_for_function("window.imuscope.samplesReceived() > 50", timeout=timeout_s(15) * MS)
+        page.wait_for_function("window.imuscope && window.imuscope.samplesReceived() > 50", timeout=timeout_s(15) * MS)
         page.evaluate("""() => { const o = document.querySelector('[data-testid="link-overlay"]');
           new MutationObserver(() => { if (!o.hidden && !window.__stallAt) window.__stallAt = performance.now(); })
             .observe(o, { attributes: true, childList: true, subtree: true });

@@ -23,7 +23,7 @@ def open_dashboard(page: Page, g) -> list[str]:
 
 
 def wait_sensor_time(page: Page, t_s: float, timeout: float = 30) -> None:
-    page.wait_for_function(f"window.imuscope.latest().t > {t_s}", timeout=timeout_s(timeout) * MS)
+    page.wait_for_function(f"window.imuscope && window.imuscope.latest().t > {t_s}", timeout=timeout_s(timeout) * MS)
 
 
 # Screen rectangles (CSS px) of the visible text sprites in the 3D view, by sprite name.
@@ -128,7 +128,7 @@ def test_comparing_labels_both_boards_notes_the_warm_up_and_shows_both_filters_h
     expect(note).to_contain_text("fusion warming up", timeout=timeout_s(10) * MS)
     expect(page.get_by_test_id("messages")).to_contain_text("comparing with fusion")
     expect(note).to_have_text("", timeout=timeout_s(15) * MS)
-    page.wait_for_function("window.imuscope.ghostQuaternion() !== null", timeout=timeout_s(10) * MS)
+    page.wait_for_function("window.imuscope && window.imuscope.ghostQuaternion() !== null", timeout=timeout_s(10) * MS)
     wait_sensor_time(page, page.evaluate("window.imuscope.latest().t") + 1.5)
     y_max = page.evaluate("""() => window.imuscope._internals.charts.charts
         .find((c) => c.spec.id === 'compare').plot.scales.y.max""")
@@ -165,7 +165,7 @@ def test_comparing_labels_both_boards_notes_the_warm_up_and_shows_both_filters_h
     messages = page.get_by_test_id("messages")
     expect(messages).to_contain_text("restarts the filter", timeout=timeout_s(10) * MS)
     expect(messages).to_contain_text("board may jump")
-    page.wait_for_function("window.imuscope._internals.ghost.labels().main === 'live: complementary'",
+    page.wait_for_function("window.imuscope && window.imuscope._internals.ghost.labels().main === 'live: complementary'",
                            timeout=timeout_s(10) * MS)
     assert errors == []
 
@@ -211,7 +211,7 @@ def test_with_the_charts_hidden_the_comparison_chips_still_follow_both_filters(p
     errors = open_dashboard(page, g)
     wait_sensor_time(page, 1.0)
     page.get_by_test_id("charts-toggle").click()
-    page.wait_for_function("window.imuscope._internals.connection.url.includes('fields=q')", timeout=timeout_s(5) * MS)
+    page.wait_for_function("window.imuscope && window.imuscope._internals.connection.url.includes('fields=q')", timeout=timeout_s(5) * MS)
     expect(page.get_by_test_id("connection")).to_have_text("connected", timeout=timeout_s(15) * MS)
     page.evaluate("window.imuscope.setCompare('gyro')")
     health = page.get_by_test_id("health")

@@ -222,7 +222,7 @@ def test_a_value_that_froze_every_page_is_refused_and_the_page_goes_on(page: Pag
         frames_go_on(page, text[:80])
     expect(page.get_by_test_id("messages")).to_contain_text("a message could not be shown (", timeout=timeout_s(5) * MS)
     wire_server.send([json.dumps(good_hello(stream="after"))])
-    page.wait_for_function("window.imuscope.hello().stream === 'after'", timeout=timeout_s(10) * MS)
+    page.wait_for_function("window.imuscope && window.imuscope.hello().stream === 'after'", timeout=timeout_s(10) * MS)
     assert page.evaluate("window.imuscope.hello().streams.length") == 1
     frames_go_on(page, "after the good hello")
 
@@ -240,7 +240,7 @@ def test_every_message_type_made_hostile_over_the_websocket(page: Page, wire_ser
         wire_server.send(texts[start:start + 500])
         frames_go_on(page, f"after message {start + 500} of {len(texts)}")
     wire_server.send([json.dumps(good_hello(stream="after"))])  # (after every hostile one: all are taken then)
-    page.wait_for_function("window.imuscope.hello().stream === 'after'", timeout=timeout_s(60) * MS)
+    page.wait_for_function("window.imuscope && window.imuscope.hello().stream === 'after'", timeout=timeout_s(60) * MS)
     assert errors == [], errors[:3]
     # the page refused exactly what the schema refuses (jsonschema; a non-finite number counts too: JSON
     # has none, 1e400 parses to Infinity); the NaN texts are no JSON at all
@@ -344,7 +344,7 @@ def test_every_message_type_made_hostile_through_a_broker(broker_page):
     assert page.evaluate("window.imuscope._internals.state.unshown.count") > 100
     expect(page.get_by_test_id("messages")).to_contain_text("a message could not be shown (", timeout=timeout_s(5) * MS)
     publisher.publish("hello", json.dumps(good_hello(role="viewer", shared=True, stream="after")), retain=True)
-    page.wait_for_function("window.imuscope.hello().stream === 'after'", timeout=timeout_s(60) * MS)
+    page.wait_for_function("window.imuscope && window.imuscope.hello().stream === 'after'", timeout=timeout_s(60) * MS)
 
 
 def test_a_brokers_hello_never_shows_the_operators_controls(broker_page):
@@ -352,7 +352,7 @@ def test_a_brokers_hello_never_shows_the_operators_controls(broker_page):
     page, publisher = broker_page.page, broker_page.publisher
     frames_go_on(page, "before")
     publisher.publish("hello", json.dumps(good_hello(role="operator", stream="forged")), retain=True)
-    page.wait_for_function("window.imuscope.hello().stream === 'forged'", timeout=timeout_s(10) * MS)
+    page.wait_for_function("window.imuscope && window.imuscope.hello().stream === 'forged'", timeout=timeout_s(10) * MS)
     assert page.evaluate("document.body.dataset.role") == "viewer"
     assert page.evaluate("window.imuscope.hello().role") == "viewer"
     expect(page.get_by_test_id("filter-select")).to_be_hidden()
@@ -381,5 +381,5 @@ def test_a_stalled_subscription_says_since_when_and_a_huge_message_does_not_stal
     assert re.search(r"since \d\d:\d\d:\d\d", page.get_by_test_id("link-overlay").text_content())
     assert page.evaluate("window.imuscope.reach().state") == "stalled"
     broker_page.start_feed()
-    page.wait_for_function("window.imuscope.reach().state === 'ok'", timeout=timeout_s(20) * MS)
+    page.wait_for_function("window.imuscope && window.imuscope.reach().state === 'ok'", timeout=timeout_s(20) * MS)
     expect(page.get_by_test_id("link-overlay")).to_be_hidden()

@@ -170,10 +170,10 @@ def test_the_installed_dashboard_draws_moves_records_and_replays(installed, page
         assert changed_pixels(page, before, charts.screenshot()) > 0.001
 
         page.get_by_role("button", name="record", exact=True).click()
-        page.wait_for_function("window.imuscope.recording().rows > 100", timeout=timeout_s(15) * MS)
+        page.wait_for_function("window.imuscope && window.imuscope.recording().rows > 100", timeout=timeout_s(15) * MS)
         name = page.evaluate("window.imuscope.recording().name")
         page.get_by_role("button", name="stop recording").click()
-        page.wait_for_function("window.imuscope.recording().state === 'stopped'", timeout=timeout_s(10) * MS)
+        page.wait_for_function("window.imuscope && window.imuscope.recording().state === 'stopped'", timeout=timeout_s(10) * MS)
         assert (recordings / name).stat().st_size > 0
 
         page.get_by_role("button", name="recordings", exact=True).click()

@@ -32,7 +32,7 @@ def start(page: Page, gateway_process, size, *args: str):
     g = gateway_process("--source", "sim:motion@100", *args)
     page.goto(g.http_url + "/")
     expect(page.get_by_test_id("connection")).to_have_text("connected", timeout=timeout_s(15) * MS)
-    page.wait_for_function("window.imuscope.latest() && window.imuscope.latest().t >= 3", timeout=timeout_s(20) * MS)
+    page.wait_for_function("window.imuscope && window.imuscope.latest() && window.imuscope.latest().t >= 3", timeout=timeout_s(20) * MS)
     return g
 
 
@@ -76,9 +76,9 @@ def test_the_keyboard_alone_turns_the_view_and_reads_a_chart(page: Page, gateway
     expect(said).to_have_text("")
 
 
-@pytest.mark.parametrize("size", SIZES[:2], ids=[f"{w}x{h}" for w, h in SIZES[:2]])
+@pytest.mark.parametrize("size", SIZES, ids=[f"{w}x{h}" for w, h in SIZES])
 def test_an_opened_panel_takes_the_focus_and_gives_it_back(page: Page, gateway_process, tmp_path, size):
-    """The recordings and the object panels (the phone has no object panel: no file to drop)."""
+    """The recordings and the object panels (on a phone the object panel is a sheet at the screen's foot)."""
     start(page, gateway_process, size, "--recordings-dir", str(tmp_path / "rec"))
     for toggle, panel, close_by in (("recordings-toggle", "recordings-panel", "Escape"),
                                     ("object-toggle", "object-panel", "Escape"),

@@ -37,7 +37,7 @@ def test_a_gone_gateway_dims_the_view_clears_stale_readouts_and_says_since_when(
     port = free_port()
     g = gateway_process("--source", "sim:motion@100", port=port)
     errors = open_connected(page, g.http_url + "/")
-    page.wait_for_function("window.imuscope.samplesReceived() > 100", timeout=timeout_s(15) * MS)
+    page.wait_for_function("window.imuscope && window.imuscope.samplesReceived() > 100", timeout=timeout_s(15) * MS)
     expect(page.get_by_test_id("health")).not_to_have_text("—", timeout=timeout_s(10) * MS)
     overlay = page.get_by_test_id("link-overlay")
     expect(overlay).to_be_hidden()
@@ -112,7 +112,7 @@ def test_the_rate_is_steady_from_the_first_readout_after_a_late_join(page: Page,
         }).observe(document, { subtree: true, childList: true, characterData: true });
     """)
     open_connected(page, g.http_url + "/")
-    page.wait_for_function("window.imuscope.samplesReceived() > 200", timeout=timeout_s(15) * MS)
+    page.wait_for_function("window.imuscope && window.imuscope.samplesReceived() > 200", timeout=timeout_s(15) * MS)
     page.wait_for_function("Number.isFinite(window.imuscope.sampleRate())", timeout=timeout_s(10) * MS)
     expect(page.get_by_test_id("rate")).not_to_have_text("—", timeout=timeout_s(10) * MS)
     texts = page.evaluate("window.__rates")
@@ -136,10 +136,10 @@ def test_a_replay_at_twice_the_speed_shows_the_sample_rate_and_the_speed_apart(p
     expect(source).to_have_text("replay of session.csv at 1×", timeout=timeout_s(10) * MS)
     page.get_by_test_id("timeline-speed").select_option("2")
     expect(source).to_have_text("replay of session.csv at 2×", timeout=timeout_s(10) * MS)
-    page.wait_for_function("window.imuscope.timeline() && window.imuscope.timeline().speed === 2",
+    page.wait_for_function("window.imuscope && window.imuscope.timeline() && window.imuscope.timeline().speed === 2",
                            timeout=timeout_s(10) * MS)
     received = page.evaluate("window.imuscope.samplesReceived()")
-    page.wait_for_function(f"window.imuscope.samplesReceived() > {received} + 300", timeout=timeout_s(15) * MS)
+    page.wait_for_function(f"window.imuscope && window.imuscope.samplesReceived() > {received} + 300", timeout=timeout_s(15) * MS)
     assert float(page.get_by_test_id("rate").inner_text()) == pytest.approx(100.0, rel=0.15)
     # a live source has no playback speed
     live = gateway_process("--source", "sim:motion@100")

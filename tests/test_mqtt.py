@@ -390,8 +390,9 @@ async def test_a_subscriber_gets_the_retained_hello_and_the_samples_ws_viewers_g
             assert seqs == list(range(seqs[0], seqs[0] + len(seqs)))  # every one, in order
             assert all(s == by_seq[s["seq"]] for s in mqtt_samples if s["seq"] in by_seq)
             assert sum(s["seq"] in by_seq for s in mqtt_samples) >= 90  # the same seq, the same values
-            for q in sub.json_on("q"):
-                assert q == compact_sample(by_seq[q["seq"]])
+            qs = sub.json_on("q")  # (the newest may reach the broker's subscriber before the viewer)
+            assert all(q == compact_sample(by_seq[q["seq"]]) for q in qs if q["seq"] in by_seq)
+            assert sum(q["seq"] in by_seq for q in qs) >= len(qs) - 5
         await viewer.close()
 
 

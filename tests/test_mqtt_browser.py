@@ -72,7 +72,7 @@ def test_the_dashboard_shows_the_stream_through_the_broker(page: Page, mosquitto
     page.on("websocket", lambda ws: sockets.append(ws.url))
     page.goto(f"{gateway.http_url}/?mqtt={mosquitto.ws_url}&stream=main")
     expect(page.get_by_test_id("connection")).to_have_text("connected", timeout=timeout_s(15) * 1000)
-    page.wait_for_function("window.imuscope.samplesReceived() > 100", timeout=timeout_s(15) * 1000)
+    page.wait_for_function("window.imuscope && window.imuscope.samplesReceived() > 100", timeout=timeout_s(15) * 1000)
     # the data came through the broker, not the gateway's /ws
     assert sockets and all(url.startswith(mosquitto.ws_url) for url in sockets), sockets
     assert page.evaluate("window.imuscope.hello().source.kind") == "sim"
@@ -93,7 +93,7 @@ def test_the_orientation_only_topic_drives_the_board(page: Page, mosquitto, publ
     gateway = publishing_gateway_thread.gateway
     page.goto(f"{gateway.http_url}/?mqtt={mosquitto.ws_url}&stream=main&fields=q")
     expect(page.get_by_test_id("connection")).to_have_text("connected", timeout=timeout_s(15) * 1000)
-    page.wait_for_function("window.imuscope.samplesReceived() > 30", timeout=timeout_s(15) * 1000)
+    page.wait_for_function("window.imuscope && window.imuscope.samplesReceived() > 30", timeout=timeout_s(15) * 1000)
     page.wait_for_function("""() => { const q = window.imuscope.boardQuaternion(), l = window.imuscope.latest().q;
                                       return q.every((v, i) => Math.abs(v - l[i]) < 1e-3); }""",
                            timeout=timeout_s(10) * 1000)

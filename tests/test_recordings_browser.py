@@ -33,11 +33,11 @@ def test_record_from_the_dashboard_find_replay_and_delete_it(page: Page, gateway
     page.get_by_role("button", name="record", exact=True).click()
     status = page.get_by_test_id("recording-status")
     expect(status).to_contain_text("● REC", timeout=timeout_s(10) * MS)
-    page.wait_for_function("window.imuscope.recording().rows > 150", timeout=timeout_s(15) * MS)
+    page.wait_for_function("window.imuscope && window.imuscope.recording().rows > 150", timeout=timeout_s(15) * MS)
     assert re.search(r"\d{8}-\d{6}-main\.csv · [\d.]+ s · \d+ rows · [\d.]+ KiB", status.inner_text())
     name = page.evaluate("window.imuscope.recording().name")
     page.get_by_role("button", name="stop recording").click()
-    page.wait_for_function("window.imuscope.recording().state === 'stopped'", timeout=timeout_s(10) * MS)
+    page.wait_for_function("window.imuscope && window.imuscope.recording().state === 'stopped'", timeout=timeout_s(10) * MS)
 
     entry = listed(g.http_url + "/recordings")[name]
     assert entry["rows"] > 150 and entry["running"] is False and entry["format"] == "csv"
@@ -95,11 +95,11 @@ def test_an_mcap_recording_replays_from_its_row_and_a_foreign_one_offers_its_imu
 
     page.get_by_test_id("record-format").select_option("mcap")
     page.get_by_role("button", name="record", exact=True).click()
-    page.wait_for_function("window.imuscope.recording().rows > 100", timeout=timeout_s(15) * MS)
+    page.wait_for_function("window.imuscope && window.imuscope.recording().rows > 100", timeout=timeout_s(15) * MS)
     name = page.evaluate("window.imuscope.recording().name")
     assert name.endswith(".mcap")
     page.get_by_role("button", name="stop recording").click()
-    page.wait_for_function("window.imuscope.recording().state === 'stopped'", timeout=timeout_s(10) * MS)
+    page.wait_for_function("window.imuscope && window.imuscope.recording().state === 'stopped'", timeout=timeout_s(10) * MS)
 
     page.get_by_role("button", name="recordings", exact=True).click()
     row = page.locator(f'[data-testid="recordings-list"] tr[data-name="{name}"]')
@@ -107,9 +107,9 @@ def test_an_mcap_recording_replays_from_its_row_and_a_foreign_one_offers_its_imu
     expect(row.get_by_test_id("recording-topic")).to_have_count(0)  # ours: one IMU topic, nothing to pick
     row.get_by_role("button", name=f"replay {name}").click()
     expect(page.get_by_test_id("source")).to_contain_text(f"replay of {name}", timeout=timeout_s(10) * MS)
-    page.wait_for_function("window.imuscope.timeline && window.imuscope.timeline().end_s > 0",
+    page.wait_for_function("window.imuscope && window.imuscope.timeline && window.imuscope.timeline().end_s > 0",
                            timeout=timeout_s(10) * MS)
-    page.wait_for_function("window.imuscope._internals.ghost.labels().main === 'replay: vqf'",
+    page.wait_for_function("window.imuscope && window.imuscope._internals.ghost.labels().main === 'replay: vqf'",
                            timeout=timeout_s(10) * MS)  # the 3D label names a replay a replay
 
     foreign = page.locator('[data-testid="recordings-list"] tr[data-name="robot.mcap"]')

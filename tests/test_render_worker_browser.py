@@ -38,7 +38,7 @@ def open_dashboard(page: Page, url: str) -> list[str]:
     page.on("pageerror", lambda e: errors.append(str(e)))
     page.goto(url)
     expect(page.get_by_test_id("connection")).to_have_text("connected", timeout=timeout_s(15) * MS)
-    page.wait_for_function("window.imuscope.samplesReceived() > 20", timeout=timeout_s(15) * MS)
+    page.wait_for_function("window.imuscope && window.imuscope.samplesReceived() > 20", timeout=timeout_s(15) * MS)
     return errors
 
 
@@ -49,18 +49,22 @@ def blue_share(page: Page) -> float:
 def test_the_worker_draws_the_board_ghost_and_labels_the_page_holds(page: Page, gateway_process):
     g = gateway_process("--source", "sim:motion@100", "--filter", "vqf")
     errors = open_dashboard(page, g.http_url + "/")
-    page.wait_for_function("window.imuscope.drawnView().ready", timeout=timeout_s(10) * MS)
+    page.wait_for_function("window.imuscope && window.imuscope.drawnView().ready", timeout=timeout_s(10) * MS)
     report = page.evaluate("window.imuscope.drawnView()")
     assert report["mode"] == "worker"
     assert report["software"] is True and report["render_scale"] == 0.5  # SwiftShader here
-    page.wait_for_function("window.imuscope.drawnView().frames > 10", timeout=timeout_s(10) * MS)
+    page.wait_for_function("window.imuscope && window.imuscope.drawnView().frames > 10", timeout=timeout_s(10) * MS)
     page.evaluate("window.imuscope.setCompare('gyro')")
-    page.wait_for_function("window.imuscope.ghostQuaternion() !== null", timeout=timeout_s(10) * MS)
+    page.wait_for_function("window.imuscope && window.imuscope.ghostQuaternion() !== null", timeout=timeout_s(10) * MS)
     page.wait_for_function("(() => { const d = window.imuscope.drawnView(); return d.ghost_q !== null"
                            " && d.labels.ghost === 'compare: gyro (ghost)' && d.labels.main === 'live: vqf'; })()",
                            timeout=timeout_s(10) * MS)
     page.evaluate("window.imuscope.disconnect()")  # the page's model stops changing
     page.wait_for_function(DRAWN_EQUALS_MODEL_JS, timeout=timeout_s(10) * MS)
+    # the board laid flat in the page's model (the motion may have turned it edge-on by now) is drawn so
+    page.evaluate("(() => { const m = window.imuscope._internals; m.board.quaternion.identity(); m.view.invalidate(); })()")
+    page.wait_for_function(f"({DRAWN_EQUALS_MODEL_JS})() && window.imuscope.drawnView().board_q[0] === 1",
+                           timeout=timeout_s(10) * MS)
     # and the canvas the worker owns shows it: the UNO's blue covers part of the view
     assert blue_share(page) > 0.01
     assert not errors
@@ -71,7 +75,7 @@ def test_in_the_page_when_asked_or_when_the_worker_cannot_run(page: Page, gatewa
     errors = open_dashboard(page, g.http_url + "/?render=page")
     report = page.evaluate("window.imuscope.drawnView()")
     assert report["mode"] == "page" and report["ready"]
-    page.wait_for_function("window.imuscope.drawnView().frames > 10", timeout=timeout_s(10) * MS)
+    page.wait_for_function("window.imuscope && window.imuscope.drawnView().frames > 10", timeout=timeout_s(10) * MS)
     assert blue_share(page) > 0.01
     assert not errors
 
@@ -82,7 +86,7 @@ def test_a_worker_that_does_not_load_leaves_the_view_to_the_page(page: Page, gat
     warnings = []
     page.on("console", lambda m: warnings.append(m.text) if m.type == "warning" else None)
     errors = open_dashboard(page, g.http_url + "/")
-    page.wait_for_function("window.imuscope.drawnView().mode === 'page' && window.imuscope.drawnView().frames > 10",
+    page.wait_for_function("window.imuscope && window.imuscope.drawnView().mode === 'page' && window.imuscope.drawnView().frames > 10",
                            timeout=timeout_s(10) * MS)
     assert any("the 3D view draws in the page" in w for w in warnings)
     view = page.get_by_test_id("view3d")

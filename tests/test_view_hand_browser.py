@@ -36,7 +36,7 @@ def test_connecting_until_the_first_picture_then_the_board(page: Page, gateway_p
         page.wait_for_timeout(50)
     assert len(held) == 1, "the worker was started once, early"
     held[0].continue_()
-    page.wait_for_function("window.imuscope.drawnView().first_picture_ms !== null", timeout=timeout_s(60) * MS)
+    page.wait_for_function("window.imuscope && window.imuscope.drawnView().first_picture_ms !== null", timeout=timeout_s(60) * MS)
     expect(starting).to_be_hidden()
     assert page.evaluate("window.imuscope.drawnView().mode") == "worker"
     assert blue_share(page) > 0.01  # the board is in the picture

@@ -35,7 +35,7 @@ def test_at_device_scale_3_the_picture_has_the_pixels_of_its_ratio(browser, gate
         page.goto(g.http_url + "/" + query)
         expect(page.get_by_test_id("connection")).to_have_text("connected", timeout=timeout_s(15) * MS)
         assert page.evaluate("window.devicePixelRatio") == 3
-        page.wait_for_function("window.imuscope.samplesReceived() > 20", timeout=timeout_s(15) * MS)
+        page.wait_for_function("window.imuscope && window.imuscope.samplesReceived() > 20", timeout=timeout_s(15) * MS)
         page.wait_for_function(MATCHES, arg=ratio, timeout=timeout_s(20) * MS)
         drawn = page.evaluate("window.imuscope.drawnView()")
         assert drawn["software"] is True and drawn["mode"] == ("page" if "render=page" in query else "worker")

@@ -35,11 +35,6 @@ function lambert(color) {
   if (!matCache.has(key)) matCache.set(key, new THREE.MeshLambertMaterial({ color }));
   return matCache.get(key);
 }
-function phong(color, shininess = 60) {
-  const key = `p${color}/${shininess}`;
-  if (!matCache.has(key)) matCache.set(key, new THREE.MeshPhongMaterial({ color, shininess, specular: 0x666666 }));
-  return matCache.get(key);
-}
 
 function box(parent, [sx, sy, sz], [cx, cy, cz], material) {
   const m = new THREE.Mesh(new THREE.BoxGeometry(sx, sy, sz), material);
@@ -181,7 +176,7 @@ function buildUno(anisotropy) {
   pcb(uno, UNO_L, UNO_W, [UNO_L / 2, UNO_W / 2, -PCB_T / 2], COLORS.unoPcb, unoTexture(anisotropy));
 
   // USB-B (metal, sticks out ~6 mm past the edge) and its dark opening.
-  box(uno, [16, 12, 10.9], [1.8, 44.5, 5.45], phong(COLORS.metal, 80));
+  box(uno, [16, 12, 10.9], [1.8, 44.5, 5.45], lambert(COLORS.metal));
   box(uno, [0.6, 8.2, 7.2], [-6.25, 44.5, 5.6], lambert(0x222222));
   box(uno, [0.7, 4.0, 2.6], [-6.3, 44.5, 5.6], lambert(0xe9e4d8));
 
@@ -191,7 +186,7 @@ function buildUno(anisotropy) {
   jackHole.rotation.z = Math.PI / 2;
   jackHole.position.set(-1.85, 7.75, 6.3);
   uno.add(jackHole);
-  const jackPin = new THREE.Mesh(new THREE.CylinderGeometry(1.0, 1.0, 0.8, 12), phong(COLORS.metal));
+  const jackPin = new THREE.Mesh(new THREE.CylinderGeometry(1.0, 1.0, 0.8, 12), lambert(COLORS.metal));
   jackPin.rotation.z = Math.PI / 2;
   jackPin.position.set(-1.9, 7.75, 6.3);
   uno.add(jackPin);
@@ -214,7 +209,7 @@ function buildUno(anisotropy) {
     const x = 47.6 - 6.5 * PITCH + i * PITCH;
     legs.push([x, 13.0 - 4.1, 1.6], [x, 13.0 + 4.1, 1.6]);
   }
-  instancedBoxes(uno, [0.6, 0.9, 2.2], legs, phong(COLORS.metal));
+  instancedBoxes(uno, [0.6, 0.9, 2.2], legs, lambert(COLORS.metal));
   const dot = cylinderZ(uno, 0.7, 0.1, [31.5, 13.0, 4.12], lambert(0x3a3a3a), 12);
   dot.name = 'pin 1 notch';
 
@@ -231,19 +226,19 @@ function buildUno(anisotropy) {
       }
     }
   }
-  instancedBoxes(uno, [0.64, 0.64, 6.0], pins, phong(0xd4af37, 90));
+  instancedBoxes(uno, [0.64, 0.64, 6.0], pins, lambert(0xd4af37));
 
   // ATmega16U2 (USB chip), crystal, regulator, capacitors, reset button, LEDs.
   box(uno, [5.0, 5.0, 0.9], [14.5, 30.5, 0.45], lambert(COLORS.chip));
-  box(uno, [10.5, 4.4, 3.6], [31.0, 26.5, 1.8], phong(COLORS.metal, 80)); // 16 MHz crystal (HC-49)
+  box(uno, [10.5, 4.4, 3.6], [31.0, 26.5, 1.8], lambert(COLORS.metal)); // 16 MHz crystal (HC-49)
   box(uno, [6.5, 3.5, 2.3], [37.5, 20.5, 1.15], lambert(0x1f6fb0)); // resonator
   box(uno, [6.5, 6.8, 2.3], [18.5, 16.5, 1.15], lambert(COLORS.chip)); // 5 V regulator
-  box(uno, [6.5, 2.0, 0.4], [18.5, 20.8, 0.2], phong(COLORS.metal)); // its tab
+  box(uno, [6.5, 2.0, 0.4], [18.5, 20.8, 0.2], lambert(COLORS.metal)); // its tab
   for (const [x, y] of [[16.6, 6.4], [23.0, 6.4]]) {
     cylinderZ(uno, 3.1, 6.5, [x, y, 3.25], lambert(0x222b3d), 20); // 47 uF electrolytics
-    cylinderZ(uno, 2.9, 0.2, [x, y, 6.55], phong(COLORS.metal), 20);
+    cylinderZ(uno, 2.9, 0.2, [x, y, 6.55], lambert(COLORS.metal), 20);
   }
-  box(uno, [6.0, 6.0, 3.0], [13.5, 40.5, 1.5], phong(COLORS.metal, 40)); // reset button body
+  box(uno, [6.0, 6.0, 3.0], [13.5, 40.5, 1.5], lambert(COLORS.metal)); // reset button body
   cylinderZ(uno, 1.7, 1.2, [13.5, 40.5, 3.6], lambert(0x8a2020), 16); // its cap
   for (const [x, y, c] of [[59.0, 32.4, 0x55ff66], [26.0, 38.0, 0xffc844], [26.0, 35.0, 0xffc844], [26.0, 32.0, 0xffc844]]) {
     box(uno, [1.6, 0.8, 0.6], [x, y, 0.3], lambert(c));
@@ -323,7 +318,7 @@ function buildBreakout(anisotropy) {
   const bottom = top - PCB_T;
   box(bo, [BO_PINS.length * PITCH, 2.5, 2.5], [0, BO_PIN_Y, bottom - 1.25], lambert(COLORS.header));
   const pins = BO_PINS.map((_, i) => [(i - (BO_PINS.length - 1) / 2) * PITCH, BO_PIN_Y, bottom - 3.5]);
-  instancedBoxes(bo, [0.64, 0.64, 7.0], pins, phong(0xd4af37, 90));
+  instancedBoxes(bo, [0.64, 0.64, 7.0], pins, lambert(0xd4af37));
   // nylon standoffs under the four corners
   for (const [x, y] of [[-BO_L / 2 + 2.5, BO_W / 2 - 2.5], [BO_L / 2 - 2.5, BO_W / 2 - 2.5], [-BO_L / 2 + 2.5, -BO_W / 2 + 4.5], [BO_L / 2 - 2.5, -BO_W / 2 + 4.5]]) {
     cylinderZ(bo, 1.6, STANDOFF_MM, [x, y, bottom - STANDOFF_MM / 2], lambert(0xe8e2d0), 12);
@@ -361,22 +356,21 @@ function vertexRange(geometry, start, count) {
   return out;
 }
 
-/** The shading a plain-coloured material gives, as a key: meshes with one key share one material. */
-function shadingKey(material) {
-  return material.isMeshPhongMaterial ? `phong/${material.shininess}/${material.specular.getHex()}` : 'lambert';
-}
-
-function sharedMaterial(material) {
-  return material.isMeshPhongMaterial
-    ? new THREE.MeshPhongMaterial({ vertexColors: true, shininess: material.shininess, specular: material.specular })
-    : new THREE.MeshLambertMaterial({ vertexColors: true });
+/** A 1 x 1 white texture: the plain-coloured faces' "silkscreen" (so they share the textured faces'
+ * shader program). */
+function whiteTexture() {
+  const tex = new THREE.DataTexture(new Uint8Array([255, 255, 255, 255]), 1, 1);
+  tex.colorSpace = THREE.SRGBColorSpace;
+  tex.needsUpdate = true;
+  return tex;
 }
 
 /**
- * Bake a static group into as few meshes as its shading allows: every plain-coloured face into one
- * mesh per shading (Lambert; Phong per shininess), its colour per vertex; each textured face set (the
- * PCBs' silkscreen tops) into a mesh of its own. Instances are expanded, transforms applied. Draw
- * calls are what costs with software WebGL: ~30 for the board per material, 5 this way.
+ * Bake a static group into as few meshes as its textures allow: every plain-coloured face into one
+ * mesh (on a white texel), each textured face set (the PCBs' silkscreen tops) into a mesh of its own,
+ * the colours per vertex. Instances are expanded, transforms applied. All of them Lambert with vertex
+ * colours and a map: one shader program. Draw calls are what costs with software WebGL (~30 for the
+ * board per material, 3 this way), and so does each shader program in the first picture (its compile).
  */
 function mergeByShading(root) {
   root.updateMatrixWorld(true);
@@ -386,18 +380,17 @@ function mergeByShading(root) {
   out.name = 'board meshes';
   const m = new THREE.Matrix4();
   const mi = new THREE.Matrix4();
+  let white = null;
   const add = (material, geometry) => {
     for (const name of Object.keys(geometry.attributes)) if (!MERGED_ATTRIBUTES.includes(name)) geometry.deleteAttribute(name);
-    const key = material.map ? material : shadingKey(material);
-    if (!buckets.has(key)) buckets.set(key, { material: material.map ? material : sharedMaterial(material), geometries: [] });
-    if (!material.map) {
-      const n = geometry.getAttribute('position').count;
-      const colours = new Float32Array(3 * n);
-      for (let i = 0; i < n; i++) material.color.toArray(colours, 3 * i);
-      geometry.setAttribute('color', new THREE.BufferAttribute(colours, 3));
-      geometry.deleteAttribute('uv');
-    }
-    buckets.get(key).geometries.push(geometry);
+    const map = material.map ?? (white ??= whiteTexture());
+    if (!buckets.has(map)) buckets.set(map, { material: new THREE.MeshLambertMaterial({ vertexColors: true, map }), geometries: [] });
+    const n = geometry.getAttribute('position').count;
+    const colours = new Float32Array(3 * n);
+    for (let i = 0; i < n; i++) material.color.toArray(colours, 3 * i);
+    geometry.setAttribute('color', new THREE.BufferAttribute(colours, 3));
+    if (!material.map) geometry.setAttribute('uv', new THREE.BufferAttribute(new Float32Array(2 * n).fill(0.5), 2));
+    buckets.get(map).geometries.push(geometry);
   };
   const placed = (geometry, matrix) => {
     const g = geometry.index ? geometry.toNonIndexed() : geometry.clone();

@@ -41,7 +41,8 @@ export class Ghost {
     const st = this.state;
     // a replay is named a replay: its filter runs over the recording, not live
     const mode = st.replay.timeline !== null ? 'replay' : 'live';
-    this.mainLabel.set(st.config.filter ? `${mode}: ${st.config.filter.name}` : null);
+    const recorded = st.config.recorded?.playing ? `${mode}: recorded orientation` : null;
+    this.mainLabel.set(st.config.filter ? `${mode}: ${st.config.filter.name}` : recorded);
     const show = st.config.compare !== null && st.compared.has;
     if (show !== this.holder.visible) {
       this.holder.visible = show;

@@ -1,12 +1,11 @@
 // A model file for your own object (custom-object.js), in the page: read with three.js's own loaders
 // (glTF / GLB: GLTFLoader, STL: STLLoader, OBJ: OBJLoader) into plain parts the render worker can be
 // sent (each mesh's triangles in the model's frame, its colour), and kept in the browser (IndexedDB)
-// with its orientation for the next visit. A file that is not such a model is a one-line Error.
+// with its orientation for the next visit. A file that is not such a model is a one-line Error. The
+// loaders (~150 kB of JavaScript, with their own imports) load with the first file of their format,
+// not with the page.
 
 import { Color, Matrix3, Mesh } from 'three';
-import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
-import { STLLoader } from 'three/addons/loaders/STLLoader.js';
-import { OBJLoader } from 'three/addons/loaders/OBJLoader.js';
 
 export const MODEL_EXTENSIONS = ['.glb', '.gltf', '.stl', '.obj'];
 const MAX_BYTES = 64 * 1024 * 1024;
@@ -87,11 +86,16 @@ export async function readModelFile(name, bytes) {
   if (bytes.byteLength > MAX_BYTES) throw new Error(`"${name}" is over ${MAX_BYTES / 1024 / 1024} MB`);
   let object;
   try {
-    if (format === 'gltf') object = (await new GLTFLoader().parseAsync(bytes, '')).scene;
-    else if (format === 'stl') {
-      const geometry = new STLLoader().parse(bytes);
-      object = new Mesh(geometry); // (an STL's colour, when it has one, is in its vertex colours)
-    } else object = new OBJLoader().parse(new TextDecoder().decode(bytes));
+    if (format === 'gltf') {
+      const { GLTFLoader } = await import('three/addons/loaders/GLTFLoader.js');
+      object = (await new GLTFLoader().parseAsync(bytes, '')).scene;
+    } else if (format === 'stl') {
+      const { STLLoader } = await import('three/addons/loaders/STLLoader.js');
+      object = new Mesh(new STLLoader().parse(bytes)); // (an STL's colour, when it has one, is in its vertex colours)
+    } else {
+      const { OBJLoader } = await import('three/addons/loaders/OBJLoader.js');
+      object = new OBJLoader().parse(new TextDecoder().decode(bytes));
+    }
   } catch (err) {
     throw new Error(`"${name}" could not be read as ${format.toUpperCase()}: ${err && err.message ? err.message : err}`);
   }

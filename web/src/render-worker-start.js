@@ -1,11 +1,16 @@
-// Starts the 3D view's render worker (render-worker.js) as early as the page can: index.html calls
-// startRenderWorkerEarly() from a small module of its own, before main.js and its module graph have
-// loaded, so the worker loads three.js, makes its WebGL context, builds the board and compiles its
-// shaders (the long part under software WebGL) while the page is still loading; the worker then draws
-// a first picture of the default view by itself. Scene3D (scene.js) takes the worker over with
-// takeEarlyRenderWorker(), with the messages it sent meanwhile. No imports: it must load at once.
+// Starts the 3D view's render worker (render-worker.js) as early as the page can: index.html's entry
+// (dashboard-start.js) calls startRenderWorkerEarly() before main.js and its module graph have loaded,
+// so the worker loads three.js, makes its WebGL context, builds the board and compiles its shaders
+// (the long part under software WebGL) while the page is still loading; the worker then draws
+// a first picture of the default view by itself, and this module puts it on the view's canvas at once
+// (made here, a 'bitmaprenderer' one), whether or not main.js has loaded. Scene3D (scene.js) takes the
+// worker and its canvas over with takeEarlyRenderWorker(), with the messages it sent meanwhile.
+// dashboard-start.js loads main.js once that first picture is on screen (earlyFirstPicture()): the
+// page's own three.js and model then do not compete with the worker for the CPU. No imports: it must
+// load at once.
 
-let early = null; // {worker, messages, errors} until taken
+let early = null; // {worker, canvas, messages, errors, ...} until taken
+let firstPicture = null; // resolves with the page time the early picture was on screen (null: none)
 
 /** The page's 3D options from its URL: ?scale=0.25..1 (render resolution, else 'auto') and
  * ?render=page (draw in the page, not in a worker). */
@@ -31,25 +36,58 @@ export function startRenderWorker(container, renderScale) {
   return worker;
 }
 
-/** Starts the worker for `container` now, unless the page will draw in the page; its messages are kept
- * until Scene3D takes it. */
+/** Starts the worker for `container` now, with the view's canvas, unless the page will draw in the
+ * page; its messages are kept until Scene3D takes it, its first picture shown meanwhile. */
 export function startRenderWorkerEarly(container) {
   const { renderScale, render } = viewOptionsFromUrl();
   if (early || !container || render !== 'worker' || !canRenderInWorker()) return;
+  const canvas = document.createElement('canvas');
+  canvas.setAttribute('data-testid', 'view3d');
+  canvas.setAttribute('role', 'img');
+  canvas.setAttribute('aria-label', '3D view'); // (Scene3D gives it its full name)
+  container.appendChild(canvas);
+  const bitmaps = canvas.getContext('bitmaprenderer');
   const worker = startRenderWorker(container, renderScale);
-  early = { worker, renderScale, messages: [], errors: [], startedMs: performance.now() };
-  worker.onmessage = (e) => early.messages.push(e);
-  worker.onerror = (e) => { e.preventDefault(); early.errors.push(e); };
+  let shown = () => {};
+  firstPicture = new Promise((resolve) => { shown = resolve; });
+  early = { worker, canvas, renderScale, messages: [], errors: [], startedMs: performance.now() };
+  const held = early;
+  worker.onmessage = (e) => {
+    const m = e.data;
+    if (m.type === 'picture' && !held.picture) { // on the canvas now; its frame done once the next has begun
+      held.picture = { size: [m.bitmap.width, m.bitmap.height], shown: firstPicture };
+      m.shownEarly = held.picture; // (for Scene3D: its bitmap is used up)
+      bitmaps.transferFromImageBitmap(m.bitmap);
+      requestAnimationFrame(() => requestAnimationFrame((t) => {
+        const starting = container.querySelector('[data-testid="view3d-starting"]');
+        if (starting) starting.hidden = true;
+        shown(t);
+      }));
+    } else if (m.type === 'failed') shown(null);
+    held.messages.push(e);
+  };
+  worker.onerror = (e) => { e.preventDefault(); held.errors.push(e); shown(null); };
 }
 
-/** The early worker if one was started with this render scale (once): {worker, messages, errors,
- * startedMs}; else null. */
+/** Resolves once the early worker's first picture is on screen (with its page time), at once when no
+ * early worker runs, and with null when it failed or took longer than `timeoutMs`. */
+export function earlyFirstPicture(timeoutMs = 3000) {
+  if (!firstPicture) return Promise.resolve(null);
+  return Promise.race([firstPicture, new Promise((resolve) => { setTimeout(() => resolve(null), timeoutMs); })]);
+}
+
+/** The early worker if one was started with this render scale (once): {worker, canvas, messages,
+ * errors, startedMs}, its first picture message (if it came) with `shownEarly`: {size, shown (a
+ * Promise of the page time it was on screen)}; else null (an early worker with another render scale,
+ * or any when `renderScale` is null, is stopped and its canvas removed). */
 export function takeEarlyRenderWorker(renderScale) {
-  const taken = early && early.renderScale === renderScale ? early : null;
-  if (taken) {
-    taken.worker.onmessage = null;
-    taken.worker.onerror = null;
-  }
+  const held = early;
   early = null;
-  return taken;
+  if (!held) return null;
+  held.worker.onmessage = null;
+  held.worker.onerror = null;
+  if (held.renderScale === renderScale) return held;
+  held.worker.terminate();
+  held.canvas.remove();
+  return null;
 }

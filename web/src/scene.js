@@ -68,7 +68,7 @@ class PageOutput {
 
 /** Posts render-worker.js a pose for each frame to draw; shows the pictures it sends back. */
 class WorkerOutput {
-  constructor(view, renderScale, onFailure) {
+  constructor(view, renderScale, early, onFailure) {
     this.view = view;
     this.inputs = new Map(); // pose id -> the earliest input event's time it answers (ms)
     this.anisotropy = 1; // the page's copy is never drawn: the cheapest textures
@@ -81,7 +81,6 @@ class WorkerOutput {
     this.shown = null; // the picture in the canvas, its frame done: {id, size, board_q, ghost_q, labels}
     this.failed = false;
     this.bitmaps = view.canvas.getContext('bitmaprenderer');
-    const early = takeEarlyRenderWorker(renderScale); // started by index.html before the page loaded
     this.worker = early ? early.worker : startRenderWorker(view.container, renderScale);
     this.startedMs = early ? early.startedMs : performance.now();
     const fail = (why) => {
@@ -109,22 +108,25 @@ class WorkerOutput {
     }
   }
 
-  _show({ id, bitmap, shows, frames, draw_ms: drawMs, first_draw_ms: firstDrawMs, world_frame: worldFrame }) {
-    const picture = { id, size: [bitmap.width, bitmap.height], ...shows, world_frame: worldFrame };
+  _show({ id, bitmap, shows, frames, draw_ms: drawMs, first_draw_ms: firstDrawMs, world_frame: worldFrame, shownEarly }) {
+    // (shownEarly: the first picture, already put on the canvas by render-worker-start.js)
+    const picture = { id, size: shownEarly ? shownEarly.size : [bitmap.width, bitmap.height], ...shows, world_frame: worldFrame };
     if (this.startup && this.startup.first_draw_ms === undefined) this.startup.first_draw_ms = firstDrawMs ?? null;
     this.latest = { frames, drawMs };
-    this.bitmaps.transferFromImageBitmap(bitmap); // committed with the page's next frame
+    if (!shownEarly) this.bitmaps.transferFromImageBitmap(bitmap); // committed with the page's next frame
     const answered = [];
     for (const [poseId, ms] of this.inputs) {
       if (poseId > id) break; // (ids grow: the map is in their order)
       answered.push(ms);
       this.inputs.delete(poseId);
     }
-    // shown once the frame after that one has begun (the picture's frame is done)
-    requestAnimationFrame(() => requestAnimationFrame((t) => {
+    const done = (t) => {
       if (!this.shown || this.shown.id < id) this.shown = picture;
       this.view._pictureShown(t, answered);
-    }));
+    };
+    // shown once the frame after that one has begun (the picture's frame is done)
+    if (shownEarly) shownEarly.shown.then(done);
+    else requestAnimationFrame(() => requestAnimationFrame(done));
   }
 
   resize(w, h) {
@@ -178,8 +180,11 @@ export class Scene3D {
     this.dragging = false; // a pointer is down on the view (or a wheel turn is being handled)
     this._dragSinceMs = 0;
     this.resetDragStats();
-    this.canvas = this._makeCanvas(label);
-    container.appendChild(this.canvas);
+    const inWorker = render === 'worker' && canRenderInWorker();
+    // the worker and the canvas index.html started before this module loaded (it may show a picture already)
+    const early = takeEarlyRenderWorker(inWorker ? renderScale : null);
+    this.canvas = this._makeCanvas(label, early?.canvas);
+    if (!early) container.appendChild(this.canvas);
 
     this.world = createWorld();
     this.scene = this.world.scene;
@@ -208,8 +213,8 @@ export class Scene3D {
       this._needsRender = true; // (damping may still turn it a little: controls.update() says so)
     });
 
-    this.output = render === 'worker' && canRenderInWorker()
-      ? new WorkerOutput(this, renderScale, (why) => this._fallBackToPage(why))
+    this.output = inWorker
+      ? new WorkerOutput(this, renderScale, early, (why) => this._fallBackToPage(why))
       : new PageOutput(this, renderScale);
     /** The board, the ghost and the labels (view-content.js): the frame loop and ghost.js write them. */
     this.content = buildViewContent(this.enu, { anisotropy: this.output.anisotropy });
@@ -226,8 +231,7 @@ export class Scene3D {
     this._resize();
   }
 
-  _makeCanvas(label) {
-    const canvas = document.createElement('canvas');
+  _makeCanvas(label, canvas = document.createElement('canvas')) {
     canvas.setAttribute('data-testid', 'view3d');
     canvas.setAttribute('role', 'img');
     canvas.setAttribute('aria-label', label);

@@ -83,7 +83,7 @@ function disposeChildren(group) {
 
 function makeAxesInset() {
   const scene = new THREE.Scene();
-  scene.add(new THREE.HemisphereLight(0xdde6ff, 0x202020, 2.2));
+  addLights(scene); // (its materials are unlit; lights like the world's let them share the world's shader programs)
   const enu = makeEnuRoot(new THREE.Object3D());
   scene.add(enu);
   const axes = new THREE.Group(); // (placed by fillAxes)
@@ -133,13 +133,20 @@ function makeGround(enu) {
   return compass;
 }
 
-/** The world: {scene, enu (the ENU root: put the board in it), inset (the corner axes' own scene)}. */
-export function createWorld() {
-  const scene = new THREE.Scene();
+/** The world's lights into `scene`. three.js keys a shader program by the number of lights of each
+ * kind in the scene, lit material or not: a scene with other lights compiles its own programs (each
+ * costs tens of ms to compile under software WebGL, in the first picture). */
+function addLights(scene) {
   scene.add(new THREE.HemisphereLight(0xdde6ff, 0x202020, 1.6));
   const sun = new THREE.DirectionalLight(0xffffff, 2.0);
   enuToThree(-120, -160, 300, sun.position);
   scene.add(sun);
+}
+
+/** The world: {scene, enu (the ENU root: put the board in it), inset (the corner axes' own scene)}. */
+export function createWorld() {
+  const scene = new THREE.Scene();
+  addLights(scene);
   const enu = makeEnuRoot(new THREE.Object3D());
   scene.add(enu);
   const compass = makeGround(enu);
