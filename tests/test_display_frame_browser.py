@@ -11,7 +11,7 @@ import threading
 import tty
 
 import pytest
-from playwright.sync_api import Page, expect
+from playwright.sync_api import Page, TimeoutError as PlaywrightTimeout, expect
 
 from conftest import timeout_s
 
@@ -76,33 +76,32 @@ def test_a_known_quaternion_reads_as_the_frame_math_says_and_the_choice_is_kept(
     page.goto(g.http_url + "/")
     expect(page.get_by_test_id("connection")).to_have_text("connected", timeout=timeout_s(15) * MS)
     shows(page, "ENU")
-    desktop = size[0] > 760
     for frame in ("NED", "NWU", "NED"):
-        if desktop:  # the select in the object panel
-            page.get_by_test_id("object-toggle").click()
-            page.get_by_test_id("display-frame").select_option(frame)
-            page.get_by_test_id("object-close").click()
-        else:  # a phone has no object panel: the choice kept from another visit applies
-            page.evaluate("f => localStorage.setItem('imuscope.displayFrame', f)", frame)
-            page.reload()
-            expect(page.get_by_test_id("connection")).to_have_text("connected", timeout=timeout_s(15) * MS)
+        # the select in the object panel (on a phone: its sheet at the foot of the screen)
+        page.get_by_test_id("object-toggle").click()
+        page.get_by_test_id("display-frame").select_option(frame)
+        page.get_by_test_id("object-close").click()
         shows(page, frame)
         # the charts' orientation in that frame too: the newest euler row (a chart out of sight is not drawn)
+        # (the frame changed on this page: its rows before the change stay as they were drawn)
         page.get_by_test_id("chart-euler").scroll_into_view_if_needed()
-        page.wait_for_function("() => { const d = window.imuscope.chartData('euler'); return d && d.t_s.length > 0; }",
-                               timeout=timeout_s(10) * MS)
-        row = page.evaluate("(() => { const v = window.imuscope.chartData('euler').values;"
-                            " return [v.roll.at(-1), v.pitch.at(-1), v.yaw.at(-1)]; })()")
         want = {"ENU": [0, 0, 90], "NED": [180, 0, 0], "NWU": [0, 0, 0]}[frame]
-        assert [abs(row[0]), row[1], row[2]] == pytest.approx(want, abs=0.1), (frame, row)
+        newest = """(want) => { const d = window.imuscope.chartData('euler'); if (!d || !d.t_s.length) return false;
+            const v = d.values, row = [Math.abs(v.roll.at(-1)), v.pitch.at(-1), v.yaw.at(-1)];
+            return row.every((x, i) => Math.abs(x - want[i]) <= 0.1); }"""
+        try:
+            page.wait_for_function(newest, arg=want, timeout=timeout_s(10) * MS)
+        except PlaywrightTimeout:
+            row = page.evaluate("(() => { const v = window.imuscope.chartData('euler').values;"
+                                " return [v.roll.at(-1), v.pitch.at(-1), v.yaw.at(-1)]; })()")
+            raise AssertionError(f"{frame}: the euler chart's newest row is {row}, not {want}") from None
         page.evaluate("window.scrollTo(0, 0)")
         page.screenshot(path=str(tmp_path / f"frame-{frame}-{size[0]}x{size[1]}.png"))
     assert page.evaluate("localStorage.getItem('imuscope.displayFrame')") == "NED"
     page.reload()  # kept for the next visit
     expect(page.get_by_test_id("connection")).to_have_text("connected", timeout=timeout_s(15) * MS)
     shows(page, "NED")
-    if desktop:
-        expect(page.get_by_test_id("display-frame")).to_have_value("NED")
+    expect(page.get_by_test_id("display-frame")).to_have_value("NED")
     # the wire is still ENU: what the gateway sent is the page's state as it came
     assert page.evaluate("window.imuscope.latest().q") == pytest.approx([S, 0, 0, S], abs=1e-3)
     assert page.evaluate("window.imuscope.latest().euler_deg")["yaw"] == pytest.approx(90, abs=0.1)

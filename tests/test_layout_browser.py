@@ -94,7 +94,7 @@ def check_every_size(page: Page, tmp_path, label: str, extra_key: tuple[str, ...
 
 def wait_connected(page: Page) -> None:
     expect(page.get_by_test_id("connection")).to_have_text("connected", timeout=timeout_s(15) * MS)
-    page.wait_for_function("window.imuscope.samplesReceived() > 20", timeout=timeout_s(15) * MS)
+    page.wait_for_function("window.imuscope && window.imuscope.samplesReceived() > 20", timeout=timeout_s(15) * MS)
 
 
 def test_the_simulator_dashboard_comparing_two_filters(page: Page, gateway_process, tmp_path):
@@ -268,7 +268,7 @@ def test_no_row_moves_when_recording_starts_the_source_changes_or_the_health_tex
     replay = page.get_by_test_id("recording-replay")
     expect(replay.first).to_be_visible(timeout=timeout_s(10) * MS)
     replay.first.click()
-    page.wait_for_function("window.imuscope._internals.state.source.kind === 'replay'", timeout=timeout_s(10) * MS)
+    page.wait_for_function("window.imuscope && window.imuscope._internals.state.source.kind === 'replay'", timeout=timeout_s(10) * MS)
     page.get_by_test_id("recordings-close").click()
     expect(page.get_by_test_id("timeline")).to_be_visible(timeout=timeout_s(10) * MS)
     page.wait_for_function(settle)
@@ -278,8 +278,84 @@ def test_no_row_moves_when_recording_starts_the_source_changes_or_the_health_tex
     assert during["readouts"] == before["readouts"] and all(s["whole"] for s in during["selects"]), during
     page.get_by_test_id("recordings-toggle").click()
     page.get_by_test_id("recordings-live").click()
-    page.wait_for_function("window.imuscope._internals.state.source.kind !== 'replay'", timeout=timeout_s(10) * MS)
+    page.wait_for_function("window.imuscope && window.imuscope._internals.state.source.kind !== 'replay'", timeout=timeout_s(10) * MS)
     page.get_by_test_id("recordings-close").click()
     expect(page.get_by_test_id("recordings-panel")).to_be_hidden()
     expect(page.get_by_test_id("timeline")).to_be_hidden(timeout=timeout_s(10) * MS)
     same("live-again", selects=False)  # (the filter select names the live source's filter again)
+
+
+# --- issue 21: the replay bar keeps one row with a recording's markers ---------------------------------
+
+TIMELINE_ROWS = """() => {
+  const bar = document.querySelector('[data-testid="timeline"]');
+  const r = bar.getBoundingClientRect();
+  const parts = [...bar.querySelectorAll(':scope > *, .marker-tools > *')]
+    .filter((el) => el.getClientRects().length && !el.classList.contains('timeline-markers')
+      && !el.classList.contains('marker-tools'))
+    .map((el) => { const b = el.getBoundingClientRect();
+      return { name: el.dataset.testid || el.tagName.toLowerCase(), top: b.top, bottom: b.bottom, left: b.left, right: b.right }; });
+  return { top: r.top, height: r.height, parts,
+    scroll: document.documentElement.scrollWidth - document.documentElement.clientWidth };
+}"""
+
+
+def test_a_replay_with_markers_keeps_its_timeline_on_one_row(page: Page, gateway_process, tmp_path):
+    """The marker tools (previous, the list, next) join the bar without a second row at 1280x800 and
+    1024x640, the rows around it where they are without markers; at 390x844 nothing scrolls sideways."""
+    from gateway.outputs.markers import Marker, write_sidecar
+    plain = write_recording(tmp_path / "plain.csv", 30.0)
+    marked = write_recording(tmp_path / "20261224-101500-marked.csv", 30.0)
+    write_sidecar(marked, [Marker("start of the long jump run-up", 3.0, 3.0), Marker("landing", 21.5, 21.5)])
+    settle = "() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(() => r(true))))"
+    shown = {}
+    for label, path in (("plain", plain), ("markers", marked)):
+        g = gateway_process("--source", f"replay:{path}")
+        page.set_viewport_size({"width": 1280, "height": 800})
+        page.goto(g.http_url + "/")
+        expect(page.get_by_test_id("timeline")).to_be_visible(timeout=timeout_s(15) * MS)
+        wait_connected(page)
+        if label == "markers":
+            expect(page.get_by_test_id("marker-tick")).to_have_count(2, timeout=timeout_s(15) * MS)
+            expect(page.get_by_test_id("marker-list")).to_be_visible()
+        for width, height in SIZES:
+            page.set_viewport_size({"width": width, "height": height})
+            page.wait_for_function(settle)
+            page.screenshot(path=str(tmp_path / f"timeline-{label}-{width}x{height}.png"))
+            shown[label, width] = {**page.evaluate(TIMELINE_ROWS), "rows": page.evaluate(ROWS)}
+        check_every_size(page, tmp_path, f"timeline-{label}", ("timeline-play",))
+        if label == "markers":  # the longest state text ("computing filters N %", after a filter switch)
+            page.evaluate("window.imuscope.replayControl({action: 'pause'})")
+            page.wait_for_function("window.imuscope && window.imuscope.timeline().state === 'paused'", timeout=timeout_s(10) * MS)
+            page.evaluate("""() => {  // every timeline message from now on says the pass is at 45 %
+              const c = window.imuscope._internals.connection;
+              const handle = c.handleMessage.bind(c);
+              c.handleMessage = (m) => handle(m && m.type === 'timeline' ? { ...m, filters_progress: 0.45 } : m);
+            }""")
+            for width, height in SIZES[:2]:
+                page.set_viewport_size({"width": width, "height": height})
+                page.wait_for_function(settle)
+                expect(page.get_by_test_id("timeline-state")).to_have_attribute("title", "paused · computing filters 45 %")
+                page.screenshot(path=str(tmp_path / f"timeline-computing-{width}x{height}.png"))
+                shown["computing", width] = page.evaluate(TIMELINE_ROWS)
+        g.stop()
+    for width, _ in SIZES:
+        got = shown["markers", width]
+        assert got["scroll"] <= 0, (width, got)  # no sideways scroll at any size
+        names = [p["name"] for p in got["parts"]]
+        assert {"marker-prev", "marker-list", "marker-next", "timeline-slider", "timeline-play"} <= set(names), names
+        if width < 760:
+            continue
+        # one row: every part of the bar beside every other (none below another), the bar as high as without
+        for p in got["parts"]:
+            assert p["top"] < min(q["bottom"] for q in got["parts"]), (width, p, got["parts"])
+        assert got["height"] == shown["plain", width]["height"], (width, got["height"], shown["plain", width]["height"])
+        computing = shown["computing", width]
+        assert computing["height"] == got["height"], (width, computing)
+        for p in computing["parts"]:
+            assert p["top"] < min(q["bottom"] for q in computing["parts"]), (width, p, computing["parts"])
+        for part in ("topbar", "readouts", "view", "charts"):
+            assert got["rows"][part] == shown["plain", width]["rows"][part], (width, part)
+        # the slider keeps room to be aimed at
+        slider = next(p for p in got["parts"] if p["name"] == "timeline-slider")
+        assert slider["right"] - slider["left"] >= 120, (width, slider)

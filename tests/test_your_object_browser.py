@@ -11,6 +11,7 @@ import pytest
 from playwright.sync_api import Page, expect
 
 from conftest import timeout_s
+from test_first_screen_browser import TARGETS_JS
 from test_render_worker_browser import blue_share
 
 pytestmark = pytest.mark.browser
@@ -157,3 +158,62 @@ def test_a_glb_and_an_stl_become_the_board_and_stay(page: Page, gateway_process,
     open_page(page, g.http_url + "/")
     assert page.evaluate("window.imuscope.objectRestored()") is None  # forgotten too
     assert not errors
+
+
+def test_on_a_phone_the_object_and_the_world_frame_are_a_tap_away(browser, gateway_process, tmp_path):
+    """390x844 by touch: "object" is among the 3D view's tools; its panel (a sheet at the foot of the
+    screen) holds the file picker and the world frame, every control a finger's size, the view above it
+    still in sight and still scrolled by one finger, nothing wider than the screen."""
+    g = gateway_process("--source", "sim:rest@100")
+    phone = browser.new_context(viewport={"width": 390, "height": 844}, has_touch=True, is_mobile=True,
+                                device_scale_factor=3)
+    page = phone.new_page()
+    page.set_default_timeout(timeout_s(30) * MS)
+    errors = []
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    open_page(page, g.http_url + "/")
+    toggle = page.get_by_test_id("object-toggle")
+    tools = page.evaluate("""() => [...document.querySelectorAll('.view-tools button')].filter((b) => b.offsetParent)
+        .map((b) => { const r = b.getBoundingClientRect(); return [b.dataset.testid, r.top, r.right]; })""")
+    assert [t[0] for t in tools] == ["reset-view", "object-toggle", "tare", "untare"]
+    assert len({t[1] for t in tools}) == 1 and max(t[2] for t in tools) <= 390, tools  # one row, on screen
+    toggle.tap()
+    panel = page.get_by_test_id("object-panel")
+    expect(panel).to_be_visible()
+    expect(toggle).to_have_attribute("aria-expanded", "true")
+    small = [t for t in page.evaluate(TARGETS_JS) if t["w"] < 44 or t["h"] < 44]
+    assert small == [], small
+    sheet = panel.bounding_box()
+    view = page.get_by_test_id("view3d").bounding_box()
+    assert sheet["x"] >= 0 and sheet["x"] + sheet["width"] <= 390 and sheet["y"] + sheet["height"] <= 844, sheet
+    assert view["y"] + view["height"] <= sheet["y"], (view, sheet)  # the whole 3D view above the sheet
+    assert page.evaluate("document.documentElement.scrollWidth") <= 390
+    assert page.evaluate("getComputedStyle(document.querySelector('[data-testid=\"view3d\"]')).touchAction") == "pan-y"
+    assert page.evaluate("window.imuscope._internals.view.controls.touches.ONE") == -1
+    page.screenshot(path=str(tmp_path / "phone-object-panel-390x844.png"))
+
+    # your own object, picked with the sheet's file button
+    page.get_by_test_id("object-file").set_input_files({"name": "box.stl", "mimeType": "application/octet-stream",
+                                                        "buffer": tiny_stl()})
+    expect(page.get_by_test_id("object-status")).to_have_text("showing box.stl (12 triangles)")
+    drawn_object_is(page, "box.stl")
+    assert grey_share(page) > 0.01
+    expect(toggle).to_have_text("object ✓")
+    page.get_by_test_id("object-up").select_option("+y")
+    assert page.evaluate("window.imuscope.object()")["up"] == "+y"
+    # the world frame, chosen in the same sheet: the readouts and the view's axes follow
+    page.get_by_test_id("display-frame").select_option("NED")
+    expect(page.get_by_test_id("euler-key")).to_have_text("roll pitch yaw ° NED")
+    page.wait_for_function("window.imuscope && window.imuscope.drawnView().world_frame === 'NED'", timeout=timeout_s(10) * MS)
+    small = [t for t in page.evaluate(TARGETS_JS) if t["w"] < 44 or t["h"] < 44]
+    assert small == [], small
+    tops = page.evaluate("[...document.querySelectorAll('.view-tools button')].filter((b) => b.offsetParent)"
+                         ".map((b) => b.getBoundingClientRect().top)")
+    assert len(set(tops)) == 1, tops  # "object ✓" still fits the row
+    assert page.evaluate("document.documentElement.scrollWidth") <= 390
+    page.screenshot(path=str(tmp_path / "phone-object-loaded-390x844.png"))
+    page.get_by_test_id("object-close").tap()
+    expect(panel).to_be_hidden()
+    expect(toggle).to_be_focused()
+    assert not errors
+    phone.close()
