@@ -446,3 +446,28 @@ def test_tab_reaches_the_3d_view_and_the_arrow_keys_turn_it(page: Page, gateway_
     back = page.evaluate(cam)
     assert max(abs(a - b) for a, b in zip(start, back)) < 1e-6, (start, back)
     assert page.evaluate("window.scrollY") == 0 or size[0] <= 760  # the arrows turned the view, not the page
+
+
+def test_the_controls_are_inert_until_the_dashboard_can_act_on_them(page: Page, gateway_process, fresh_config):
+    """The page's modules load after the 3D view's first picture (dashboard-start.js): until then the
+    buttons have no handlers, so they are dimmed and neither clickable nor focusable, not dead."""
+    held = []
+    page.route("**/src/main.js", lambda route: held.append(route))  # (held until the test lets it go)
+    g = gateway_process("--source", "sim:rest@100")
+    page.goto(g.http_url + "/", wait_until="commit")
+    page.wait_for_event("request", predicate=lambda r: r.url.endswith("/src/main.js"), timeout=timeout_s(15) * MS)
+    page.wait_for_function("document.querySelector('.view-tools') !== null", timeout=timeout_s(5) * MS)
+    inert = "() => [...document.querySelectorAll('.bar-controls, .view-tools')].map((el) => el.inert)"
+    opacity = "() => getComputedStyle(document.querySelector('.bar-controls')).opacity"  # (dimmed as a whole)
+    assert held and page.evaluate("window.imuscope === undefined")
+    assert page.evaluate(inert) == [True, True]
+    assert float(page.evaluate(opacity)) < 0.6
+    page.keyboard.press("Tab")
+    assert page.evaluate("document.activeElement.closest('.bar-controls, .view-tools') === null")
+    held[0].continue_()
+    page.wait_for_function("window.imuscope !== undefined", timeout=timeout_s(30) * MS)
+    assert page.evaluate(inert) == [False, False]
+    assert float(page.evaluate(opacity)) == 1.0
+    expect(page.get_by_test_id("connection")).to_have_text("connected", timeout=timeout_s(15) * MS)
+    page.get_by_test_id("charts-toggle").click()
+    expect(page.get_by_test_id("charts-toggle")).to_have_attribute("aria-pressed", "false")

@@ -242,6 +242,13 @@ if (Number.isFinite(benchmarkS) && benchmarkS > 0 && benchmarkS <= 3600) { // (a
   })();
 }
 
+// the controls were inert (dimmed, neither clickable nor focusable) until their handlers were here:
+// the page's modules load after the 3D view's first picture (dashboard-start.js)
+for (const el of document.querySelectorAll('[data-until-ready]')) {
+  el.inert = false;
+  delete el.dataset.untilReady;
+}
+
 installTestHooks({
   state, view, board, charts, readouts, connection, ghost, controls, health, calibration, recordings, timeline, profile, objectPanel,
   fps: () => measuredFps(),
