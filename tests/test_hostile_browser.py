@@ -19,7 +19,7 @@ import threading
 import jsonschema
 import paho.mqtt.client as paho
 import pytest
-from playwright.sync_api import Page, expect
+from playwright.sync_api import Page, TimeoutError as PlaywrightTimeout, expect
 from websockets.asyncio.server import serve
 
 from conftest import ROOT, timeout_s
@@ -343,8 +343,21 @@ def test_every_message_type_made_hostile_through_a_broker(broker_page):
     # the /ws test compares the page with jsonschema message by message)
     assert page.evaluate("window.imuscope._internals.state.unshown.count") > 100
     expect(page.get_by_test_id("messages")).to_contain_text("a message could not be shown (", timeout=timeout_s(5) * MS)
-    publisher.publish("hello", json.dumps(good_hello(role="viewer", shared=True, stream="after")), retain=True)
-    page.wait_for_function("window.imuscope && window.imuscope.hello().stream === 'after'", timeout=timeout_s(60) * MS)
+    # the good hello republished is taken. (The broker drops QoS 0 messages for a page whose queue is full:
+    # on a loaded machine the page reads the samples slower than they come, so the feed stops first, and a
+    # hello dropped all the same is published again.)
+    broker_page.stop_feed()
+    good = json.dumps(good_hello(role="viewer", shared=True, stream="after"))
+    for _ in range(12):
+        publisher.publish("hello", good, retain=True)
+        try:
+            page.wait_for_function("window.imuscope && window.imuscope.hello().stream === 'after'",
+                                   timeout=timeout_s(5) * MS)
+            break
+        except PlaywrightTimeout:
+            continue
+    else:
+        pytest.fail("the page did not take a good hello published 12 times after the hostile ones")
 
 
 def test_a_brokers_hello_never_shows_the_operators_controls(broker_page):
