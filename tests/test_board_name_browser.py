@@ -67,6 +67,10 @@ def test_the_panels_name_the_board_and_keep_its_id(page: Page, tmp_path, monkeyp
             page.goto(gateway.gateway.http_url + "/")
             expect(page.get_by_test_id("connection")).to_have_text("connected", timeout=timeout_s(15) * MS)
             assert page.evaluate("window.imuscope.hello().board") == {"id": DEVICE, "name": "Arduino Uno"}
+            source = page.get_by_test_id("source")  # the top bar: the board's name before its port
+            expect(source).to_have_text(re.compile(rf"^Arduino Uno on serial port {re.escape(board.path)} at 115200 baud$"))
+            expect(source).to_have_attribute("title", re.compile(r"^Arduino Uno on serial "))
+            assert page.evaluate("document.documentElement.scrollWidth <= window.innerWidth")
 
             page.get_by_test_id("calibration-toggle").click()
             details = page.get_by_test_id("calibration-details")

@@ -15,10 +15,12 @@ function fmt(v, digits) {
   return s === `-${(0).toFixed(digits)}` ? s.slice(1) : s; // no "-0.0000"
 }
 
-/** The source line: the gateway's description of the source; a replay's with its speed now, from the
+/** The source line: the gateway's description of the source (after the board's name where the OS
+ * names one: "Arduino Uno on serial /dev/ttyACM0 ..."); a replay's with its speed now, from the
  * timeline ("replay of run.csv at 10×"): the description carries no speed, it changes while it plays. */
 export function sourceText(st) {
-  const text = st.source.description || '—';
+  const board = st.config.board; // (the OS's name for a USB board, first: the port's name tells little)
+  const text = board && st.source.description ? `${board.name} on ${st.source.description}` : st.source.description || '—';
   const tl = st.replay.timeline;
   const replaying = st.source.kind === 'replay' && tl !== null && Number.isFinite(tl.end_s) && Number.isFinite(tl.speed);
   return replaying ? `${text} at ${tl.speed}×` : text;
