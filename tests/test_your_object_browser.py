@@ -7,6 +7,8 @@ import base64
 import json
 import struct
 
+import re
+
 import pytest
 from playwright.sync_api import Page, expect
 
@@ -190,6 +192,9 @@ def test_on_a_phone_the_object_and_the_world_frame_are_a_tap_away(browser, gatew
     assert page.evaluate("document.documentElement.scrollWidth") <= 390
     assert page.evaluate("getComputedStyle(document.querySelector('[data-testid=\"view3d\"]')).touchAction") == "pan-y"
     assert page.evaluate("window.imuscope._internals.view.controls.touches.ONE") == -1
+    # a touch screen has no file to drag onto the view: the words offer the picker alone
+    expect(panel.locator(".obj-note")).to_have_text("it is kept in this browser", use_inner_text=True)
+    expect(page.get_by_test_id("object-status")).to_have_text(re.compile(r"^the board; pick a "))
     page.screenshot(path=str(tmp_path / "phone-object-panel-390x844.png"))
 
     # your own object, picked with the sheet's file button

@@ -7,6 +7,9 @@ import { MODEL_AXES, validOrientation } from './custom-object.js';
 import { defaultOrientation, formatOf, keepModel, keptModel, MODEL_EXTENSIONS, readModelFile } from './model-file.js';
 import { PanelFocus } from './panel-focus.js';
 
+// a touch screen (no mouse): there is no file to drag onto the view, so the words offer the picker alone
+const COARSE_POINTER = typeof matchMedia === 'function' && matchMedia('(pointer: coarse)').matches;
+
 export class ObjectPanel {
   /** @param {HTMLElement} viewBox  the 3D view's box (#view3d: drop target, holds the panel); view: Scene3D */
   constructor(viewBox, view) {
@@ -132,7 +135,7 @@ export class ObjectPanel {
     }
     this.status.dataset.error = error ? 'true' : 'false';
     this.status.textContent = error
-      ?? (c ? `showing ${c.name} (${c.parts.triangles} triangles)` : `the board; pick or drop a ${MODEL_EXTENSIONS.join(' ')} file`);
+      ?? (c ? `showing ${c.name} (${c.parts.triangles} triangles)` : `the board; ${COARSE_POINTER ? 'pick' : 'pick or drop'} a ${MODEL_EXTENSIONS.join(' ')} file`);
     this.toggle.textContent = c ? 'object ✓' : 'object';
   }
 }
