@@ -187,6 +187,7 @@ def frame_transform_slots(sec: np.ndarray, nsec: np.ndarray, q: np.ndarray, m: n
     return m, used, lengths
 
 
+
 def _cut(rows: np.ndarray) -> list[bytes]:
     """The rows of a k x n byte matrix as k bytes objects."""
     return np.ascontiguousarray(rows).view(f"V{rows.shape[1]}").ravel().tolist()
@@ -214,3 +215,134 @@ def info_sample_slots(seq: np.ndarray, t_s: np.ndarray) -> tuple[np.ndarray, np.
     lengths = np.fromiter(map(len, parts), dtype=np.int64, count=len(parts))
     slots = np.array(parts, dtype=f"S{int(lengths.max())}")
     return slots.view(np.uint8).reshape(len(parts), -1), lengths
+
+
+
+
+_INFO_HEAD, _INFO_T, _INFO_TAIL = b'{"type":"sample","seq":', b',"t":', b',"rx":null,"health":null}'
+_PLACES = 6  # decimal places of the times laid out in numpy
+_MICRO = 10.0 ** _PLACES
+_POSITIONAL = (1e-4, 1e9)  # t in here: repr is positional, and no two 6-place decimals round to one float
+_TAILS = np.zeros((_PLACES + 1, 32), dtype=np.uint8)  # room for n fraction digits, then the tail
+for _n in range(_PLACES + 1):
+    _TAILS[_n, _n:_n + len(_INFO_TAIL)] = np.frombuffer(_INFO_TAIL, dtype=np.uint8)
+_DIGITS_MASK = np.array([(1 << 8 * n) - 1 for n in range(_PLACES + 1)], dtype="<u8")  # a word's first n bytes
+_DIGITS3 = np.frombuffer(b"".join(b"%03d\0" % i for i in range(1000)), dtype="<u4").astype("<u8")
+_DIGITS4 = np.frombuffer(b"".join(b"%04d" % i for i in range(10_000)), dtype="<u4")  # ASCII digits each
+_SIGNIFICANT3 = np.array([len((b"%03d" % i).rstrip(b"0")) for i in range(1000)], dtype=np.intp)  # up to
+# the last digit other than 0 (0 for 000)
+
+
+def _decimal_digits(n: np.ndarray, width: int) -> np.ndarray:
+    """Non-negative integers as `width` ASCII digits each, right-aligned (leading zeros), four
+    digits at a time from `_DIGITS4`."""
+    groups = -(-width // 4)
+    n = n.astype(np.uint32 if not len(n) or int(n.max()) < 2**32 else np.int64)
+    out = np.empty((len(n), groups), dtype="<u4")
+    for g in range(groups - 1, -1, -1):
+        rest = n // 10_000
+        np.take(_DIGITS4, n - rest * 10_000, out=out[:, g])
+        n = rest
+    return out.view(np.uint8).reshape(len(n), 4 * groups)[:, 4 * groups - width:]
+
+
+def _digit_count(n: np.ndarray) -> np.ndarray:
+    """How many decimal digits each non-negative integer has."""
+    low, high = (int(n.min()), int(n.max())) if len(n) else (0, 0)
+    count = np.full(len(n), len(str(low)), dtype=np.int64)
+    for j in range(len(str(low)), len(str(high))):
+        count += n >= 10 ** j
+    return count
+
+
+def exact_micro_times(t_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Which times `info_sample_text` lays out in numpy, and those times in microseconds (floats
+    holding integers; 0 for the others).
+
+    A time t qualifies when micro = round(t * 1e6) gives back t exactly: micro / 1e6 == t (micro
+    is an integer below 2^53, so the division is exact before its one rounding: t is the float
+    nearest the decimal micro/10^6), and 1e-4 <= t < 1e9 (or t is +0.0). Then Python's shortest
+    repr of t is that decimal, its trailing zeros dropped (one fraction digit kept: "5.0"): below
+    1e9 < 2^30 a float's ulp is at most 2^-23 < 1e-6, so the decimal is the only one of 6 places or
+    fewer that rounds to t, and a shorter repr would be one of them (a string of fewer digits ending
+    below 1e-6 would have to lie within an ulp of a power of ten at 1e-4 or above, which has one
+    digit); from 1e-4 on repr writes t without an exponent. Other times go to Python's repr."""
+    t = np.asarray(t_s, dtype=float)
+    with np.errstate(invalid="ignore", over="ignore"):
+        micro = np.round(t * _MICRO)
+        exact = micro / _MICRO == t
+        exact &= t < _POSITIONAL[1]
+        positional = t >= _POSITIONAL[0]
+        if not positional.all():
+            positional |= (t == 0) & ~np.signbit(t)
+        exact &= positional
+    return exact, (micro if exact.all() else np.where(exact, micro, 0.0))
+
+
+def info_sample_text(seq: np.ndarray, t_s: np.ndarray, lead: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """`info_sample_slots` laid out in numpy: the same k x n matrix (zero-padded, n the longest)
+    and lengths; `lead`: that many columns ahead of the text, for the caller to fill (the matrix
+    k x (lead + n + 32), contiguous: room at the end).
+
+    The digits of seq and t are made for the rows whose t `exact_micro_times` takes (and seq >=
+    0), the others formatted by `info_samples` (Python's repr). A row's text is the head, seq,
+    ',"t":', t's integer digits, '.', then its fraction digits and the tail: a row of `_TAILS`
+    (the tail after that many digits), the digits over its first bytes. The pieces up to the '.'
+    lie at columns set by the counts of digits of seq and of t's integer part: the same for the
+    rows of a block but for a few blocks (then laid out one pair of counts at a time)."""
+    seq = np.asarray(seq, dtype=np.int64)
+    k = len(seq)
+    if not k:
+        return np.zeros((0, lead + 1), dtype=np.uint8), np.zeros(0, dtype=np.int64)
+    fast, micro = exact_micro_times(t_s)
+    if (seq < 0).any():
+        fast &= seq >= 0
+    whole = np.floor(micro / _MICRO)  # (exact: micro / 1e6 is t)
+    fraction = (micro - whole * _MICRO).astype(np.uint32)
+    whole = whole.astype(np.uint32)
+    high = fraction // 1000
+    low = fraction - high * 1000
+    places = np.take(_SIGNIFICANT3, low)
+    places += 3
+    np.copyto(places, np.maximum(np.take(_SIGNIFICANT3, high), 1), where=low == 0)
+    seq_digits = _digit_count(seq if len(fast) == 0 or fast.all() else np.where(fast, seq, 0))
+    whole_digits = _digit_count(whole)
+    head, t_key = len(_INFO_HEAD), len(_INFO_T)
+    lengths = head + seq_digits + t_key + whole_digits + 1 + places + len(_INFO_TAIL)
+    slow = np.flatnonzero(~fast)
+    slow_text = None
+    if len(slow):
+        parts = info_samples(seq[slow], np.asarray(t_s, dtype=float)[slow])
+        lengths[slow] = np.fromiter(map(len, parts), dtype=np.int64, count=len(parts))
+        slow_text = np.array(parts, dtype=f"S{int(lengths[slow].max())}")
+    width = int(lengths.max())
+    tail_width = _TAILS.shape[1]
+    m = np.zeros((k, lead + width + tail_width), dtype=np.uint8)  # (room for each row's tail at its longest)
+    tails = np.take(_TAILS, places, axis=0)
+    first = tails.view("<u8")[:, 0]  # (the fraction digits, then the tail's first bytes)
+    mask = np.take(_DIGITS_MASK, places)
+    digits = np.take(_DIGITS3, high)
+    digits |= np.take(_DIGITS3, low) << 24
+    digits &= mask
+    first &= ~mask
+    first |= digits
+    if len(slow) < k:
+        key = seq_digits * 16 + whole_digits
+        pairs = [int(key[0])] if not len(slow) and key.min() == key.max() else np.unique(key[fast]).tolist()
+        for pair in pairs:
+            rows = slice(None) if len(pairs) == 1 and not len(slow) else np.flatnonzero(fast & (key == pair))
+            ds, dw = divmod(pair, 16)
+            line = m[rows, lead:]
+            line[:, :head + ds + t_key + dw + 1] = np.frombuffer(_INFO_HEAD + b"0" * ds + _INFO_T + b"0" * dw + b".",
+                                                                  dtype=np.uint8)
+            at = head
+            line[:, at:at + ds] = _decimal_digits(seq[rows], ds)
+            at += ds + t_key
+            line[:, at:at + dw] = _decimal_digits(whole[rows], dw)
+            at += dw + 1
+            line[:, at:at + tail_width] = tails[rows]
+            if not isinstance(rows, slice):
+                m[rows, lead:] = line
+    if slow_text is not None:
+        m[slow, lead:lead + slow_text.itemsize] = slow_text.view(np.uint8).reshape(len(slow), -1)
+    return (m, lengths) if lead else (m[:, :width], lengths)

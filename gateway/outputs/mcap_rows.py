@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .mcap_encode import (IMU_CDR, MAG_CDR, TF_SLOT, fill_imu, fill_mag, frame_transform_slots, info_sample_slots,
+from .mcap_encode import (IMU_CDR, MAG_CDR, TF_SLOT, fill_imu, fill_mag, frame_transform_slots, info_sample_text,
                           stamps_ns)
 from ..quaternion_np import to_xyzw
 
@@ -124,7 +124,7 @@ def row_records(table: np.ndarray, first_row: int, sequences: dict[int, int]) ->
         sequences[channel] = int(counted[-1]) if k else start
         return counted
 
-    info_text, info_len = info_sample_slots(np.arange(first_row, first_row + k), t)
+    info_text, info_len = info_sample_text(np.arange(first_row, first_row + k), t)
     width = _INFO_AT + HEAD + info_text.shape[1]
     matrix = np.zeros((k, width), dtype=np.uint8)
     used = np.empty((k, width), dtype=bool)
