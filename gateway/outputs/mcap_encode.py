@@ -188,6 +188,43 @@ def frame_transform_slots(sec: np.ndarray, nsec: np.ndarray, q: np.ndarray, m: n
 
 
 
+_ROTATION_ORDER = np.array([sorted(range(4), key=lambda j: not pattern >> j & 1) for pattern in range(16)])  # the
+# components a pattern of non-zero ones (bit j: component j) keeps, first, in order
+
+
+def frame_transform_packed(sec: np.ndarray, nsec: np.ndarray, q: np.ndarray,
+                           m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """`frame_transform_slots` into `m` (k x TF_SLOT) without the marks, the rotation's components
+    moved up over those left out (so bytes 32.. hold the rotation's fields back to back): each
+    message is its bytes 0..2 + s, then 8..8 + n, then 14..14 + 18 + rotation, with s and n (the
+    lengths of the seconds and nanoseconds fields, 0 when left out) returned with the messages'
+    lengths."""
+    k = len(sec)
+    has_sec, has_nsec = sec != 0, nsec != 0
+    sec_bytes, sec_len = _varints(sec)
+    nsec_bytes, nsec_len = _varints(nsec)
+    sec_field = np.where(has_sec, 1 + sec_len, 0)
+    nsec_field = np.where(has_nsec, 1 + nsec_len, 0)
+    m[:, 0] = 0x0A  # 1: timestamp
+    m[:, 1] = sec_field + nsec_field
+    m[:, 2], m[:, 8] = 0x08, 0x10  # its seconds, nanoseconds
+    m[:, 3:8], m[:, 9:14] = sec_bytes, nsec_bytes
+    m[:, 14:30] = _TF_FRAMES
+    m[:, 30] = 0x2A  # 5: rotation
+    nonzero = q != 0
+    rotation = 9 * nonzero.sum(axis=1)
+    m[:, 31] = rotation
+    fields = m[:, 32:32 + 36]
+    fields.shape = (k, 4, 9)  # (a view of m: raises rather than copy)
+    fields[:, :, 0] = (0x09, 0x11, 0x19, 0x21)  # x, y, z, w
+    fields[:, :, 1:] = q.view(np.uint8).reshape(k, 4, 8)
+    if not nonzero.all():
+        rows = np.flatnonzero(~nonzero.all(axis=1))
+        pattern = nonzero[rows] @ (1, 2, 4, 8)
+        fields[rows] = fields[rows[:, None], _ROTATION_ORDER[pattern]]
+    return sec_field, nsec_field, 20 + sec_field + nsec_field + rotation
+
+
 def _cut(rows: np.ndarray) -> list[bytes]:
     """The rows of a k x n byte matrix as k bytes objects."""
     return np.ascontiguousarray(rows).view(f"V{rows.shape[1]}").ravel().tolist()

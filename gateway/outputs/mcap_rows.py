@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .mcap_encode import (IMU_CDR, MAG_CDR, TF_SLOT, fill_imu, fill_mag, frame_transform_slots, info_sample_text,
+from .mcap_encode import (IMU_CDR, MAG_CDR, TF_SLOT, fill_imu, fill_mag, frame_transform_packed, info_sample_text,
                           stamps_ns)
 from ..quaternion_np import to_xyzw
 
@@ -59,21 +59,22 @@ def message_record(channel: int, sequence: int, log_time_ns: int, data: bytes) -
                        log_time_ns, log_time_ns) + data
 
 
-_ROW_DTYPES: dict[int, np.dtype] = {}
-
-
-def _row_dtype(width: int) -> np.dtype:
-    """A row of the matrix as fields: the /imu and /mag records, the heads of /tf and /imuscope."""
-    if width not in _ROW_DTYPES:
-        _ROW_DTYPES[width] = np.dtype({"names": ["imu", "mag", "tf_head", "info_head"],
-                                       "formats": [IMU_RECORD, MAG_RECORD, RECORD_HEAD, RECORD_HEAD],
-                                       "offsets": [0, _MAG_AT, _TF_AT, _INFO_AT], "itemsize": width})
-    return _ROW_DTYPES[width]
-
-
 _MAG_AT = IMU_RECORD.itemsize
 _TF_AT = _MAG_AT + MAG_RECORD.itemsize
-_INFO_AT = _TF_AT + HEAD + TF_SLOT
+_SLOTS_WIDTH = _TF_AT + HEAD + TF_SLOT
+_SLOTS = np.dtype({"names": ["imu", "mag", "tf_head"], "formats": [IMU_RECORD, MAG_RECORD, RECORD_HEAD],
+                   "offsets": [0, _MAG_AT, _TF_AT], "itemsize": _SLOTS_WIDTH})  # a row's slots but /imuscope's
+_LEADING_HEADS: dict[int, np.dtype] = {}
+
+
+def _leading_head(width: int) -> np.dtype:
+    """A row of `width` bytes as the record head at its start."""
+    if width not in _LEADING_HEADS:
+        _LEADING_HEADS[width] = np.dtype({"names": list(RECORD_HEAD.names),
+                                          "formats": [RECORD_HEAD.fields[n][0] for n in RECORD_HEAD.names],
+                                          "offsets": [RECORD_HEAD.fields[n][1] for n in RECORD_HEAD.names],
+                                          "itemsize": width})
+    return _LEADING_HEADS[width]
 
 
 @dataclass
@@ -104,9 +105,24 @@ class RowRecords:
         return self.data[int(self.starts[lo]):int(self.starts[hi])], index
 
 
+def _put(out: np.ndarray, at: np.ndarray, block: np.ndarray) -> None:
+    """Each row of `block` (k x n bytes) into `out` at its offset in `at`: rows that may not
+    overlap (a window of n bytes at each offset of `out`, rows of it picked by index)."""
+    n = block.shape[1]
+    np.ndarray((len(out) - n + 1, n), dtype=np.uint8, buffer=out, strides=(1, 1))[at] = block
+
+
 def row_records(table: np.ndarray, first_row: int, sequences: dict[int, int]) -> RowRecords:
     """The rows' records. `first_row`: the row number of table[0] (the `seq` of /imuscope);
-    `sequences`: each channel's messages so far (updated)."""
+    `sequences`: each channel's messages so far (updated).
+
+    The records are laid out in a row of slots (`_SLOTS`: the /imu and /mag records, the
+    /tf head and FrameTransform, whose bytes `frame_transform_packed` leaves in three runs), the
+    /imuscope head and JSON in a matrix of their own; each run of bytes of a row then goes to
+    its place in the records back to back (`_put`). A run is copied whole, bytes past its end (the
+    varints' unused ones, a row's slot past its message) and all: the runs go in an order that
+    writes over those bytes later (the FrameTransform's runs, the /imuscope ones, which run on
+    into the next row's /imu record, then the /imu and /mag records)."""
     k = len(table)
     t = table[:, 0]
     ns = stamps_ns(t)
@@ -124,44 +140,62 @@ def row_records(table: np.ndarray, first_row: int, sequences: dict[int, int]) ->
         sequences[channel] = int(counted[-1]) if k else start
         return counted
 
-    info_text, info_len = info_sample_text(np.arange(first_row, first_row + k), t)
-    width = _INFO_AT + HEAD + info_text.shape[1]
-    matrix = np.zeros((k, width), dtype=np.uint8)
-    used = np.empty((k, width), dtype=bool)
-    row = matrix.view(_row_dtype(width)).reshape(k)
-    # the row: imu | mag | tf head, tf | info head, info (each slot at its longest)
+    matrix = np.zeros((k, _SLOTS_WIDTH), dtype=np.uint8)
+    row = matrix.view(_SLOTS).reshape(k)
     imu = row["imu"]
     fill_imu(imu, ns, table[:, 1:4], table[:, 4:7], quat)
     _head(imu, CHANNEL_IMU, seqs(CHANNEL_IMU, None), ns, IMU_CDR.itemsize)
-    used[:, :_MAG_AT] = True
     if n_mag:
         mag = row["mag"]
         fill_mag(mag, ns, table[:, 7:10] / UT_PER_T)  # (rows without a reading are left out below)
         _head(mag, CHANNEL_MAG, seqs(CHANNEL_MAG, has_mag), ns, MAG_CDR.itemsize)
-    used[:, _MAG_AT:_TF_AT] = has_mag[:, None]
     tf_len = 0
     if n_tf:
         q = np.ascontiguousarray(np.where(has_tf[:, None], to_xyzw(quat), 1.0), dtype="<f8")
-        tf_used = used[:, _TF_AT + HEAD:_INFO_AT]
-        _, _, tf_len = frame_transform_slots(ns // 1_000_000_000, ns % 1_000_000_000, q,
-                                             matrix[:, _TF_AT + HEAD:_INFO_AT], tf_used)
+        sec_field, nsec_field, tf_len = frame_transform_packed(ns // 1_000_000_000, ns % 1_000_000_000, q,
+                                                               matrix[:, _TF_AT + HEAD:])
         _head(row["tf_head"], CHANNEL_TF, seqs(CHANNEL_TF, has_tf), ns, tf_len)
-        if n_tf < k:
-            tf_used &= has_tf[:, None]
-    else:
-        used[:, _TF_AT + HEAD:_INFO_AT] = False
-    used[:, _TF_AT:_TF_AT + HEAD] = has_tf[:, None]
-    _head(row["info_head"], CHANNEL_INFO, seqs(CHANNEL_INFO, None), ns, info_len)
-    used[:, _INFO_AT:_INFO_AT + HEAD] = True
-    matrix[:, _INFO_AT + HEAD:] = info_text
-    np.less(np.arange(info_text.shape[1])[None, :], info_len[:, None], out=used[:, _INFO_AT + HEAD:])
-    data = matrix[used]
+    info, info_len = info_sample_text(np.arange(first_row, first_row + k), t, lead=HEAD)
+    _head(info.view(_leading_head(info.shape[1])).reshape(k), CHANNEL_INFO, seqs(CHANNEL_INFO, None), ns, info_len)
 
     tf_bytes = np.where(has_tf, HEAD + tf_len, 0)
     after_mag = _MAG_AT + has_mag * MAG_RECORD.itemsize
     row_bytes = after_mag + tf_bytes + HEAD + info_len
     starts = np.zeros(k + 1, dtype=np.int64)
     np.cumsum(row_bytes, out=starts[1:])
+    info_run = HEAD + (int(info_len.max()) if k else 0)
+    assert info_run - HEAD - (int(info_len.min()) if k else 0) <= _MAG_AT  # (its bytes past a row's end: /imu's)
+    out = np.empty(int(starts[-1]) + max(info_run, _TF_AT), dtype=np.uint8)
+    at = starts[:-1]
+    info_at = at + after_mag + tf_bytes
+    if n_tf == k and n_mag == k and (tf_len - sec_field - nsec_field == 56).all():
+        # (the usual rows: all four records, each rotation with its four fields; the /tf head and
+        # first run of its FrameTransform go with the /imu and /mag records, after the /imuscope
+        # ones, as its last run leaves no bytes to write over)
+        _put(out, info_at, info[:, :info_run])
+        _put(out, at, matrix[:, :_TF_AT + HEAD + 8])
+        tf = at + _TF_AT + HEAD + 2 + sec_field
+        _put(out, tf, matrix[:, _TF_AT + HEAD + 8:_TF_AT + HEAD + 14])
+        _put(out, tf + nsec_field, matrix[:, _TF_AT + HEAD + 14:])
+    else:
+        if n_tf:
+            rows = slice(None) if n_tf == k else np.flatnonzero(has_tf)
+            tf = (at + after_mag)[rows]
+            tf_matrix = matrix[rows, _TF_AT:]
+            _put(out, tf, tf_matrix[:, :HEAD + 8])  # head, 0a length, 08 seconds
+            tf += HEAD + 2 + sec_field[rows]
+            _put(out, tf, tf_matrix[:, HEAD + 8:HEAD + 14])  # 10 nanoseconds
+            tf += nsec_field[rows]
+            _put(out, tf, tf_matrix[:, HEAD + 14:])  # the frames, the rotation
+        _put(out, info_at, info[:, :info_run])
+        if n_mag == k:
+            _put(out, at, matrix[:, :_TF_AT])
+        else:
+            _put(out, at, matrix[:, :_MAG_AT])
+            if n_mag:
+                _put(out, at[has_mag] + _MAG_AT, matrix[has_mag, _MAG_AT:_TF_AT])
+    data = out[:int(starts[-1])]
+
     channels: dict[int, tuple[np.ndarray | None, np.ndarray | int]] = {
         CHANNEL_INFO: (None, after_mag + tf_bytes), CHANNEL_IMU: (None, 0)}
     if n_mag:
