@@ -190,35 +190,58 @@ def frame_transform_slots(sec: np.ndarray, nsec: np.ndarray, q: np.ndarray, m: n
 
 _ROTATION_ORDER = np.array([sorted(range(4), key=lambda j: not pattern >> j & 1) for pattern in range(16)])  # the
 # components a pattern of non-zero ones (bit j: component j) keeps, first, in order
+_TF_TEMPLATE = np.zeros(TF_SLOT, dtype=np.uint8)  # a FrameTransform slot's constant bytes
+_TF_TEMPLATE[[0, 2, 8, 30]] = 0x0A, 0x08, 0x10, 0x2A
+_TF_TEMPLATE[14:30] = _TF_FRAMES
+_TF_TEMPLATE[[32, 41, 50, 59]] = 0x09, 0x11, 0x19, 0x21
+_TF_FIELDS = {"length": ("u1", 1), "sec": ("<u4", 3), "sec_5": ("u1", 7), "nsec": ("<u4", 9), "nsec_5": ("u1", 13),
+              "rotation": ("u1", 31), "x": ("<f8", 33), "y": ("<f8", 42), "z": ("<f8", 51), "w": ("<f8", 60)}
+_TF_SLOT_FIELDS = np.dtype({"names": list(_TF_FIELDS), "formats": [f for f, _ in _TF_FIELDS.values()],
+                            "offsets": [o for _, o in _TF_FIELDS.values()], "itemsize": TF_SLOT})
+_VARINT_ENDS = np.array([1 << 7 * j for j in range(1, _VARINT_BYTES)])
+_VARINT_MORE = np.array([sum(0x80 << 8 * j for j in range(n - 1)) for n in range(_VARINT_BYTES + 1)], dtype=np.uint64)
+
+
+def _varint_words(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """`_varints` as one little-endian word each (its first 5 bytes) and the lengths."""
+    v = values.astype(np.uint64)
+    length = np.searchsorted(_VARINT_ENDS, v, side="right") + 1
+    word = v & 0x7F
+    for j in range(1, _VARINT_BYTES):
+        word |= (v << np.uint64(j)) & np.uint64(0x7F << 8 * j)
+    word |= np.take(_VARINT_MORE, length)
+    return word, length
 
 
 def frame_transform_packed(sec: np.ndarray, nsec: np.ndarray, q: np.ndarray,
                            m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """`frame_transform_slots` into `m` (k x TF_SLOT) without the marks, the rotation's components
-    moved up over those left out (so bytes 32.. hold the rotation's fields back to back): each
-    message is its bytes 0..2 + s, then 8..8 + n, then 14..14 + 18 + rotation, with s and n (the
-    lengths of the seconds and nanoseconds fields, 0 when left out) returned with the messages'
-    lengths."""
+    """`frame_transform_slots` into `m` (k x TF_SLOT, its rows' bytes contiguous) without the
+    marks, the rotation's components moved up over those left out (so bytes 32.. hold the
+    rotation's fields back to back): each message is its bytes 0..2 + s, then 8..8 + n, then
+    14..14 + 18 + rotation, with s and n (the lengths of the seconds and nanoseconds fields, 0
+    when left out) returned with the messages' lengths. The constant bytes go in as one row, the
+    others as fields of the slot (`_TF_FIELDS`)."""
     k = len(sec)
-    has_sec, has_nsec = sec != 0, nsec != 0
-    sec_bytes, sec_len = _varints(sec)
-    nsec_bytes, nsec_len = _varints(nsec)
-    sec_field = np.where(has_sec, 1 + sec_len, 0)
-    nsec_field = np.where(has_nsec, 1 + nsec_len, 0)
-    m[:, 0] = 0x0A  # 1: timestamp
-    m[:, 1] = sec_field + nsec_field
-    m[:, 2], m[:, 8] = 0x08, 0x10  # its seconds, nanoseconds
-    m[:, 3:8], m[:, 9:14] = sec_bytes, nsec_bytes
-    m[:, 14:30] = _TF_FRAMES
-    m[:, 30] = 0x2A  # 5: rotation
-    nonzero = q != 0
-    rotation = 9 * nonzero.sum(axis=1)
-    m[:, 31] = rotation
-    fields = m[:, 32:32 + 36]
-    fields.shape = (k, 4, 9)  # (a view of m: raises rather than copy)
-    fields[:, :, 0] = (0x09, 0x11, 0x19, 0x21)  # x, y, z, w
-    fields[:, :, 1:] = q.view(np.uint8).reshape(k, 4, 8)
-    if not nonzero.all():
+    slot = m.view(_TF_SLOT_FIELDS)[:, 0]
+    m[:] = _TF_TEMPLATE
+    sec_word, sec_len = _varint_words(sec)
+    nsec_word, nsec_len = _varint_words(nsec)
+    sec_field = np.where(sec != 0, 1 + sec_len, 0)
+    nsec_field = np.where(nsec != 0, 1 + nsec_len, 0)
+    slot["length"] = sec_field + nsec_field
+    slot["sec"] = sec_word
+    slot["sec_5"] = sec_word >> np.uint64(32)
+    slot["nsec"] = nsec_word
+    slot["nsec_5"] = nsec_word >> np.uint64(32)
+    whole = q.all()  # (every component non-zero: the usual rotation)
+    nonzero = None if whole else q != 0
+    rotation = np.full(k, 36) if whole else 9 * np.count_nonzero(nonzero, axis=1)
+    slot["rotation"] = rotation
+    for j, name in enumerate("xyzw"):
+        slot[name] = q[:, j]
+    if not whole:
+        fields = m[:, 32:32 + 36]
+        fields.shape = (k, 4, 9)  # (a view of m: raises rather than copy)
         rows = np.flatnonzero(~nonzero.all(axis=1))
         pattern = nonzero[rows] @ (1, 2, 4, 8)
         fields[rows] = fields[rows[:, None], _ROTATION_ORDER[pattern]]
