@@ -2,8 +2,9 @@
 byte: `info_sample_text` (the /imuscope JSON's digits made in numpy) against `info_sample_slots`
 (Python's repr of each t), `frame_transform_packed` against `frame_transform_slots` (the bytes it
 marks), and row_records (each row's runs of bytes copied to their places) against the layout it
-replaced (one slot matrix compacted by a mask of the bytes used), kept here as `masked_row_records`;
-and a whole export: every chunk's records the oracle's."""
+replaced (one slot matrix compacted by a mask of the bytes used), kept here as `masked_row_records`
+(which shares fill_imu and fill_mag: Imu blocks with every value provided, which fill_imu copies
+as they are, are checked against mcap-ros2-support's encoder here too)."""
 
 from __future__ import annotations
 
@@ -230,3 +231,22 @@ def test_row_records_of_a_grid_of_times():
         _same_records(table[lo:lo + 1490], lo + 9_990_000, start)
         for cid in start:
             start[cid] += 1490
+
+
+@pytest.mark.parametrize("absent", [None, "accel", "gyro", "q"])
+def test_imu_blocks_with_every_value_or_some_absent_are_mcap_ros2_supports_bytes(absent):
+    from gateway.outputs.mcap_recording import IMU_MSGDEF, IMU_TYPE, imu_message, ros2_encoder
+
+    rng = np.random.default_rng(4)
+    n = 40
+    t = np.sort(rng.random(n) * 1000)
+    accel, gyro, q = rng.normal(size=(n, 3)), rng.normal(size=(n, 3)), rng.normal(size=(n, 4))
+    accel[1], gyro[2], q[3] = (-0.0, 0.0, 1.0), (0.0, -0.0, 0.0), (1.0, 0.0, -0.0, 0.0)
+    if absent:
+        {"accel": accel, "gyro": gyro, "q": q}[absent][5] = np.nan
+    encode = ros2_encoder(IMU_TYPE, IMU_MSGDEF)
+
+    def vec(v):
+        return None if np.isnan(v[0]) else tuple(v)
+    got = mcap_encode.imu_cdr(stamps_ns(t), accel, gyro, q)
+    assert got == [encode(imu_message(float(t[i]), vec(accel[i]), vec(gyro[i]), vec(q[i]))) for i in range(n)]

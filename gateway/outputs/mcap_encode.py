@@ -55,14 +55,22 @@ def imu_cdr(ns: np.ndarray, accel: np.ndarray, gyro: np.ndarray, quat: np.ndarra
 
 def fill_imu(out: np.ndarray, ns: np.ndarray, accel: np.ndarray, gyro: np.ndarray, quat: np.ndarray) -> None:
     """Imu messages into `out`: an array of IMU_CDR's fields (zeroed; it may hold more, as a record
-    around the message does)."""
+    around the message does). (Blocks with every value provided, the usual ones, are copied as they
+    are: the covariances' zeros are the zeroed bytes.)"""
     _header(out, ns)
     v = out["v"]
     no_q = np.isnan(quat[:, 0])
-    v[:, 0:4] = np.where(no_q[:, None], (0.0, 0.0, 0.0, 1.0), to_xyzw(quat))
-    v[:, 4] = np.where(no_q, -1.0, 0.0)
+    if not no_q.any():
+        v[:, 0:3] = quat[:, 1:4]
+        v[:, 3] = quat[:, 0]
+    else:
+        v[:, 0:4] = np.where(no_q[:, None], (0.0, 0.0, 0.0, 1.0), to_xyzw(quat))
+        v[:, 4] = np.where(no_q, -1.0, 0.0)
     for col, values in ((13, gyro), (25, accel)):
         absent = np.isnan(values[:, 0])
+        if not absent.any():
+            v[:, col:col + 3] = values
+            continue
         v[:, col:col + 3] = np.where(absent[:, None], 0.0, values)
         v[:, col + 3] = np.where(absent, -1.0, 0.0)
 
