@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from gateway.outputs import mcap_encode, mcap_rows
+from gateway.outputs import mcap_encode
 from gateway.outputs.mcap_encode import (IMU_CDR, MAG_CDR, TF_SLOT, fill_imu, fill_mag, frame_transform_slots,
                                          info_sample_slots, info_sample_text, stamps_ns)
 from gateway.outputs.mcap_rows import (CHANNEL_IMU, CHANNEL_INFO, CHANNEL_MAG, CHANNEL_TF, HEAD, IMU_RECORD,
@@ -120,7 +120,8 @@ def test_info_text_of_hostile_times_is_pythons_repr():
 
 
 def test_info_text_takes_the_exact_times_and_leaves_the_others():
-    exact, micro = mcap_encode.exact_micro_times(np.array([0.0, -0.0, 1e-5, 1e-4, 0.1 + 0.2, 0.3, 1e9, 999999999.999999]))
+    t = np.array([0.0, -0.0, 1e-5, 1e-4, 0.1 + 0.2, 0.3, 1e9, 999999999.999999])
+    exact, micro = mcap_encode.exact_micro_times(t)
     assert exact.tolist() == [True, False, False, True, False, True, False, True]
     assert micro[exact].tolist() == [0, 100, 300_000, 999_999_999_999_999]
 

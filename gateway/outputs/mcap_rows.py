@@ -6,9 +6,10 @@ Each row becomes, in this order, its `/imu` record, its `/mag` record (a row wit
 reading), its `/tf` record (a row with an orientation) and its `/imuscope` record: the messages
 `mcap_encode` encodes, each behind its 31-byte record head (opcode 0x05, record length, channel
 id, sequence, log time, publish time: MCAP's Message record). The row is laid out in a byte
-matrix with a slot for every record at its longest, the bytes it uses marked; `matrix[used]`
-is the chunk's records back to back. Sequences count each channel's messages from 1, and the log
-and publish times are the header stamp, as foxglove-sdk's writer wrote them before.
+matrix with a slot for every record at its longest (the /imuscope one in a matrix of its own),
+and each run of bytes of it copied to its place in the chunk's records back to back (see
+`row_records`). Sequences count each channel's messages from 1, and the log and publish times
+are the header stamp, as foxglove-sdk's writer wrote them before.
 """
 
 from __future__ import annotations
@@ -106,8 +107,8 @@ class RowRecords:
 
 
 def _put(out: np.ndarray, at: np.ndarray, block: np.ndarray) -> None:
-    """Each row of `block` (k x n bytes) into `out` at its offset in `at`: rows that may not
-    overlap (a window of n bytes at each offset of `out`, rows of it picked by index)."""
+    """Each row of `block` (k x n bytes) into `out` at its offset in `at` (offsets n bytes apart at
+    least: a window of n bytes at each offset of `out`, rows of it picked by index, none twice)."""
     n = block.shape[1]
     np.ndarray((len(out) - n + 1, n), dtype=np.uint8, buffer=out, strides=(1, 1))[at] = block
 
