@@ -8,6 +8,8 @@ every /imu and /mag message decoded by mcap-ros2-support to the row's values."""
 
 from __future__ import annotations
 
+import math
+
 import struct
 import zlib
 from pathlib import Path
@@ -233,6 +235,15 @@ def test_a_failure_mid_way_leaves_no_finished_file(tmp_path):
             w.write_block(far)
     with open(path, "rb") as f, pytest.raises(Exception):  # no summary, no footer: not a finished MCAP
         make_reader(f).get_summary()
+
+
+@pytest.mark.parametrize("bad", [math.inf, -math.inf, math.nan])
+def test_a_time_that_is_no_number_is_refused_not_stamped_with_any_integer(tmp_path, bad):
+    table = recording(300)
+    table[123, 0] = bad
+    with pytest.raises(RecordingError, match=rf"^ours.mcap: row 124: t = {bad!r} is no time$"):
+        with McapBlockWriter(tmp_path / "ours.mcap.partial", source=SOURCE) as w:
+            w.write_block(table)
 
 
 def test_a_directory_that_cannot_be_written_is_one_line(tmp_path):

@@ -439,12 +439,18 @@ class McapBlockWriter:
 
     def write_block(self, table) -> None:
         """k rows as up to 4k messages, in row order (each row's /imu, /mag, /tf, /imuscope)."""
+        import numpy as np
+
         from .mcap_encode import stamps_ns
 
         k = len(table)
         if not k:
             return
         t = table[:, 0]
+        if not np.isfinite(t).all():  # (its stamp would be any integer: the readers check, this too)
+            row = int(np.flatnonzero(~np.isfinite(t))[0])
+            raise RecordingError(f"{self.path.name.removesuffix('.partial')}: row {self.rows + row + 1}: "
+                                 f"t = {float(t[row])!r} is no time")
         ns = stamps_ns(t)
         if ns.max() >= MAX_STAMP_NS:  # int32 seconds would wrap round
             name = self.path.name.removesuffix(".partial")
