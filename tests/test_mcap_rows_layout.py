@@ -15,7 +15,8 @@ from gateway.outputs import mcap_encode
 from gateway.outputs.mcap_encode import (IMU_CDR, MAG_CDR, TF_SLOT, fill_imu, fill_mag, frame_transform_slots,
                                          info_sample_slots, info_sample_text, stamps_ns)
 from gateway.outputs.mcap_rows import (CHANNEL_IMU, CHANNEL_INFO, CHANNEL_MAG, CHANNEL_TF, HEAD, IMU_RECORD,
-                                       MAG_RECORD, RECORD_HEAD, UT_PER_T, RowRecords, _head, row_records)
+                                       MAG_RECORD, RECORD_HEAD, UT_PER_T, RowRecords, _head, block_facts, row_records,
+                                       sequence_counter)
 from gateway.quaternion_np import to_xyzw
 
 _MAG_AT = IMU_RECORD.itemsize
@@ -31,22 +32,8 @@ def _row_dtype(width: int) -> np.dtype:
 
 def masked_row_records(table: np.ndarray, first_row: int, sequences: dict[int, int]) -> RowRecords:
     """row_records as it was: every record in a slot at its longest, `matrix[used]` the records."""
-    k = len(table)
-    t = table[:, 0]
-    ns = stamps_ns(t)
-    quat = table[:, 10:14]
-    has_mag = ~np.isnan(table[:, 7])
-    has_tf = ~np.isnan(quat[:, 0])
-    n_mag, n_tf = int(has_mag.sum()), int(has_tf.sum())
-
-    def seqs(channel: int, present: np.ndarray | None) -> np.ndarray:
-        start = sequences[channel]
-        if present is None:
-            sequences[channel] = start + k
-            return np.arange(start + 1, start + k + 1, dtype=np.int64)
-        counted = start + np.cumsum(present, dtype=np.int64)
-        sequences[channel] = int(counted[-1]) if k else start
-        return counted
+    k, t, ns, quat, has_mag, has_tf, n_mag, n_tf = block_facts(table)
+    seqs = sequence_counter(sequences, k)
 
     info_text, info_len = info_sample_slots(np.arange(first_row, first_row + k), t)
     width = _INFO_AT + HEAD + info_text.shape[1]

@@ -113,6 +113,30 @@ def _put(out: np.ndarray, at: np.ndarray, block: np.ndarray) -> None:
     np.ndarray((len(out) - n + 1, n), dtype=np.uint8, buffer=out, strides=(1, 1))[at] = block
 
 
+def block_facts(table: np.ndarray) -> tuple:
+    """What every layout of a block of rows starts from: k, t, the stamps (ns), the quaternions, which
+    rows have a magnetometer reading and an orientation, and how many."""
+    t = table[:, 0]
+    quat = table[:, 10:14]
+    has_mag = ~np.isnan(table[:, 7])
+    has_tf = ~np.isnan(quat[:, 0])
+    return len(table), t, stamps_ns(t), quat, has_mag, has_tf, int(has_mag.sum()), int(has_tf.sum())
+
+
+def sequence_counter(sequences: dict[int, int], k: int):
+    """seqs(channel, present): the sequences of a channel's messages in k rows (present: the rows
+    that have one; None: all), counted on from `sequences` (updated)."""
+    def seqs(channel: int, present: np.ndarray | None) -> np.ndarray:
+        start = sequences[channel]
+        if present is None:
+            sequences[channel] = start + k
+            return np.arange(start + 1, start + k + 1, dtype=np.int64)
+        counted = start + np.cumsum(present, dtype=np.int64)
+        sequences[channel] = int(counted[-1]) if k else start
+        return counted
+    return seqs
+
+
 def row_records(table: np.ndarray, first_row: int, sequences: dict[int, int]) -> RowRecords:
     """The rows' records. `first_row`: the row number of table[0] (the `seq` of /imuscope);
     `sequences`: each channel's messages so far (updated).
@@ -124,22 +148,8 @@ def row_records(table: np.ndarray, first_row: int, sequences: dict[int, int]) ->
     varints' unused ones, a row's slot past its message) and all: the runs go in an order that
     writes over those bytes later (the FrameTransform's runs, the /imuscope ones, which run on
     into the next row's /imu record, then the /imu and /mag records)."""
-    k = len(table)
-    t = table[:, 0]
-    ns = stamps_ns(t)
-    quat = table[:, 10:14]
-    has_mag = ~np.isnan(table[:, 7])
-    has_tf = ~np.isnan(quat[:, 0])
-    n_mag, n_tf = int(has_mag.sum()), int(has_tf.sum())
-
-    def seqs(channel: int, present: np.ndarray | None) -> np.ndarray:
-        start = sequences[channel]
-        if present is None:
-            sequences[channel] = start + k
-            return np.arange(start + 1, start + k + 1, dtype=np.int64)
-        counted = start + np.cumsum(present, dtype=np.int64)
-        sequences[channel] = int(counted[-1]) if k else start
-        return counted
+    k, t, ns, quat, has_mag, has_tf, n_mag, n_tf = block_facts(table)
+    seqs = sequence_counter(sequences, k)
 
     matrix = np.zeros((k, _SLOTS_WIDTH), dtype=np.uint8)
     row = matrix.view(_SLOTS).reshape(k)
