@@ -448,9 +448,13 @@ def test_tab_reaches_the_3d_view_and_the_arrow_keys_turn_it(page: Page, gateway_
     assert page.evaluate("window.scrollY") == 0 or size[0] <= 760  # the arrows turned the view, not the page
 
 
-def test_the_controls_are_inert_until_the_dashboard_can_act_on_them(page: Page, gateway_process, fresh_config):
+@pytest.mark.parametrize("size", SIZES, ids=[f"{w}x{h}" for w, h in SIZES])
+def test_the_controls_are_inert_until_the_dashboard_can_act_on_them(page: Page, gateway_process, fresh_config,
+                                                                    tmp_path, size):
     """The page's modules load after the 3D view's first picture (dashboard-start.js): until then the
-    buttons have no handlers, so they are dimmed and neither clickable nor focusable, not dead."""
+    buttons have no handlers, so they are dimmed and neither clickable nor focusable, not dead; and
+    nothing in the bars moves when they come."""
+    page.set_viewport_size({"width": size[0], "height": size[1]})
     held = []
     page.route("**/src/main.js", lambda route: held.append(route))  # (held until the test lets it go)
     g = gateway_process("--source", "sim:rest@100")
@@ -464,10 +468,18 @@ def test_the_controls_are_inert_until_the_dashboard_can_act_on_them(page: Page, 
     assert float(page.evaluate(opacity)) < 0.6
     page.keyboard.press("Tab")
     assert page.evaluate("document.activeElement.closest('.bar-controls, .view-tools') === null")
+    boxes = """() => [...document.querySelectorAll('.bar-controls > *, .view-tools > *')].filter((el) => el.offsetParent)
+        .map((el) => { const r = el.getBoundingClientRect(); return [Math.round(r.left), Math.round(r.top), Math.round(r.width)]; })"""
+    before = page.evaluate(boxes)
+    page.screenshot(path=str(tmp_path / f"before-the-modules-{size[0]}x{size[1]}.png"))
     held[0].continue_()
     page.wait_for_function("window.imuscope !== undefined", timeout=timeout_s(30) * MS)
     assert page.evaluate(inert) == [False, False]
     assert float(page.evaluate(opacity)) == 1.0
     expect(page.get_by_test_id("connection")).to_have_text("connected", timeout=timeout_s(15) * MS)
+    page.wait_for_function("document.querySelector('[data-testid=\"filter-select\"]').options.length > 1",
+                           timeout=timeout_s(10) * MS)
+    if size[0] > 760:  # (the desktop bars do not move; a phone's rows take the readouts' text as it comes)
+        assert page.evaluate(boxes) == before  # the controls did not jump when their options came
     page.get_by_test_id("charts-toggle").click()
     expect(page.get_by_test_id("charts-toggle")).to_have_attribute("aria-pressed", "false")

@@ -66,9 +66,13 @@ export class MarkerDrop {
     this.input.setAttribute('aria-label', 'marker name (Enter: drop it, Escape: cancel)');
     const hint = Object.assign(document.createElement('span'), { className: 'marker-hint', textContent: 'Enter ↵ · Esc' });
     this.prompt.append(this.input, hint);
-    const wrap = Object.assign(document.createElement('span'), { className: 'marker-wrap operator-only' });
+    // (index.html has its place beside the record button, so the bar does not move when this comes)
+    let wrap = record.nextElementSibling;
+    if (!wrap || !wrap.classList.contains('marker-wrap')) {
+      wrap = Object.assign(document.createElement('span'), { className: 'marker-wrap operator-only' });
+      record.after(wrap);
+    }
     wrap.append(this.button, this.prompt);
-    record.after(wrap);
 
     this.button.addEventListener('click', () => (this.prompt.hidden ? this.open() : this.confirm()));
     this.input.addEventListener('keydown', (e) => {
