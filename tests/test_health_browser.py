@@ -175,10 +175,13 @@ def test_accelerometer_spikes_show_an_accel_rejected_chip_long_enough_to_read(pa
     # sim:bumps); a rejection lasts a few to a few hundred samples, the chip at least a second
     g = gateway_process("--source", "sim:bumps@400", "--filter", "fusion")
     errors = open_dashboard(page, g)
+    # (each change with the sensor time of the newest sample shown: the chip is held for a second of it; a
+    # loaded machine's page may take a backlog of samples faster than they were made, so not wall time)
     page.evaluate("""() => {
       const el = document.querySelector('[data-testid="health"]');
-      window.__healthLog = [[performance.now(), el.textContent]];
-      new MutationObserver(() => window.__healthLog.push([performance.now(), el.textContent]))
+      const now = () => { const s = window.imuscope && window.imuscope.latest(); return s ? s.t : null; };
+      window.__healthLog = [[now(), el.textContent]];
+      new MutationObserver(() => window.__healthLog.push([now(), el.textContent]))
         .observe(el, { childList: true, subtree: true, characterData: true });
     }""")
     page.wait_for_function("window.__healthLog.some(([, t]) => t.includes('pushed: tilt from gyro'))",
@@ -186,15 +189,15 @@ def test_accelerometer_spikes_show_an_accel_rejected_chip_long_enough_to_read(pa
     wait_sensor_time(page, 25.0, timeout=40)
     log = page.evaluate("window.__healthLog")
     spans, start = [], None
-    for t_ms, text in log:
+    for t_s, text in log:
         on = "pushed" in text
         if on and start is None:
-            start = t_ms
+            start = t_s
         elif not on and start is not None:
-            spans.append(t_ms - start)
+            spans.append(t_s - start)
             start = None
     assert spans, log[-5:]
-    assert min(spans) >= 0.8 * MS / timeout_s(1), spans  # held a second of sensor time, not a frame
+    assert None not in spans and min(spans) >= 0.8, spans  # held a second of sensor time, not a frame
     assert errors == []
 
 
