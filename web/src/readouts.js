@@ -16,7 +16,7 @@ function fmt(v, digits) {
 }
 
 /** The source line: the gateway's description of the source (after the board's name where the OS
- * names one: "Arduino Uno on serial /dev/ttyACM0 ..."); a replay's with its speed now, from the
+ * names one: "Arduino Uno on serial port /dev/ttyACM0 ..."); a replay's with its speed now, from the
  * timeline ("replay of run.csv at 10×"): the description carries no speed, it changes while it plays. */
 export function sourceText(st) {
   const board = st.config.board; // (the OS's name for a USB board, first: the port's name tells little)
