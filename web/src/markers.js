@@ -51,7 +51,6 @@ export class MarkerDrop {
     this.send = send;
     this.pendingT = null;
     this.version = -1;
-    const record = root.querySelector('[data-testid="record-toggle"]');
     this.button = Object.assign(document.createElement('button'), {
       type: 'button', className: 'operator-only marker-drop', textContent: 'marker', hidden: true,
       title: 'drop a named marker into the recording here (key M)' });
@@ -66,13 +65,8 @@ export class MarkerDrop {
     this.input.setAttribute('aria-label', 'marker name (Enter: drop it, Escape: cancel)');
     const hint = Object.assign(document.createElement('span'), { className: 'marker-hint', textContent: 'Enter ↵ · Esc' });
     this.prompt.append(this.input, hint);
-    // (index.html has its place beside the record button, so the bar does not move when this comes)
-    let wrap = record.nextElementSibling;
-    if (!wrap || !wrap.classList.contains('marker-wrap')) {
-      wrap = Object.assign(document.createElement('span'), { className: 'marker-wrap operator-only' });
-      record.after(wrap);
-    }
-    wrap.append(this.button, this.prompt);
+    // (its place, beside the record button, is in index.html: the bar does not move when this comes)
+    root.querySelector('.bar-controls .marker-wrap').append(this.button, this.prompt);
 
     this.button.addEventListener('click', () => (this.prompt.hidden ? this.open() : this.confirm()));
     this.input.addEventListener('keydown', (e) => {
